@@ -1,0 +1,53 @@
+"""Benchmarks of the motion stages: AMC parsing and forward kinematics.
+
+Each figure is printed beside a simple implementation (:mod:`pipeline.bench.baselines`)
+measured in the same run, interleaved round by round.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.bench.baselines import fk_per_frame, parse_amc_per_line
+from pipeline.bench.timing import Result, interleaved, median
+from pipeline.kinematics.fk import forward_kinematics
+from pipeline.mocap.amc import parse_amc
+from pipeline.mocap.asf import read_asf
+
+PARSE_TARGET_MBS = 45.0
+FK_TARGET_BFS = 3e6
+
+
+def bench_parse(asf: Path, amc: Path, repeat: int = 5) -> Result:
+    """Parse throughput in MB/s, ours vs the per-line reader."""
+    skel = read_asf(asf)
+    data = Path(amc).read_bytes()
+    times = interleaved(
+        {"ours": lambda: parse_amc(data, skel), "baseline": lambda: parse_amc_per_line(data, skel)},
+        repeat=repeat,
+    )
+    mb = len(data) / 1e6
+    ours, base = mb / median(times["ours"]), mb / median(times["baseline"])
+    return Result("parse", f"AMC parse ({Path(amc).name}, {mb:.1f} MB)", ours, base, "MB/s",
+                  f">= {PARSE_TARGET_MBS:g} MB/s", ours >= PARSE_TARGET_MBS)
+
+
+def bench_fk(asf: Path, amc: Path, repeat: int = 5, baseline_frames: int = 300) -> Result:
+    """FK throughput in bone-frames per second, ours (all frames) vs per-frame matrices.
+
+    The per-frame baseline runs on ``baseline_frames`` evenly spaced frames (its rate does not
+    depend on how many).
+    """
+    skel = read_asf(asf)
+    motion = parse_amc(Path(amc).read_bytes(), skel)
+    frames = np.linspace(0, motion.n_frames - 1, min(baseline_frames, motion.n_frames)).astype(int)
+    times = interleaved(
+        {"ours": lambda: forward_kinematics(motion), "baseline": lambda: fk_per_frame(motion, frames)},
+        repeat=repeat,
+    )
+    ours = motion.n_frames * skel.n_bones / median(times["ours"])
+    base = len(frames) * skel.n_bones / median(times["baseline"])
+    return Result("fk", f"FK ({motion.n_frames} frames x {skel.n_bones} bones)", ours, base, "bone-frames/s",
+                  f">= {FK_TARGET_BFS / 1e6:g} M/s", ours >= FK_TARGET_BFS)

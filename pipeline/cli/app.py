@@ -1,0 +1,65 @@
+"""The command-line application: argument parsing, logging and exit codes, nothing else.
+
+Exit status: 0 success, 1 a check failed (``diff``/``check``), 2 bad input or usage (the message
+names the file, line and what was expected; no traceback), 130 interrupted. Set
+``MOCAP_TRACEBACK=1`` to see the traceback of an input error too.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import os
+import sys
+
+import click
+
+from pipeline import __version__
+from pipeline.errors import InputError
+
+
+class ExitStatus(enum.IntEnum):
+    OK = 0
+    CHECK_FAILED = 1  # diff / check found a difference over the thresholds
+    BAD_INPUT = 2  # malformed file, bad config, impossible warp, usage error
+    INTERRUPTED = 130  # Ctrl-C
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.option("-v", "--verbose", count=True, help="More log output (-v info, -vv debug).")
+@click.option("-q", "--quiet", is_flag=True, help="Only errors.")
+@click.version_option(__version__, prog_name="mocap")
+def cli(verbose: int, quiet: bool) -> None:
+    """Motion capture (ASF/AMC) to rendered original-vs-warped comparison clips."""
+    level = logging.ERROR if quiet else (logging.WARNING, logging.INFO, logging.DEBUG)[min(verbose, 2)]
+    logging.basicConfig(level=level, format="%(levelname)s: %(message)s", stream=sys.stderr, force=True)
+
+
+def _register() -> None:
+    from pipeline.cli import bench_command, mocap_commands
+
+    cli.add_command(mocap_commands.export)
+    cli.add_command(bench_command.bench)
+
+
+_register()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    try:
+        result = cli.main(args=argv, prog_name="mocap", standalone_mode=False)
+    except InputError as exc:
+        if os.environ.get("MOCAP_TRACEBACK"):
+            raise
+        click.echo(f"error: {exc}", err=True)
+        return ExitStatus.BAD_INPUT
+    except click.UsageError as exc:
+        exc.show()
+        return ExitStatus.BAD_INPUT
+    except click.exceptions.Exit as exc:
+        return exc.exit_code
+    except (KeyboardInterrupt, click.Abort):
+        click.echo("interrupted", err=True)
+        return ExitStatus.INTERRUPTED
+    return int(result) if isinstance(result, int) else ExitStatus.OK

@@ -1,0 +1,69 @@
+"""``mocap bench``: speed and memory figures, each against a baseline measured in the same run."""
+
+from __future__ import annotations
+
+import os
+import platform
+from pathlib import Path
+
+import click
+
+from pipeline.bench.timing import CpuLoad, Result
+
+CASES = ("parse", "fk")
+
+
+def _default_pair() -> tuple[Path, Path]:
+    """walk_fwd_circle (the issue's reference clip) when the shared data is there, else the demo."""
+    data = Path(os.environ.get("MOCAP_DATA", Path(__file__).resolve().parents[2].parent / "shared" / "mocap"))
+    asf, amc = data / "nycu_ca2024_lab3" / "walker.ASF", data / "nycu_ca2024_lab3" / "walk_fwd_circle.AMC"
+    if asf.exists() and amc.exists():
+        return asf, amc
+    from pipeline.mocap.demo import demo_paths
+
+    return demo_paths()
+
+
+def _fmt(v: float | None, unit: str) -> str:
+    if v is None:
+        return "-"
+    if unit in ("bone-frames/s",) and v >= 1e5:
+        return f"{v / 1e6:.2f} M"
+    return f"{v:.3g}"
+
+
+def print_results(results: list[Result]) -> None:
+    click.echo(f"{'case':8s} {'what':52s} {'ours':>10s} {'baseline':>10s} {'ratio':>7s}  {'unit':14s} target")
+    for r in results:
+        ratio = "-" if r.ratio is None else f"{r.ratio:.2f}x"
+        verdict = "" if r.passed is None else ("  ok" if r.passed else "  MISSED")
+        click.echo(f"{r.case:8s} {r.metric[:52]:52s} {_fmt(r.ours, r.unit):>10s} {_fmt(r.baseline, r.unit):>10s} "
+                   f"{ratio:>7s}  {r.unit:14s} {r.target}{verdict}")
+        if r.note:
+            click.echo(f"{'':8s}   {r.note}")
+
+
+@click.command()
+@click.option("--case", "cases", multiple=True, type=click.Choice(CASES), help="Run only these cases (repeatable).")
+@click.option("--skeleton", type=click.Path(path_type=Path, dir_okay=False), help="ASF for the motion cases.")
+@click.option("--motion", type=click.Path(path_type=Path, dir_okay=False), help="AMC for the motion cases.")
+@click.option("--repeat", type=click.IntRange(min=1), default=5, show_default=True, help="Timed rounds per case.")
+def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, repeat: int) -> None:
+    """Measure speed against simple baselines in the same run; print ratios and targets."""
+    from pipeline.bench import mocap_bench
+
+    if (skeleton is None) != (motion is None):
+        raise click.UsageError("give both --skeleton and --motion, or neither")
+    asf, amc = (skeleton, motion) if skeleton else _default_pair()
+    cases = cases or CASES
+    click.echo(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}")
+    click.echo(f"motion:  {amc}")
+    results: list[Result] = []
+    with CpuLoad() as load:
+        if "parse" in cases:
+            results.append(mocap_bench.bench_parse(asf, amc, repeat))
+        if "fk" in cases:
+            results.append(mocap_bench.bench_fk(asf, amc, repeat))
+    print_results(results)
+    if load.other is not None:
+        click.echo(f"other processes used {100 * load.other:.0f}% of the CPU during the run")
