@@ -27,6 +27,20 @@ def _check_seq(seq: str) -> str:
     return seq
 
 
+def sin_cos(x: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(sin x, cos x)`` from one ``tan(x / 2)`` call: ``u = tan(x / 2)``, ``sin = 2u / (1 + u^2)``,
+    ``cos = (1 - u^2) / (1 + u^2)``.
+
+    Half the transcendental work of ``np.sin`` plus ``np.cos`` (which numpy does not vectorise
+    for float64), accurate to a few ulp. At ``x = pi`` the tangent is about 1.6e16, which the
+    formulas handle (sin ~ 1e-16, cos = -1).
+    """
+    u = np.tan(0.5 * np.asarray(x, dtype=np.float64))
+    u2 = u * u
+    inv = 1.0 / (1.0 + u2)
+    return 2.0 * u * inv, (1.0 - u2) * inv
+
+
 def identity_quat(shape: tuple[int, ...] = ()) -> NDArray[np.float64]:
     """Identity quaternions of shape ``shape + (4,)``."""
     q = np.zeros(shape + (4,))
@@ -46,12 +60,11 @@ def axis_quat(axis: str, angle: ArrayLike) -> NDArray[np.float64]:
 
 def axis_angle_quat(axis: ArrayLike, angle: ArrayLike) -> NDArray[np.float64]:
     """Quaternions of rotations by ``angle`` (radians, ``(...)``) about unit ``axis`` ``(..., 3)``."""
-    half = 0.5 * np.asarray(angle, dtype=np.float64)
+    s, c = sin_cos(0.5 * np.asarray(angle, dtype=np.float64))
     axis = np.asarray(axis, dtype=np.float64)
-    s = np.sin(half)[..., None]
-    q = np.empty(np.broadcast_shapes(axis.shape[:-1], half.shape) + (4,))
-    q[..., :3] = s * axis
-    q[..., 3] = np.cos(half)
+    q = np.empty(np.broadcast_shapes(axis.shape[:-1], c.shape) + (4,))
+    q[..., :3] = s[..., None] * axis
+    q[..., 3] = c
     return q
 
 
@@ -162,6 +175,46 @@ def matrix_to_quat(m: ArrayLike) -> NDArray[np.float64]:
     return quat_normalize(q)
 
 
+def euler_to_quat_components(angles: NDArray[np.float64], seq: str) -> NDArray[np.float64]:
+    """:func:`euler_to_quat` on component-major data: ``angles`` (len(seq), ...) -> (4, ...).
+
+    The factors each turn about one coordinate axis, so their products are written out
+    sparsely (a two-axis product is four multiplications).
+    """
+    seq = _check_seq(seq)
+    angles = np.asarray(angles, dtype=np.float64)
+    lead = angles.shape[1:]
+    q = np.zeros((4,) + lead)
+    if not seq:
+        q[3] = 1.0
+        return q
+    s, c = sin_cos(0.5 * angles)
+    i = _AXIS_INDEX[seq[0]]
+    q[i] = s[0]
+    q[3] = c[0]
+    if len(seq) == 1:
+        return q
+    k = _AXIS_INDEX[seq[1]]
+    # (c_k + s_k e_k)(c_i + s_i e_i) = c_k c_i + c_k s_i e_i + s_k c_i e_k + s_k s_i (e_k x e_i)
+    m = 3 - i - k
+    cross = 1.0 if (k, i, m) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1.0
+    q[i] = c[1] * s[0]
+    q[k] = s[1] * c[0]
+    q[m] = cross * s[1] * s[0]
+    q[3] = c[1] * c[0]
+    if len(seq) == 2:
+        return q
+    # (c_l + s_l e_l) q: w' = c_l w - s_l q_l, v' = c_l v + s_l w e_l + s_l (e_l x v)
+    lax = _AXIS_INDEX[seq[2]]
+    p, r = (lax + 1) % 3, (lax + 2) % 3  # e_l x e_p = e_r, e_l x e_r = -e_p
+    out = np.empty_like(q)
+    out[3] = c[2] * q[3] - s[2] * q[lax]
+    out[lax] = c[2] * q[lax] + s[2] * q[3]
+    out[p] = c[2] * q[p] - s[2] * q[r]
+    out[r] = c[2] * q[r] + s[2] * q[p]
+    return out
+
+
 def euler_to_quat(angles: ArrayLike, seq: str) -> NDArray[np.float64]:
     """Compose rotations about fixed axes applied in ``seq`` order.
 
@@ -180,12 +233,7 @@ def euler_to_quat(angles: ArrayLike, seq: str) -> NDArray[np.float64]:
     angles = np.asarray(angles, dtype=np.float64)
     if angles.shape[-1:] != (len(seq),):
         raise ValueError(f"expected angles of shape (..., {len(seq)}) for {seq!r}, got {angles.shape}")
-    if not seq:
-        return identity_quat(angles.shape[:-1])
-    q = axis_quat(seq[0], angles[..., 0])
-    for i, axis in enumerate(seq[1:], start=1):
-        q = quat_multiply(axis_quat(axis, angles[..., i]), q)
-    return q
+    return np.moveaxis(euler_to_quat_components(np.moveaxis(angles, -1, 0), seq), 0, -1)
 
 
 def euler_to_matrix(angles: ArrayLike, seq: str) -> NDArray[np.float64]:
@@ -198,22 +246,74 @@ def _wrap_to(angle: NDArray[np.float64], reference: NDArray[np.float64]) -> NDAr
     return angle + 2.0 * np.pi * np.round((reference - angle) / (2.0 * np.pi))
 
 
-def _tait_bryan(q: NDArray[np.float64], i: int, j: int, k: int) -> NDArray[np.float64]:
-    """Angles ``(a, b, c)`` with ``R = R_k(c) @ R_j(b) @ R_i(a)``, ``b`` in [-pi/2, pi/2]."""
-    m = quat_to_matrix(q)
+def _element(q, r: int, c: int):
+    """Entry ``(r, c)`` of the rotation matrix of component-major quaternions ``q`` (4, ...)."""
+    x, y, z, w = q
+    if r == c:
+        a, b = [(y, z), (x, z), (x, y)][r]
+        return 1.0 - 2.0 * (a * a + b * b)
+    v = (x, y, z)
+    k = 3 - r - c
+    sign = 1.0 if (r, c) in ((1, 0), (2, 1), (0, 2)) else -1.0
+    return 2.0 * (v[r] * v[c] + sign * w * v[k])
+
+
+def _tait_bryan(q, i: int, j: int, k: int, middle: bool = True):
+    """Angles ``(a, b, c)`` with ``R = R_k(c) @ R_j(b) @ R_i(a)``, ``b`` in [-pi/2, pi/2].
+
+    ``q`` is component-major ``(4, ...)``; returns three arrays of shape ``(...)`` (``b`` is
+    ``None`` with ``middle=False``).
+    """
     eps = 1.0 if (i, j, k) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1.0
-    sb = -eps * m[..., k, i]
-    cb = np.hypot(m[..., k, j], m[..., k, k])
-    b = np.arctan2(sb, cb)
-    a = np.arctan2(eps * m[..., k, j], m[..., k, k])
-    c = np.arctan2(eps * m[..., j, i], m[..., i, i])
+    m_kj, m_kk = _element(q, k, j), _element(q, k, k)
+    cb = np.sqrt(m_kj * m_kj + m_kk * m_kk)  # (np.hypot is several times slower here)
+    b = np.arctan2(-eps * _element(q, k, i), cb) if middle else None
+    a = np.arctan2(eps * m_kj, m_kk)
+    c = np.arctan2(eps * _element(q, j, i), _element(q, i, i))
     # Gimbal lock (|b| = pi/2): only a - c (or a + c) is defined; put it all in a, c = 0.
     lock = cb < 1e-8  # balances the error of either branch at about 1e-8 rad
     if np.any(lock):
-        # R_j(+-pi/2) couples the outer axes: put the whole coupled angle in a, with c = 0.
-        a = np.where(lock, np.arctan2(-eps * m[..., j, k], m[..., j, j]), a)
+        a = np.where(lock, np.arctan2(-eps * _element(q, j, k), _element(q, j, j)), a)
         c = np.where(lock, 0.0, c)
-    return np.stack([a, b, c], axis=-1)
+    return a, b, c
+
+
+def quat_to_euler_components(q: NDArray[np.float64], seq: str, reference: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """:func:`quat_to_euler` on component-major data: ``q`` (4, ...) -> angles (len(seq), ...)."""
+    seq = _check_seq(seq)
+    q = np.asarray(q, dtype=np.float64)
+    if not seq:
+        return np.zeros((0,) + q.shape[1:])
+    if len(seq) == 1:
+        ax = _AXIS_INDEX[seq]
+        ang = 2.0 * np.arctan2(q[ax], q[3])
+        angles = [np.where(ang > np.pi, ang - 2 * np.pi, np.where(ang <= -np.pi, ang + 2 * np.pi, ang))]
+    elif len(seq) == 2:
+        i, k = _AXIS_INDEX[seq[0]], _AXIS_INDEX[seq[1]]
+        a, _, c = _tait_bryan(q, i, 3 - i - k, k, middle=False)
+        angles = [a, c]
+    else:
+        angles = list(_tait_bryan(q, *(_AXIS_INDEX[ch] for ch in seq)))
+    if reference is None:
+        return np.stack(angles)
+    ref = [np.broadcast_to(r, angles[0].shape) for r in np.asarray(reference, dtype=np.float64)]
+    first = [_wrap_to(x, r) for x, r in zip(angles, ref)]
+    if len(seq) < 3:
+        return np.stack(first)
+    # The other solution of three axes is (a + pi, pi - b, c + pi). Its distance to the reference
+    # is at least 2 pi minus ours (its a and c are half a turn from ours), so it can only be
+    # nearer where ours is at least pi away: look there only.
+    out = np.stack(first)
+    d1 = np.abs(first[0] - ref[0]) + np.abs(first[1] - ref[1]) + np.abs(first[2] - ref[2])
+    far = d1 >= np.pi
+    if np.any(far):
+        a, b, c = (x[far] for x in angles)
+        r = [x[far] for x in ref]
+        second = np.stack([_wrap_to(a + np.pi, r[0]), _wrap_to(np.pi - b, r[1]), _wrap_to(c + np.pi, r[2])])
+        d2 = np.abs(second - np.stack(r)).sum(axis=0)
+        keep = out[:, far]
+        out[:, far] = np.where(d2 < d1[far], second, keep)
+    return out
 
 
 def quat_to_euler(q: ArrayLike, seq: str, reference: ArrayLike | None = None) -> NDArray[np.float64]:
@@ -239,33 +339,33 @@ def quat_to_euler(q: ArrayLike, seq: str, reference: ArrayLike | None = None) ->
     -------
     (..., len(seq)) radians.
     """
-    seq = _check_seq(seq)
-    q = np.asarray(q, dtype=np.float64)
-    lead = q.shape[:-1]
-    if not seq:
-        return np.zeros(lead + (0,))
-    if len(seq) == 1:
-        ax = _AXIS_INDEX[seq]
-        out = (2.0 * np.arctan2(q[..., ax], q[..., 3]))[..., None]
-        out = np.where(out > np.pi, out - 2 * np.pi, np.where(out <= -np.pi, out + 2 * np.pi, out))
-    elif len(seq) == 2:
-        i, k = _AXIS_INDEX[seq[0]], _AXIS_INDEX[seq[1]]
-        j = 3 - i - k
-        abc = _tait_bryan(q, i, j, k)
-        out = abc[..., [0, 2]]
-    else:
-        i, j, k = (_AXIS_INDEX[c] for c in seq)
-        out = _tait_bryan(q, i, j, k)
-    if reference is None:
-        return out
-    ref = np.broadcast_to(np.asarray(reference, dtype=np.float64), out.shape)
-    first = _wrap_to(out, ref)
-    if len(seq) < 3:
-        return first
-    alt = np.stack([out[..., 0] + np.pi, np.pi - out[..., 1], out[..., 2] + np.pi], axis=-1)
-    second = _wrap_to(alt, ref)
-    use_alt = np.abs(second - ref).sum(-1) < np.abs(first - ref).sum(-1)
-    return np.where(use_alt[..., None], second, first)
+    q = np.moveaxis(np.asarray(q, dtype=np.float64), -1, 0)
+    ref = None if reference is None else np.moveaxis(np.asarray(reference, dtype=np.float64), -1, 0)
+    return np.moveaxis(quat_to_euler_components(q, seq, ref), 0, -1)
+
+
+def slerp_components(q0: NDArray[np.float64], q1: NDArray[np.float64], a: ArrayLike) -> NDArray[np.float64]:
+    """:func:`slerp` on component-major quaternions ``(4, ...)``; ``a`` broadcasts to ``(...)``.
+
+    Uses ``sin((1 - a) t) = sin t cos(a t) - cos t sin(a t)``, so the weights cost one arccos and
+    one sine/cosine pair; ``cos t`` is the dot product and ``sin t = sqrt(1 - cos^2 t)``. For
+    tiny ``t`` both ratios tend to the lerp weights, and ``t = 0`` (equal inputs) takes them.
+    """
+    a = np.asarray(a, dtype=np.float64)
+    dot = np.einsum("c...,c...->...", q0, q1)
+    cos_t = np.minimum(np.abs(dot), 1.0)
+    sin_t = np.sqrt(1.0 - cos_t * cos_t)
+    at = a * np.arccos(cos_t)
+    zero = sin_t == 0.0
+    sin_at, cos_at = sin_cos(at)
+    w1 = sin_at / np.where(zero, 1.0, sin_t)
+    if np.any(zero):
+        w1 = np.where(zero, a, w1)
+    w0 = cos_at - cos_t * w1
+    w1 = np.copysign(w1, dot)  # the shorter arc: use -q1 where q0 . q1 < 0
+    out = q0 * w0
+    out += q1 * w1
+    return out
 
 
 def slerp(q0: ArrayLike, q1: ArrayLike, a: ArrayLike) -> NDArray[np.float64]:
@@ -283,19 +383,9 @@ def slerp(q0: ArrayLike, q1: ArrayLike, a: ArrayLike) -> NDArray[np.float64]:
     -------
     (..., 4) unit quaternions.
     """
-    q0 = np.asarray(q0, dtype=np.float64)
-    q1 = np.asarray(q1, dtype=np.float64)
-    a = np.asarray(a, dtype=np.float64)[..., None]
-    dot = np.sum(q0 * q1, axis=-1, keepdims=True)
-    q1 = np.where(dot < 0.0, -q1, q1)
-    dot = np.abs(dot)
-    theta = np.arccos(np.clip(dot, -1.0, 1.0))
-    sin_theta = np.sin(theta)
-    near = sin_theta < 1e-6
-    safe = np.where(near, 1.0, sin_theta)
-    w0 = np.where(near, 1.0 - a, np.sin((1.0 - a) * theta) / safe)
-    w1 = np.where(near, a, np.sin(a * theta) / safe)
-    return quat_normalize(w0 * q0 + w1 * q1)
+    q0 = np.moveaxis(np.asarray(q0, dtype=np.float64), -1, 0)
+    q1 = np.moveaxis(np.asarray(q1, dtype=np.float64), -1, 0)
+    return np.moveaxis(slerp_components(q0, q1, a), 0, -1)
 
 
 def quat_angle(q0: ArrayLike, q1: ArrayLike) -> NDArray[np.float64]:
@@ -306,3 +396,55 @@ def quat_angle(q0: ArrayLike, q1: ArrayLike) -> NDArray[np.float64]:
     """
     d = quat_multiply(quat_conjugate(q0), q1)
     return 2.0 * np.arctan2(np.linalg.norm(d[..., :3], axis=-1), np.abs(d[..., 3]))
+
+
+def quat_log(q: ArrayLike) -> NDArray[np.float64]:
+    """Logarithm of unit quaternions: half the rotation vector, ``(..., 3)``."""
+    q = np.asarray(q, dtype=np.float64)
+    v = q[..., :3]
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    half = np.arctan2(n, q[..., 3:4])
+    return v * np.where(n > 1e-12, half / np.where(n > 1e-12, n, 1.0), 1.0)
+
+
+def quat_exp(v: ArrayLike) -> NDArray[np.float64]:
+    """Inverse of :func:`quat_log`: unit quaternions ``(..., 4)`` from ``(..., 3)``."""
+    v = np.asarray(v, dtype=np.float64)
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    sinc = np.where(n > 1e-12, np.sin(n) / np.where(n > 1e-12, n, 1.0), 1.0)
+    return np.concatenate([v * sinc, np.cos(n)], axis=-1)
+
+
+def continuous_quats(q: ArrayLike, axis: int = 0) -> NDArray[np.float64]:
+    """Flip signs along ``axis`` so each quaternion is in the hemisphere of the one before it.
+
+    ``q`` and ``-q`` are the same rotation; interpolating splines (squad) need neighbours on the
+    same side. Shape is kept.
+    """
+    q = np.moveaxis(np.asarray(q, dtype=np.float64), axis, 0)
+    if len(q) < 2:
+        return np.moveaxis(q.copy(), 0, axis)
+    flips = np.sum(q[1:] * q[:-1], axis=-1) < 0
+    sign = np.concatenate([np.ones((1,) + flips.shape[1:]), np.where(np.cumsum(flips, axis=0) % 2 == 1, -1.0, 1.0)])
+    return np.moveaxis(q * sign[..., None], 0, axis)
+
+
+def squad(q0, q1, s0, s1, a: ArrayLike) -> NDArray[np.float64]:
+    """Spherical cubic (Shoemake's squad) between ``q0`` and ``q1`` with control points ``s0``, ``s1``."""
+    a = np.asarray(a, dtype=np.float64)
+    return slerp(slerp(q0, q1, a), slerp(s0, s1, a), 2.0 * a * (1.0 - a))
+
+
+def squad_controls(q: ArrayLike, axis: int = 0) -> NDArray[np.float64]:
+    """Squad control points ``s_i = q_i exp(-(log(q_i^-1 q_{i+1}) + log(q_i^-1 q_{i-1})) / 4)``.
+
+    ``q`` must be sign-continuous along ``axis`` (see :func:`continuous_quats`); the ends use
+    their own quaternion as the missing neighbour.
+    """
+    q = np.moveaxis(np.asarray(q, dtype=np.float64), axis, 0)
+    prev = np.concatenate([q[:1], q[:-1]])
+    nxt = np.concatenate([q[1:], q[-1:]])
+    inv = quat_conjugate(q)
+    t = quat_log(quat_multiply(inv, nxt)) + quat_log(quat_multiply(inv, prev))
+    s = quat_multiply(q, quat_exp(-0.25 * t))
+    return np.moveaxis(s, 0, axis)

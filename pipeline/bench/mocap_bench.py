@@ -51,3 +51,27 @@ def bench_fk(asf: Path, amc: Path, repeat: int = 5, baseline_frames: int = 300) 
     base = len(frames) * skel.n_bones / median(times["baseline"])
     return Result("fk", f"FK ({motion.n_frames} frames x {skel.n_bones} bones)", ours, base, "bone-frames/s",
                   f">= {FK_TARGET_BFS / 1e6:g} M/s", ours >= FK_TARGET_BFS)
+
+
+def bench_warp(asf: Path, amc: Path, repeat: int = 5) -> Result:
+    """Seconds for a smooth two-key warp plus FK of the result, beside FK alone.
+
+    The ratio column is warp / FK (the target: warping costs less than FK itself).
+    """
+    from pipeline.timewarp.resample import resample
+    from pipeline.timewarp.timemap import from_keys
+
+    skel = read_asf(asf)
+    motion = parse_amc(Path(amc).read_bytes(), skel)
+    n = motion.n_frames
+    keys = [(int(0.4 * n), int(0.3 * n)), (int(0.75 * n), int(0.8 * n))]
+
+    def warp_and_fk():
+        tm = from_keys(keys, n, curve="smooth")
+        return forward_kinematics(resample(motion, tm))
+
+    times = interleaved({"warp+fk": warp_and_fk, "fk": lambda: forward_kinematics(motion)}, repeat=repeat)
+    both, fk = median(times["warp+fk"]), median(times["fk"])
+    warp = both - fk
+    return Result("warp", f"warp+FK vs FK ({n} frames, smooth 2-key warp)", warp / fk, None, "warp / FK",
+                  "< 1", warp < fk, note=f"warp+FK {1e3 * both:.1f} ms, FK {1e3 * fk:.1f} ms, warp {1e3 * warp:.1f} ms")

@@ -39,6 +39,8 @@ def _register() -> None:
     from pipeline.cli import bench_command, mocap_commands
 
     cli.add_command(mocap_commands.export)
+    cli.add_command(mocap_commands.warp)
+    cli.add_command(mocap_commands.align)
     cli.add_command(bench_command.bench)
 
 

@@ -10,7 +10,7 @@ import click
 
 from pipeline.bench.timing import CpuLoad, Result
 
-CASES = ("parse", "fk")
+CASES = ("parse", "fk", "warp")
 
 
 def _default_pair() -> tuple[Path, Path]:
@@ -64,6 +64,8 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
             results.append(mocap_bench.bench_parse(asf, amc, repeat))
         if "fk" in cases:
             results.append(mocap_bench.bench_fk(asf, amc, repeat))
+        if "warp" in cases:
+            results.append(mocap_bench.bench_warp(asf, amc, max(repeat, 9)))
     print_results(results)
     if load.other is not None:
         click.echo(f"other processes used {100 * load.other:.0f}% of the CPU during the run")

@@ -1,18 +1,117 @@
-"""Commands on motion data: ``export`` (and the time-warp commands)."""
+"""Commands on motion data: ``export``, ``warp`` and ``align``."""
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import click
+from pydantic import ValidationError
 
+from pipeline import atomic
+from pipeline.config.base import validation_error
+from pipeline.config.paths import data_root, resolve_input
+from pipeline.config.warp_model import WarpConfig
+from pipeline.config.yaml_source import read_yaml
+from pipeline.errors import InputError
 from pipeline.kinematics.fk import forward_kinematics
 from pipeline.mocap.amc import read_amc
+from pipeline.mocap.amc_writer import write_amc
 from pipeline.mocap.asf import read_asf
-from pipeline.mocap.motion import DEFAULT_FPS
+from pipeline.mocap.motion import DEFAULT_FPS, Motion
 from pipeline.outputs.joints import UNITS, write_joints
+from pipeline.timewarp.dtw import align as dtw_align
+from pipeline.timewarp.spec import WarpSpec, retime, warp_motion
+from pipeline.timewarp.timemap import TimeMap
 
 _file = click.Path(path_type=Path, dir_okay=False)
+_positive = click.FloatRange(min=0, min_open=True)
+
+
+def _warp_options(fn):
+    """The flags that describe a warp (shared by ``export`` and ``warp``)."""
+
+    @click.option("--warp", "keys", multiple=True, metavar="OLD:NEW",
+                  help="Show input frame OLD at output frame NEW (0-based rows); repeatable.")
+    @click.option("--frames", type=click.IntRange(min=2), help="Output length in frames (at the input rate).")
+    @click.option("--curve", type=click.Choice(["linear", "smooth"]), default="linear", show_default=True,
+                  help="Time curve between keys: piecewise linear or monotone cubic.")
+    @click.option("--speed", type=_positive, default=1.0, show_default=True, help="Global playback speed.")
+    @click.option("--fps-out", type=_positive, help="Output frame rate (default: the input's).")
+    @click.option("--no-pin-ends", is_flag=True, help="Do not pin first->first and last->last.")
+    @click.option("--interpolation", type=click.Choice(["linear", "cubic"]), default="linear", show_default=True,
+                  help="slerp + lerp, or squad + Catmull-Rom.")
+    @click.option("--spec", type=_file, help="A YAML warp spec (a 'warp:' section or its contents) instead of the flags.")
+    @click.option("--data-root", type=click.Path(path_type=Path, file_okay=False),
+                  help="Where 'data:' paths in a spec point (default: $MOCAP_DATA or ../shared/mocap).")
+    @functools.wraps(fn)
+    def wrapped(*args, **kwargs):
+        return fn(*args, **kwargs)
+
+    return wrapped
+
+
+def _load(skeleton: Path, motion: Path, fps: float) -> Motion:
+    return read_amc(motion, read_asf(skeleton), fps=fps)
+
+
+def spec_from_file(path: Path, motion: Motion, root: Path | None) -> WarpSpec:
+    """A :class:`WarpSpec` from a YAML file holding a ``warp:`` section or a bare warp mapping."""
+    doc = read_yaml(path)
+    data, prefix = doc.data, ()
+    if isinstance(data, dict) and "warp" in data:
+        data, prefix = data["warp"], ("warp",)
+    try:
+        cfg = WarpConfig.model_validate(data)
+    except ValidationError as exc:
+        raise validation_error(exc, doc, prefix) from None
+    return spec_from_config(cfg, motion, path.parent, root, doc, prefix)
+
+
+def spec_from_config(cfg: WarpConfig, motion: Motion, base: Path | None, root: Path | None, doc=None, prefix=()) -> WarpSpec:
+    """Turn a validated ``warp`` section into a :class:`WarpSpec` (loading any reference motion)."""
+    reference = None
+    if cfg.align is not None:
+        key = prefix + ("align_to",)
+        where = {"path": doc.path if doc else None, "line": doc.line_of(key) if doc else None, "key": ".".join(map(str, key))}
+        skel = motion.skeleton
+        if cfg.align.asf:
+            skel = read_asf(resolve_input(cfg.align.asf, "asf", base, root, where))
+        reference = read_amc(resolve_input(cfg.align.amc, "amc", base, root, where), skel, fps=cfg.align.fps or motion.fps)
+    return WarpSpec(
+        keys=tuple(cfg.keys), curve=cfg.curve, frames=cfg.frames, speed=cfg.speed, fps=cfg.fps,
+        pin_ends=cfg.pin_ends, interpolation=cfg.interpolation, align_to=reference, band=cfg.dtw.band,
+        max_slope=cfg.dtw.max_slope, weights=dict(cfg.dtw.weights), heading_invariant=cfg.dtw.heading_invariant,
+    )
+
+
+def _spec(motion: Motion, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec, data_root_dir) -> WarpSpec:
+    flags_given = bool(keys) or frames is not None or curve != "linear" or speed != 1.0 or fps_out is not None \
+        or no_pin_ends or interpolation != "linear"
+    if spec is not None:
+        if flags_given:
+            raise click.UsageError("give either --spec or warp flags, not both")
+        return spec_from_file(spec, motion, data_root(data_root_dir))
+    return WarpSpec(keys=tuple(keys), curve=curve, frames=frames, speed=speed, fps=fps_out,
+                    pin_ends=not no_pin_ends, interpolation=interpolation)
+
+
+def write_timemap(tm: TimeMap, path: Path) -> Path:
+    """Write a time map as ``.csv`` (one row per output frame) or ``.json``, atomically."""
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        atomic.write_text(path, tm.to_csv())
+    elif suffix == ".json":
+        atomic.write_text(path, tm.to_json())
+    else:
+        raise InputError(f"expected a time-map file ending in .csv or .json, got {str(path)!r}")
+    return path
+
+
+def _describe(tm: TimeMap) -> str:
+    keys = ", ".join(f"{o}:{n}" for o, n in tm.keys) if len(tm.keys) else "none"
+    return (f"{tm.n_input} frames at {tm.fps_in:g} fps -> {tm.n_output} frames at {tm.fps_out:g} fps "
+            f"({tm.curve}; keys {keys})")
 
 
 @click.command()
@@ -21,15 +120,94 @@ _file = click.Path(path_type=Path, dir_okay=False)
 @click.option("-o", "--output", type=_file, required=True, help="Output file, .npz or .csv.")
 @click.option("--units", type=click.Choice(UNITS), default="file", show_default=True,
               help="Length units: the ASF's own ('file') or metres.")
-@click.option("--fps", type=click.FloatRange(min=0, min_open=True), default=DEFAULT_FPS, show_default=True,
+@click.option("--fps", type=_positive, default=DEFAULT_FPS, show_default=True,
               help="Frame rate of the motion (AMC files carry none).")
-def export(skeleton: Path, motion: Path, output: Path, units: str, fps: float) -> None:
+@_warp_options
+def export(skeleton, motion, output, units, fps, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation,
+           spec, data_root):
     """World position of every bone's end point (the root: its position), every frame.
 
-    SKELETON is an ASF file, MOTION an AMC file that uses it.
+    SKELETON is an ASF file, MOTION an AMC file that uses it. With warp options the warped
+    motion is exported instead (same layout).
     """
-    skel = read_asf(skeleton)
-    mot = read_amc(motion, skel, fps=fps)
-    poses = forward_kinematics(mot)
-    path = write_joints(poses, output, units)
-    click.echo(f"wrote {path} ({mot.n_frames} frames, {skel.n_bones} bones, units {units})")
+    mot = _load(skeleton, motion, fps)
+    warp = _spec(mot, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec, data_root)
+    note = ""
+    if not warp.is_identity:
+        mot, tm = warp_motion(mot, warp)
+        note = f", warped: {_describe(tm)}"
+    path = write_joints(forward_kinematics(mot), output, units)
+    click.echo(f"wrote {path} ({mot.n_frames} frames, {mot.skeleton.n_bones} bones, units {units}{note})")
+
+
+@click.command()
+@click.argument("skeleton", type=_file)
+@click.argument("motion", type=_file)
+@click.option("-o", "--output", type=_file, required=True, help="The warped motion, an AMC file.")
+@click.option("--map", "map_path", type=_file, help="Also write the time map (output frame -> input time), .csv or .json.")
+@click.option("--fps", type=_positive, default=DEFAULT_FPS, show_default=True, help="Frame rate of the input motion.")
+@click.option("--align-to", type=_file, help="Align to this reference AMC by DTW instead of keys.")
+@click.option("--align-skeleton", type=_file, help="The reference's ASF, if not SKELETON.")
+@_warp_options
+def warp(skeleton, motion, output, map_path, fps, align_to, align_skeleton, keys, frames, curve, speed, fps_out,
+         no_pin_ends, interpolation, spec, data_root):
+    """Retime a motion and write it as AMC (rotations in each bone's own dof order).
+
+    Keys move poses in time: --warp 160:150 shows input frame 160 at output frame 150, with the
+    first and last frames pinned. The written file loads with SKELETON in any Acclaim reader.
+    """
+    mot = _load(skeleton, motion, fps)
+    ws = _spec(mot, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec, data_root)
+    if align_to is not None:
+        if ws.keys or ws.frames is not None:
+            raise click.UsageError("give either --align-to or keys/--frames, not both")
+        ref_skel = read_asf(align_skeleton) if align_skeleton else mot.skeleton
+        reference = read_amc(align_to, ref_skel, fps=fps)
+        ws = WarpSpec(speed=ws.speed, fps=ws.fps, interpolation=ws.interpolation, align_to=reference)
+    warped, tm = warp_motion(mot, ws)
+    write_amc(warped, output, comment=f"warped by mocap-pipeline from {motion.name}: {_describe(tm)}")
+    click.echo(f"wrote {output}: {_describe(tm)}")
+    if map_path:
+        write_timemap(tm, map_path)
+        click.echo(f"wrote {map_path}")
+
+
+@click.command()
+@click.argument("skeleton", type=_file)
+@click.argument("motion", type=_file)
+@click.argument("reference", type=_file)
+@click.option("--reference-skeleton", type=_file, help="The reference's ASF, if not SKELETON.")
+@click.option("-o", "--output", type=_file, required=True, help="The time map, .csv or .json.")
+@click.option("--amc", "amc_out", type=_file, help="Also write MOTION resampled onto the reference's timing (AMC).")
+@click.option("--fps", type=_positive, default=DEFAULT_FPS, show_default=True, help="Frame rate of both motions.")
+@click.option("--band", type=click.IntRange(min=1), help="Sakoe-Chiba radius in frames (default: automatic).")
+@click.option("--max-slope", type=click.IntRange(min=2, max=8), default=2, show_default=True,
+              help="Largest local speed ratio either way.")
+@click.option("--heading-invariant", is_flag=True, help="Compare poses in the root's heading frame.")
+@click.option("--weight", "weights", multiple=True, metavar="BONE=W", help="Weight of a bone in the pose feature; repeatable.")
+def align(skeleton, motion, reference, reference_skeleton, output, amc_out, fps, band, max_slope, heading_invariant, weights):
+    """Find by dynamic time warping when each REFERENCE frame happens in MOTION.
+
+    The time map has one row per reference frame; resampling MOTION with it (--amc) plays it in
+    step with REFERENCE.
+    """
+    w = {}
+    for item in weights:
+        name, _, value = item.partition("=")
+        try:
+            w[name] = float(value)
+        except ValueError:
+            raise click.UsageError(f"expected --weight BONE=NUMBER, got {item!r}") from None
+    mot = _load(skeleton, motion, fps)
+    ref = read_amc(reference, read_asf(reference_skeleton) if reference_skeleton else mot.skeleton, fps=fps)
+    result = dtw_align(mot, ref, band, max_slope, w, heading_invariant)
+    write_timemap(result.timemap, output)
+    click.echo(f"wrote {output}: {_describe(result.timemap)}, mean pose distance {result.cost:.4g} m")
+    if amc_out:
+        warped, _ = warp_motion(mot, WarpSpec(align_to=ref, band=band, max_slope=max_slope, weights=w,
+                                              heading_invariant=heading_invariant))
+        write_amc(warped, amc_out, comment=f"{motion.name} aligned to {reference.name} by DTW")
+        click.echo(f"wrote {amc_out}")
+
+
+__all__ = ["align", "export", "retime", "spec_from_config", "spec_from_file", "warp", "write_timemap"]

@@ -31,10 +31,12 @@ from numpy.typing import NDArray
 from pipeline.mocap.motion import Motion
 from pipeline.mocap.skeleton import Skeleton
 from pipeline.rotations import (
+    euler_to_quat_components,
     matrix_to_quat,
     quat_multiply_components,
     quat_rotate_components,
     quat_to_matrix,
+    sin_cos,
 )
 
 _AXES = "xyz"
@@ -82,33 +84,58 @@ class Poses:
         return Poses(self.skeleton, self.start[sel], self.end[sel], self.orientation[sel], self.fps, self.frame_ids[sel])
 
 
-def _rotations_about(skeleton: Skeleton, channels_t: NDArray[np.float64], axes: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``(4, J, F)`` per bone, its rotation channels composed as turns about ``axes[j]``'s columns.
+def compose_groups(
+    groups, channels_t: NDArray[np.float64], axes: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """``(4, R, F)`` rotation channels composed as turns about ``axes[j]``'s columns.
 
-    ``channels_t`` is ``(C, F)`` (channels first), ``axes`` ``(J, 3, 3)``; the result is
-    component-major quaternions (x, y, z, w), identity for bones without rotations.
+    ``groups`` are ``(seq, bones, chans)`` as in ``Skeleton.rotation_groups``; ``R`` is the sum
+    of their bone counts, in that order. ``channels_t`` is ``(C, F)`` (channels first) and
+    ``axes`` ``(J, 3, 3)``. The result is component-major quaternions (x, y, z, w).
     """
-    n_frames = channels_t.shape[1]
-    q = np.zeros((4, skeleton.n_bones, n_frames))
-    q[3] = 1.0
-    for seq, bones, chans in skeleton.rotation_groups:
+    parts = []
+    for seq, bones, chans in groups:
         acc = None
         for k, letter in enumerate(seq):
-            half = 0.5 * channels_t[chans[:, k]]  # (n, F)
-            sin = np.sin(half)
+            sin, cos = sin_cos(0.5 * channels_t[chans[:, k]])  # (n, F) of the half angles
             u = axes[bones, :, _AXES.index(letter)]  # (n, 3)
-            f = (u[:, 0, None] * sin, u[:, 1, None] * sin, u[:, 2, None] * sin, np.cos(half))
+            f = (u[:, 0, None] * sin, u[:, 1, None] * sin, u[:, 2, None] * sin, cos)
             acc = f if acc is None else quat_multiply_components(f, acc)
-        for c in range(4):
-            q[c, bones] = acc[c]
+        parts.append(np.stack(acc))
+    if not parts:
+        return np.zeros((4, 0, channels_t.shape[1]))
+    return np.concatenate(parts, axis=1)
+
+
+def _rotations_about(skeleton: Skeleton, channels_t: NDArray[np.float64], axes: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``(4, J, F)`` every bone's rotation channels as turns about its ``axes``; identity without."""
+    q = np.zeros((4, skeleton.n_bones, channels_t.shape[1]))
+    q[3] = 1.0
+    groups = skeleton.rotation_groups
+    if groups:
+        q[:, np.concatenate([b for _, b, _ in groups])] = compose_groups(groups, channels_t, axes)
+    return q
+
+
+def motion_quats_components(skeleton: Skeleton, channels_t: NDArray[np.float64], groups=None) -> NDArray[np.float64]:
+    """Component-major motion rotations M from channels-first ``(C, F)`` data.
+
+    With ``groups`` (a subset of ``skeleton.rotation_groups``) returns ``(4, R, F)`` for their
+    bones in that order; without, ``(4, J, F)`` for all bones (identity where none).
+    """
+    if groups is not None:
+        parts = [euler_to_quat_components(channels_t[chans.T], seq) for seq, _, chans in groups]
+        return np.concatenate(parts, axis=1) if parts else np.zeros((4, 0, channels_t.shape[1]))
+    q = np.zeros((4, skeleton.n_bones, channels_t.shape[1]))
+    q[3] = 1.0
+    for seq, bones, chans in skeleton.rotation_groups:
+        q[:, bones] = euler_to_quat_components(channels_t[chans.T], seq)
     return q
 
 
 def motion_quats(motion: Motion) -> NDArray[np.float64]:
     """``(F, J, 4)`` each bone's motion rotation M (root: M_root), from its rotation channels."""
-    skel = motion.skeleton
-    eye = np.broadcast_to(np.eye(3), (skel.n_bones, 3, 3))
-    q = _rotations_about(skel, np.ascontiguousarray(motion.channels.T), eye)
+    q = motion_quats_components(motion.skeleton, np.ascontiguousarray(motion.channels.T))
     return np.ascontiguousarray(q.transpose(2, 1, 0))
 
 

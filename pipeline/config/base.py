@@ -1,0 +1,62 @@
+"""The base of every config model, and turning pydantic's errors into ours."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from pipeline.config.yaml_source import KeyPath, YamlDoc, format_key
+from pipeline.errors import InputError
+
+
+class Model(BaseModel):
+    """A config section: unknown keys are errors (typos must not pass silently), defaults are
+    validated like given values, and instances are immutable."""
+
+    model_config = ConfigDict(extra="forbid", validate_default=True, frozen=True, str_strip_whitespace=True)
+
+
+def _message(err: dict) -> str:
+    kind = err.get("type", "")
+    msg = err.get("msg", "invalid value")
+    if kind == "extra_forbidden":
+        return "unknown key"
+    if kind == "missing":
+        return "required key is missing"
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    given = err.get("input")
+    if kind != "missing" and not isinstance(given, (dict, list)) and given is not None:
+        return f"{msg}, got {given!r}"
+    return msg
+
+
+def validation_error(exc: ValidationError, doc: YamlDoc | None, prefix: KeyPath = ()) -> InputError:
+    """One :class:`InputError` for all problems pydantic found, each with its key and line.
+
+    The first problem gives the error's path and line; the message lists every problem so a
+    user can fix them in one pass.
+    """
+    problems = []
+    first_key, first_line = None, None
+    for err in exc.errors():
+        loc = prefix + tuple(p for p in err["loc"] if not (isinstance(p, str) and p.startswith(("function-", "tagged-"))))
+        # pydantic names union members ("str", "AlignTo"): keep only real keys
+        loc = tuple(p for p in loc if isinstance(p, int) or not p[:1].isupper() and p not in ("str", "int", "float", "list", "tuple"))
+        line = doc.line_of(loc) if doc else None
+        key = format_key(loc) or "(top level)"
+        where = f"line {line}: " if line else ""
+        problems.append(f"{where}{key}: {_message(err)}")
+        if first_key is None:
+            first_key, first_line = key, line
+    path = doc.path if doc else None
+    if len(problems) == 1:
+        return InputError(_message(exc.errors()[0]), path, first_line, first_key)
+    return InputError(f"{len(problems)} problems:\n  " + "\n  ".join(problems), path, first_line, first_key)
+
+
+def resolve_path(value: str | Path, base: Path) -> Path:
+    """A config path: absolute as given, else relative to ``base`` (the config's folder)."""
+    p = Path(value).expanduser()
+    return p if p.is_absolute() else (base / p)

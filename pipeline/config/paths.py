@@ -1,0 +1,55 @@
+"""Where the files a config names are: its own folder, the data root, or the package.
+
+- ``data:REL`` is ``REL`` under the data root: ``--data-root``, else ``$MOCAP_DATA``, else the
+  ``shared/mocap`` folder next to the project (where the project's own CI keeps real clips).
+- ``builtin:demo`` is the demo motion that ships with the package.
+- Any other relative path is relative to the config file's folder; absolute paths are used as
+  they are (fine on your machine, but a config meant for others should use ``data:``).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from pipeline.errors import InputError
+
+DATA_PREFIX = "data:"
+BUILTIN_PREFIX = "builtin:"
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+
+
+def data_root(cli_value: str | Path | None = None) -> Path | None:
+    """The data root: the CLI's ``--data-root``, ``$MOCAP_DATA``, or ``../shared/mocap``."""
+    if cli_value:
+        return Path(cli_value).expanduser()
+    env = os.environ.get("MOCAP_DATA")
+    if env:
+        return Path(env).expanduser()
+    default = PROJECT_ROOT.parent / "shared" / "mocap"
+    return default if default.is_dir() else None
+
+
+def resolve_input(value: str, kind: str, base: Path | None, root: Path | None, where: dict) -> Path:
+    """The file a config value names; raises :class:`InputError` (with ``where``: path, line, key)
+    when it does not exist. ``kind`` is ``"asf"`` or ``"amc"`` (for ``builtin:``)."""
+    text = str(value)
+    if text.startswith(BUILTIN_PREFIX):
+        name = text[len(BUILTIN_PREFIX):]
+        if name != "demo":
+            raise InputError(f"unknown built-in motion {name!r}; expected builtin:demo", **where)
+        from pipeline.mocap.demo import demo_paths
+
+        asf, amc = demo_paths()
+        return asf if kind == "asf" else amc
+    if text.startswith(DATA_PREFIX):
+        if root is None:
+            raise InputError(f"{text!r} needs a data root: pass --data-root or set MOCAP_DATA", **where)
+        path = root / text[len(DATA_PREFIX):]
+    else:
+        path = Path(text).expanduser()
+        if not path.is_absolute():
+            path = (base or Path.cwd()) / path
+    if not path.is_file():
+        raise InputError(f"file not found: {path}", **where)
+    return path

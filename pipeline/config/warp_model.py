@@ -1,0 +1,70 @@
+"""The ``warp`` section of a config (also a file of its own for ``mocap warp --spec``)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, PositiveFloat, field_validator, model_validator
+
+from pipeline.config.base import Model
+from pipeline.errors import InputError
+from pipeline.timewarp.timemap import parse_key
+
+
+class AlignTo(Model):
+    """A reference motion to align to by DTW."""
+
+    amc: str = Field(description="AMC file of the reference motion (relative to the config's folder or the data root).")
+    asf: str | None = Field(None, description="Its skeleton, when not the same as the motion's.")
+    fps: PositiveFloat | None = Field(None, description="Its frame rate (default: the motion's).")
+
+
+class Dtw(Model):
+    """Options of the DTW alignment."""
+
+    band: int | None = Field(None, ge=1, description="Sakoe-Chiba radius in frames; default: 10 % of the longer "
+                             "motion, widened automatically while the path presses against it.")
+    max_slope: int = Field(2, ge=2, le=8, description="Largest local speed ratio either way.")
+    weights: dict[str, float] = Field(default_factory=dict, description="Bone name -> weight of its position in the pose feature.")
+    heading_invariant: bool = Field(False, description="Compare poses in the root's heading frame.")
+
+
+class WarpConfig(Model):
+    """How the motion is retimed. Keys move poses in time; speed and fps resample the result.
+
+    ``keys: ["160:150"]`` shows input frame 160 at output frame 150 (0-based rows); the ends stay
+    pinned. ``align_to`` instead finds the map by DTW against another motion.
+    """
+
+    keys: list[str | tuple[int, int]] = Field(default_factory=list, description="OLD:NEW pairs, e.g. ['160:150', '300:320'].")
+    curve: Literal["linear", "smooth"] = Field("linear", description="Between keys: piecewise linear, or a monotone cubic (PCHIP).")
+    frames: int | None = Field(None, ge=2, description="Output length in frames at the input rate (default: the input's).")
+    speed: PositiveFloat = Field(1.0, description="Global playback speed (2: twice as fast, half the frames).")
+    fps: PositiveFloat | None = Field(None, description="Output frame rate (default: the input's); 30 keeps every 4th of 120 Hz.")
+    pin_ends: bool = Field(True, description="Keep first -> first and last -> last.")
+    interpolation: Literal["linear", "cubic"] = Field("linear", description="slerp + lerp, or squad + Catmull-Rom.")
+    align_to: AlignTo | str | None = Field(None, description="Reference motion (AMC path, or {amc, asf, fps}) to align to by DTW.")
+    dtw: Dtw = Field(default_factory=Dtw, description="DTW options (with align_to).")
+
+    @field_validator("keys")
+    @classmethod
+    def _keys(cls, keys):
+        out = []
+        for k in keys:
+            try:
+                out.append(parse_key(k) if isinstance(k, str) else (int(k[0]), int(k[1])))
+            except InputError as exc:
+                raise ValueError(exc.message) from None
+        return out
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        if self.align_to is not None and (self.keys or self.frames is not None):
+            raise ValueError("use either align_to or keys/frames, not both")
+        return self
+
+    @property
+    def align(self) -> AlignTo | None:
+        if isinstance(self.align_to, str):
+            return AlignTo(amc=self.align_to)
+        return self.align_to

@@ -1,0 +1,335 @@
+"""Time maps, exact resampling, DTW, and the written AMC."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from asf_text import amc, asf, bone, chain_asf
+from pipeline.cli import main
+from pipeline.errors import InputError
+from pipeline.kinematics.fk import forward_kinematics, motion_quats
+from pipeline.mocap import load_demo
+from pipeline.mocap.amc import parse_amc, read_amc
+from pipeline.mocap.amc_writer import format_amc
+from pipeline.mocap.asf import parse_asf, read_asf
+from pipeline.mocap.motion import Motion
+from pipeline.rotations import euler_to_quat, quat_angle, slerp
+from pipeline.timewarp.dtw import align
+from pipeline.timewarp.resample import resample
+from pipeline.timewarp.spec import WarpSpec, warp_motion
+from pipeline.timewarp.timemap import from_keys, identity, parse_key
+
+
+@pytest.fixture(scope="module")
+def demo():
+    return load_demo()[1]
+
+
+@pytest.fixture(scope="module")
+def punch_kick(mocap_dir):
+    skel = read_asf(mocap_dir / "nycu_ca2022_hw2/skeleton.asf")
+    return read_amc(mocap_dir / "nycu_ca2022_hw2/punch_kick.amc", skel)
+
+
+# --------------------------------------------------------------------------- time maps
+
+def test_keys_pin_ends_and_are_hit_exactly():
+    tm = from_keys([(160, 150)], 450)
+    assert tm.n_output == 450
+    assert tm.times[0] == 0 and tm.times[-1] == 449 and tm.times[150] == 160
+    assert np.all(np.diff(tm.times) > 0)
+    assert tm.keys.tolist() == [[0, 0], [160, 150], [449, 449]]
+
+
+def test_linear_map_is_the_course_formula():
+    """s(i) = i old/new before the key, old + (i - new)(N-1-old)/(N-1-new) after (the grader's)."""
+    n, old, new = 450, 200, 100
+    tm = from_keys([(old, new)], n)
+    i = np.arange(n)
+    expected = np.where(i <= new, i * old / new, old + (i - new) * (n - 1 - old) / (n - 1 - new))
+    np.testing.assert_allclose(tm.times, expected, atol=1e-12)
+
+
+def test_smooth_curve_is_monotone_and_has_no_kinks():
+    keys = [(100, 60), (200, 180), (300, 240)]
+    lin = from_keys(keys, 400, curve="linear")
+    smooth = from_keys(keys, 400, curve="smooth")
+    for k_old, k_new in keys:
+        assert smooth.times[k_new] == pytest.approx(k_old)
+    assert np.all(np.diff(smooth.times) > 0)
+    # speed jumps at a key for linear, changes little across it for smooth
+    def jump(tm, j):
+        return abs((tm.times[j + 1] - tm.times[j]) - (tm.times[j] - tm.times[j - 1]))
+    assert jump(lin, 60) > 0.3
+    assert jump(smooth, 60) < 0.05
+
+
+def test_output_length_speed_and_rate():
+    assert from_keys([], 450, n_output=300).n_output == 300
+    half = from_keys([], 450, speed=2.0)
+    assert half.n_output == 225 and np.all(half.times == np.arange(225) * 2)
+    quarter = from_keys([], 450, fps_in=120, fps_out=30)
+    assert quarter.n_output == 113 and np.all(quarter.times == np.arange(113) * 4)
+    assert quarter.fps_out == 30 and quarter.speed()[5] == pytest.approx(1.0)
+    # keys, then speed: key 160:150 lands at output frame 75 at speed 2
+    both = from_keys([(160, 150)], 450, speed=2.0)
+    assert both.times[75] == 160
+
+
+def test_unpinned_ends_run_at_normal_speed():
+    tm = from_keys([(100, 90), (300, 310)], 450, pin_ends=False)
+    assert tm.times[0] == 10 and tm.times[90] == 100 and tm.times[-1] == 300 + (449 - 310)
+
+
+@pytest.mark.parametrize("keys, kw, message", [
+    ([(160, 150), (100, 200)], {}, r"warp key 160:150 after 100:200: expected keys strictly increasing"),
+    ([(160, 150), (170, 150)], {}, r"warp key 170:150 after 160:150"),
+    ([(500, 150)], {}, r"warp key 500:150: input frame 500 is outside the motion \(frames 0..449\)"),
+    ([(100, 460)], {}, r"warp key 100:460: output frame 460 is outside the output"),
+    ([(0, 5)], {}, r"warp key 0:5 moves a pinned end"),
+    ([], {"n_output": 1}, r"expected at least 2 output frames"),
+    ([], {"speed": 500.0}, r"leaves 1 output frame"),
+    ([(400, 100)], {"pin_ends": False}, r"warp key 400:100: the map reaches input frame .* outside the motion"),
+    ([], {"curve": "cubic"}, r"expected warp curve 'linear' or 'smooth'"),
+])
+def test_bad_warps_name_the_key(keys, kw, message):
+    with pytest.raises(InputError, match=message):
+        from_keys(keys, 450, **kw)
+
+
+def test_parse_key():
+    assert parse_key("160:150") == (160, 150)
+    for bad in ("160", "a:b", "1:2:3", "1.5:2"):
+        with pytest.raises(InputError, match="expected a warp key OLD:NEW"):
+            parse_key(bad)
+
+
+# --------------------------------------------------------------------------- resampling
+
+def test_identity_returns_the_input_exactly(demo):
+    out = resample(demo, identity(demo.n_frames, demo.fps))
+    np.testing.assert_array_equal(out.channels, demo.channels)
+    np.testing.assert_array_equal(out.frame_ids, demo.frame_ids)
+
+
+def test_key_pose_lands_exactly_and_last_frame_is_reached(demo):
+    out, tm = warp_motion(demo, WarpSpec(keys=((120, 90),), curve="smooth"))
+    a, b = forward_kinematics(demo), forward_kinematics(out)
+    np.testing.assert_array_equal(b.end[90], a.end[120])
+    np.testing.assert_array_equal(out.channels[-1], demo.channels[-1])
+    np.testing.assert_array_equal(out.channels[0], demo.channels[0])
+
+
+def test_in_between_frames_interpolate(demo):
+    """The seed's integer division never blended: here a fractional time gives a pose strictly
+    between its neighbours'."""
+    tm = from_keys([(150, 180)], demo.n_frames)
+    j = 100
+    t = tm.times[j]
+    assert t % 1 != 0
+    i0, a = int(t), t % 1
+    out = resample(demo, tm)
+    q = motion_quats(demo)
+    expected = slerp(q[i0], q[i0 + 1], a)
+    assert np.all(quat_angle(motion_quats(out)[j], expected) < 1e-6)
+    wrist = forward_kinematics(out).end[j, demo.skeleton.index["rwrist"]]
+    w0, w1 = forward_kinematics(demo).end[[i0, i0 + 1], demo.skeleton.index["rwrist"]]
+    assert 0 < np.dot(wrist - w0, w1 - w0) / np.dot(w1 - w0, w1 - w0) < 1
+
+
+def test_speed_two_halves_and_rate_keeps_every_fourth_pose(demo):
+    half, _ = warp_motion(demo, WarpSpec(speed=2.0))
+    assert half.n_frames == 150
+    np.testing.assert_array_equal(half.channels, demo.channels[::2])
+    thirty, tm = warp_motion(demo, WarpSpec(fps=30.0))
+    assert thirty.fps == 30.0 and thirty.n_frames == 75
+    np.testing.assert_array_equal(thirty.channels, demo.channels[::4])
+
+
+def test_slerp_crossing_half_turn_does_not_flip():
+    """A bone goes 170 deg -> 190 deg (written -170): midway it is at 180, not at 0."""
+    skel = parse_asf(asf([bone("a", "1 0 0", "1", dof="rz")], ["root a"]))
+    m = parse_amc(amc([(1, ["root 0 0 0 0 0 0", "a 170"]), (2, ["root 0 0 0 0 0 0", "a -170"])]), skel)
+    mid = resample(m, from_keys([], 2, n_output=3))
+    assert np.rad2deg(mid.bone_channels("a")[1, 0]) == pytest.approx(180.0)
+    end = forward_kinematics(mid).end[1, 1] / 0.0254
+    np.testing.assert_allclose(end, [-1, 0, 0], atol=1e-12)
+    # and for three-axis bones through the quaternion path
+    skel3 = parse_asf(asf([bone("a", "1 0 0", "1", dof="rx ry rz")], ["root a"]))
+    m3 = parse_amc(amc([(1, ["root 0 0 0 0 0 0", "a 0 0 170"]), (2, ["root 0 0 0 0 0 0", "a 0 0 -170"])]), skel3)
+    mid3 = resample(m3, from_keys([], 2, n_output=3))
+    q = euler_to_quat(mid3.bone_channels("a")[1], "xyz")
+    assert quat_angle(q, euler_to_quat([0, 0, np.pi], "xyz")) < 1e-9
+
+
+def test_unwrapped_angles_stay_on_their_turn(mocap_dir):
+    """135_06's root rx is unwrapped past 1000 degrees; warped values stay next to the input's."""
+    skel = read_asf(mocap_dir / "usc_csci520_starter/135-martialArts.asf")
+    m = read_amc(mocap_dir / "usc_csci520_starter/135_06-martialArts.amc", skel)
+    assert np.rad2deg(m.bone_channels("root")[:, 3]).max() > 1000
+    out, tm = warp_motion(m, WarpSpec(keys=((1600, 1500),), curve="smooth"))
+    i0 = np.floor(tm.times).astype(int)
+    gap = np.rad2deg(np.abs(out.bone_channels("root")[:, 3:] - m.bone_channels("root")[i0, 3:]))
+    assert gap.max() < 90  # a value on another turn would be 360 degrees off
+    assert np.rad2deg(out.bone_channels("root")[:, 3]).max() > 1000
+
+
+def test_cubic_interpolation_is_exact_at_integer_times_and_close_to_linear(demo):
+    tm = from_keys([(120, 90)], demo.n_frames, curve="smooth")
+    lin, cub = resample(demo, tm), resample(demo, tm, "cubic")
+    np.testing.assert_array_equal(cub.channels[90], demo.channels[120])
+    diff = np.abs(forward_kinematics(cub).end - forward_kinematics(lin).end).max()
+    assert 0 < diff < 0.01  # metres: a smoother path through the same samples
+
+
+def test_translations_lerp():
+    skel = parse_asf(chain_asf())
+    m = parse_amc(amc([(1, ["root 0 0 0 0 0 0", "a 0 0 0", "b 0 0"]), (2, ["root 10 20 30 0 0 0", "a 0 0 0", "b 0 0"])]), skel)
+    out = resample(m, from_keys([], 2, n_output=5))
+    np.testing.assert_allclose(out.root_translation_m()[:, 0] / 0.0254, [0, 2.5, 5, 7.5, 10])
+
+
+# --------------------------------------------------------------------------- the homework's cases
+
+def _course_reference(motion: Motion, old: int, new: int):
+    """The 2022 grader's warp, frame by frame: s(i), then lerp/slerp of every bone's quaternion."""
+    n = motion.n_frames
+    q = motion_quats(motion)
+    trans = motion.root_translation_m()
+    rot, pos = [], []
+    for i in range(n):
+        s = i * old / new if i <= new else old + (i - new) * (n - 1 - old) / (n - 1 - new)
+        lo = int(np.floor(s))
+        hi = min(lo + 1, n - 1)
+        t = s - lo
+        rot.append(slerp(q[lo], q[hi], t))
+        pos.append((1 - t) * trans[lo] + t * trans[hi])
+    return np.array(rot), np.array(pos)
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("old, new", [(160, 150), (175, 135), (200, 100)])
+def test_grader_cases_match_the_course_formula(punch_kick, old, new):
+    out, tm = warp_motion(punch_kick, WarpSpec(keys=((old, new),)))
+    rot, pos = _course_reference(punch_kick, old, new)
+    assert np.all(quat_angle(motion_quats(out), rot) < 1e-3)  # the grader's tolerance
+    np.testing.assert_allclose(out.root_translation_m(), pos, atol=1e-12)
+    a, b = forward_kinematics(punch_kick), forward_kinematics(out)
+    np.testing.assert_array_equal(b.end[new], a.end[old])
+    np.testing.assert_array_equal(b.end[-1], a.end[-1])
+    assert np.all(np.diff(tm.times) > 0)
+
+
+@pytest.mark.realdata
+def test_seed_case_median_to_180(punch_kick):
+    n = punch_kick.n_frames
+    median = n // 2
+    out, tm = warp_motion(punch_kick, WarpSpec(keys=((median, 180),)))
+    assert tm.times[180] == median and tm.times[-1] == n - 1
+    assert np.count_nonzero(tm.times % 1) > 0.85 * n  # it interpolates (the seed never did)
+    np.testing.assert_array_equal(forward_kinematics(out).end[180], forward_kinematics(punch_kick).end[median])
+    np.testing.assert_array_equal(out.channels[-1], punch_kick.channels[-1])  # the last frame is there
+
+
+@pytest.mark.realdata
+def test_written_amc_round_trips(punch_kick, tmp_path):
+    out, _ = warp_motion(punch_kick, WarpSpec(keys=((160, 130), (300, 320)), curve="smooth"))
+    back = parse_amc(format_amc(out), punch_kick.skeleton)
+    np.testing.assert_array_equal(back.frame_ids, out.frame_ids)
+    err = np.abs(forward_kinematics(back).end - forward_kinematics(out).end).max()
+    assert err <= 1e-6
+
+
+# --------------------------------------------------------------------------- DTW
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("keys, curve", [([(160, 130), (300, 320)], "smooth"), ([(200, 100)], "linear")])
+def test_dtw_recovers_a_known_warp(punch_kick, keys, curve):
+    tm = from_keys(keys, punch_kick.n_frames, curve=curve)
+    warped = resample(punch_kick, tm)
+    found = align(punch_kick, warped)
+    assert found.timemap.n_output == warped.n_frames
+    assert np.abs(found.timemap.times - tm.times).max() < 1.0  # within a frame everywhere
+    assert np.all(np.diff(found.timemap.times) > 0)
+
+
+def test_dtw_of_a_motion_with_itself_is_the_identity(demo):
+    found = align(demo, demo)
+    np.testing.assert_allclose(found.timemap.times, np.arange(demo.n_frames))
+    assert found.cost == pytest.approx(0.0, abs=1e-6)
+
+
+def test_dtw_handles_different_lengths_and_rejects_impossible_ones(demo):
+    short, _ = warp_motion(demo, WarpSpec(speed=1.5))
+    found = align(demo, short)
+    assert found.timemap.n_output == short.n_frames
+    tiny, _ = warp_motion(demo, WarpSpec(speed=4.0))
+    with pytest.raises(InputError, match="lengths differ more than 2 times"):
+        align(demo, tiny)
+
+
+# --------------------------------------------------------------------------- commands and specs
+
+def test_warp_command_writes_amc_and_time_map(tmp_path):
+    from pipeline.mocap.demo import demo_paths
+
+    asf_path, amc_path = demo_paths()
+    out, csv_map, json_map = tmp_path / "w.amc", tmp_path / "m.csv", tmp_path / "m.json"
+    assert main(["warp", str(asf_path), str(amc_path), "--warp", "120:90", "--curve", "smooth", "-o", str(out),
+                 "--map", str(csv_map)]) == 0
+    assert main(["warp", str(asf_path), str(amc_path), "--warp", "120:90", "--curve", "smooth", "-o", str(out),
+                 "--map", str(json_map)]) == 0
+    skel = read_asf(asf_path)
+    back = read_amc(out, skel)
+    rows = np.loadtxt(csv_map, delimiter=",", skiprows=1)
+    assert rows.shape == (300, 5) and rows[90, 1] == 120
+    data = json.loads(json_map.read_text())
+    assert data["keys"] == [[0, 0], [120, 90], [299, 299]] and len(data["input_frame"]) == 300
+    np.testing.assert_allclose(forward_kinematics(back).end[90], forward_kinematics(load_demo()[1]).end[120], atol=1e-6)
+
+
+def test_warp_spec_yaml_errors_name_key_and_line(tmp_path, capsys):
+    from pipeline.mocap.demo import demo_paths
+
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("warp:\n  keys: ['120:90']\n  curve: wiggly\n")
+    asf_path, amc_path = demo_paths()
+    assert main(["warp", str(asf_path), str(amc_path), "--spec", str(spec), "-o", str(tmp_path / "o.amc")]) == 2
+    err = capsys.readouterr().err
+    assert f"{spec}:3: warp.curve:" in err and "'linear' or 'smooth'" in err
+    spec.write_text("keys: ['120:90', '100:200']\n")
+    assert main(["warp", str(asf_path), str(amc_path), "--spec", str(spec), "-o", str(tmp_path / "o.amc")]) == 2
+    assert "warp key 120:90 after 100:200" in capsys.readouterr().err
+    assert not (tmp_path / "o.amc").exists()
+
+
+def test_warp_spec_yaml_with_align_to(tmp_path):
+    from pipeline.mocap.demo import demo_paths
+
+    asf_path, amc_path = demo_paths()
+    skel, m = load_demo()
+    slower, _ = warp_motion(m, WarpSpec(keys=((150, 190),)))
+    (tmp_path / "ref.amc").write_text(format_amc(slower))
+    (tmp_path / "spec.yaml").write_text("warp:\n  align_to: ref.amc\n  dtw: {max_slope: 3}\n")
+    out = tmp_path / "aligned.amc"
+    assert main(["warp", str(asf_path), str(amc_path), "--spec", str(tmp_path / "spec.yaml"), "-o", str(out)]) == 0
+    aligned = read_amc(out, skel)
+    assert aligned.n_frames == slower.n_frames
+    err = np.linalg.norm(forward_kinematics(aligned).end - forward_kinematics(slower).end, axis=-1)
+    assert err.max() < 0.05 and err.mean() < 0.005  # metres: within a frame of the fastest joint
+
+
+def test_export_with_warp_flags_equals_export_of_written_amc(tmp_path):
+    from pipeline.mocap.demo import demo_paths
+
+    asf_path, amc_path = demo_paths()
+    w = tmp_path / "w.amc"
+    assert main(["warp", str(asf_path), str(amc_path), "--warp", "120:90", "-o", str(w)]) == 0
+    assert main(["export", str(asf_path), str(w), "-o", str(tmp_path / "a.npz"), "--units", "m"]) == 0
+    assert main(["export", str(asf_path), str(amc_path), "--warp", "120:90", "-o", str(tmp_path / "b.npz"), "--units", "m"]) == 0
+    a, b = np.load(tmp_path / "a.npz"), np.load(tmp_path / "b.npz")
+    for name in a["bone_names"]:
+        np.testing.assert_allclose(a[name], b[name], atol=1e-6)
