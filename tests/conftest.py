@@ -28,3 +28,12 @@ def mocap_dir() -> Path:
     if path is None:
         pytest.skip("real mocap data not found: set MOCAP_DATA or put it at ../shared/mocap")
     return path
+
+
+@pytest.fixture(scope="session")
+def variant():
+    """Mitsuba's variant for this test session: llvm_ad_rgb when a libLLVM >= 16 works, else
+    scalar_rgb (set once; the variant is global to the process)."""
+    from pipeline.render.variant import select_variant
+
+    return select_variant("auto")

@@ -36,11 +36,12 @@ def cli(verbose: int, quiet: bool) -> None:
 
 
 def _register() -> None:
-    from pipeline.cli import bench_command, mocap_commands
+    from pipeline.cli import bench_command, mocap_commands, render_commands
 
     cli.add_command(mocap_commands.export)
     cli.add_command(mocap_commands.warp)
     cli.add_command(mocap_commands.align)
+    cli.add_command(render_commands.render_frame)
     cli.add_command(bench_command.bench)
 
 

@@ -10,7 +10,7 @@ import click
 
 from pipeline.bench.timing import CpuLoad, Result
 
-CASES = ("parse", "fk", "warp")
+CASES = ("parse", "fk", "warp", "render", "memory")
 
 
 def _default_pair() -> tuple[Path, Path]:
@@ -48,8 +48,17 @@ def print_results(results: list[Result]) -> None:
 @click.option("--skeleton", type=click.Path(path_type=Path, dir_okay=False), help="ASF for the motion cases.")
 @click.option("--motion", type=click.Path(path_type=Path, dir_okay=False), help="AMC for the motion cases.")
 @click.option("--repeat", type=click.IntRange(min=1), default=5, show_default=True, help="Timed rounds per case.")
-def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, repeat: int) -> None:
-    """Measure speed against simple baselines in the same run; print ratios and targets."""
+@click.option("--variant", type=click.Choice(["auto", "llvm_ad_rgb", "scalar_rgb"]), default="auto", show_default=True,
+              help="Mitsuba variant for the render cases.")
+@click.option("--reference-spp", type=click.IntRange(min=16), default=1024, show_default=True,
+              help="Samples per pixel of the PSNR reference render.")
+def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, repeat: int, variant: str,
+          reference_spp: int) -> None:
+    """Measure speed against baselines in the same run; print ratios and targets.
+
+    Cases: parse, fk, warp (motion stages, on walk_fwd_circle when ../shared/mocap is there),
+    render (side-by-side frames of the demo and punch_kick), memory (1000 frames).
+    """
     from pipeline.bench import mocap_bench
 
     if (skeleton is None) != (motion is None):
@@ -66,6 +75,21 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
             results.append(mocap_bench.bench_fk(asf, amc, repeat))
         if "warp" in cases:
             results.append(mocap_bench.bench_warp(asf, amc, max(repeat, 9)))
+        if "render" in cases or "memory" in cases:
+            from pipeline.bench import render_bench
+            from pipeline.render.variant import select_variant
+
+            choice = select_variant(variant)
+            click.echo(f"variant: {choice.variant} ({choice.reason})")
+        if "render" in cases:
+            results.append(render_bench.bench_render("demo", [], reference_spp=reference_spp))
+            pk = Path(asf).parent.parent / "nycu_ca2022_hw2"
+            if (pk / "punch_kick.amc").exists():
+                results.append(render_bench.bench_render("punch_kick", [
+                    f"motion.asf={pk / 'skeleton.asf'}", f"motion.amc={pk / 'punch_kick.amc'}",
+                    "warp.keys=['160:150']", "warp.fps=30"], reference_spp=reference_spp))
+        if "memory" in cases:
+            results.append(render_bench.bench_memory())
     print_results(results)
     if load.other is not None:
         click.echo(f"other processes used {100 * load.other:.0f}% of the CPU during the run")

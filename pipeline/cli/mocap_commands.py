@@ -6,13 +6,9 @@ import functools
 from pathlib import Path
 
 import click
-from pydantic import ValidationError
-
 from pipeline import atomic
-from pipeline.config.base import validation_error
-from pipeline.config.paths import data_root, resolve_input
-from pipeline.config.warp_model import WarpConfig
-from pipeline.config.yaml_source import read_yaml
+from pipeline.config.paths import data_root
+from pipeline.config.warp_model import spec_from_file
 from pipeline.errors import InputError
 from pipeline.kinematics.fk import forward_kinematics
 from pipeline.mocap.amc import read_amc
@@ -53,36 +49,6 @@ def _warp_options(fn):
 
 def _load(skeleton: Path, motion: Path, fps: float) -> Motion:
     return read_amc(motion, read_asf(skeleton), fps=fps)
-
-
-def spec_from_file(path: Path, motion: Motion, root: Path | None) -> WarpSpec:
-    """A :class:`WarpSpec` from a YAML file holding a ``warp:`` section or a bare warp mapping."""
-    doc = read_yaml(path)
-    data, prefix = doc.data, ()
-    if isinstance(data, dict) and "warp" in data:
-        data, prefix = data["warp"], ("warp",)
-    try:
-        cfg = WarpConfig.model_validate(data)
-    except ValidationError as exc:
-        raise validation_error(exc, doc, prefix) from None
-    return spec_from_config(cfg, motion, path.parent, root, doc, prefix)
-
-
-def spec_from_config(cfg: WarpConfig, motion: Motion, base: Path | None, root: Path | None, doc=None, prefix=()) -> WarpSpec:
-    """Turn a validated ``warp`` section into a :class:`WarpSpec` (loading any reference motion)."""
-    reference = None
-    if cfg.align is not None:
-        key = prefix + ("align_to",)
-        where = {"path": doc.path if doc else None, "line": doc.line_of(key) if doc else None, "key": ".".join(map(str, key))}
-        skel = motion.skeleton
-        if cfg.align.asf:
-            skel = read_asf(resolve_input(cfg.align.asf, "asf", base, root, where))
-        reference = read_amc(resolve_input(cfg.align.amc, "amc", base, root, where), skel, fps=cfg.align.fps or motion.fps)
-    return WarpSpec(
-        keys=tuple(cfg.keys), curve=cfg.curve, frames=cfg.frames, speed=cfg.speed, fps=cfg.fps,
-        pin_ends=cfg.pin_ends, interpolation=cfg.interpolation, align_to=reference, band=cfg.dtw.band,
-        max_slope=cfg.dtw.max_slope, weights=dict(cfg.dtw.weights), heading_invariant=cfg.dtw.heading_invariant,
-    )
 
 
 def _spec(motion: Motion, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec, data_root_dir) -> WarpSpec:
@@ -210,4 +176,4 @@ def align(skeleton, motion, reference, reference_skeleton, output, amc_out, fps,
         click.echo(f"wrote {amc_out}")
 
 
-__all__ = ["align", "export", "retime", "spec_from_config", "spec_from_file", "warp", "write_timemap"]
+__all__ = ["align", "export", "retime", "warp", "write_timemap"]

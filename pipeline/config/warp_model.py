@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, PositiveFloat, field_validator, model_validator
+from pydantic import Field, PositiveFloat, ValidationError, field_validator, model_validator
 
-from pipeline.config.base import Model
+from pipeline.config.base import Model, validation_error
+from pipeline.config.paths import resolve_input
+from pipeline.config.yaml_source import read_yaml
 from pipeline.errors import InputError
+from pipeline.mocap.amc import read_amc
+from pipeline.mocap.asf import read_asf
+from pipeline.mocap.motion import Motion
+from pipeline.timewarp.spec import WarpSpec
 from pipeline.timewarp.timemap import parse_key
 
 
@@ -68,3 +75,33 @@ class WarpConfig(Model):
         if isinstance(self.align_to, str):
             return AlignTo(amc=self.align_to)
         return self.align_to
+
+
+def spec_from_file(path: Path, motion: Motion, root: Path | None) -> WarpSpec:
+    """A :class:`WarpSpec` from a YAML file holding a ``warp:`` section or a bare warp mapping."""
+    doc = read_yaml(path)
+    data, prefix = doc.data, ()
+    if isinstance(data, dict) and "warp" in data:
+        data, prefix = data["warp"], ("warp",)
+    try:
+        cfg = WarpConfig.model_validate(data)
+    except ValidationError as exc:
+        raise validation_error(exc, doc, prefix) from None
+    return spec_from_config(cfg, motion, path.parent, root, doc, prefix)
+
+
+def spec_from_config(cfg: WarpConfig, motion: Motion, base: Path | None, root: Path | None, doc=None, prefix=()) -> WarpSpec:
+    """Turn a validated ``warp`` section into a :class:`WarpSpec` (loading any reference motion)."""
+    reference = None
+    if cfg.align is not None:
+        key = prefix + ("align_to",)
+        where = {"path": doc.path if doc else None, "line": doc.line_of(key) if doc else None, "key": ".".join(map(str, key))}
+        skel = motion.skeleton
+        if cfg.align.asf:
+            skel = read_asf(resolve_input(cfg.align.asf, "asf", base, root, where))
+        reference = read_amc(resolve_input(cfg.align.amc, "amc", base, root, where), skel, fps=cfg.align.fps or motion.fps)
+    return WarpSpec(
+        keys=tuple(cfg.keys), curve=cfg.curve, frames=cfg.frames, speed=cfg.speed, fps=cfg.fps,
+        pin_ends=cfg.pin_ends, interpolation=cfg.interpolation, align_to=reference, band=cfg.dtw.band,
+        max_slope=cfg.dtw.max_slope, weights=dict(cfg.dtw.weights), heading_invariant=cfg.dtw.heading_invariant,
+    )

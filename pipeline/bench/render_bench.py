@@ -1,0 +1,123 @@
+"""Benchmarks of the renderer, each against a baseline measured in the same run.
+
+- ``render``: side-by-side frames at the config's size and spp, end to end (geometry, scene
+  update, render, sRGB, labels, PNG write): seconds per frame, PSNR against a 1024-spp render of
+  the same frame, the share of time outside Mitsuba's render call, and the ratio against
+  rebuilding the scene with ``mi.load_dict`` every frame (the baseline).
+- ``memory``: resident memory over 1000 small frames with the update-in-place renderer, beside
+  the load_dict baseline over fewer frames.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.bench.timing import Result
+from pipeline.config.load import load_config
+from pipeline.jobs.plan import make_plan
+from pipeline.outputs.images import linear_to_srgb, write_png
+
+CYCLES_PANEL_S = 0.27  # Blender Cycles on the same scene, 2 threads, ~42 dB (docs/rendering-notes)
+TARGET_FPS = 4.0
+TARGET_PSNR = 40.0
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def psnr(a: np.ndarray, b: np.ndarray) -> float:
+    """PSNR in dB of two linear images, compared as sRGB in [0, 1]."""
+    mse = float(np.mean((linear_to_srgb(a) - linear_to_srgb(b)) ** 2))
+    return float("inf") if mse == 0 else 10 * np.log10(1.0 / mse)
+
+
+def _plan(sets: list[str]):
+    return make_plan(load_config(None, sets))
+
+
+def bench_render(label: str, sets: list[str], n_frames: int = 24, baseline_frames: int = 6, reference_spp: int = 1024) -> Result:
+    """End-to-end side-by-side frames, in-place updates vs load_dict per frame."""
+    from pipeline.render.renderer import SceneRenderer
+    from pipeline.render.views import FrameRenderer
+
+    plan = _plan(sets)
+    frames = np.linspace(0, plan.n_output - 1, n_frames).astype(int)
+    fr = FrameRenderer(plan)
+    fr.frame(int(frames[0]))  # JIT compile outside the timing (a one-off per run)
+    tmp = Path(tempfile.mkdtemp(prefix="mocap-bench-"))
+    inside = total = 0.0
+    for j in frames:
+        t0 = time.perf_counter()
+        f = fr.frame(int(j))
+        write_png(tmp / f"{j:05d}.png", f.image, compression=1)
+        total += time.perf_counter() - t0
+        inside += f.render_seconds
+    per_frame = total / len(frames)
+    outside = 1.0 - inside / total
+
+    # quality: a 1024-spp reference of one frame (same seed-independent scene, same camera)
+    j = int(frames[len(frames) // 2])
+    test = np.concatenate(fr.render_panels(j, plan.config.render.seed + j)[0], axis=1)
+    ref = np.concatenate([r.render(seed=987654, spp=reference_spp) for r in fr.scenes], axis=1)
+    quality = psnr(test, ref)
+
+    # baseline: a fresh scene (load_dict) for every frame, same work otherwise
+    base_total = 0.0
+    for j in frames[:baseline_frames]:
+        t0 = time.perf_counter()
+        fresh = FrameRenderer(plan)
+        f = fresh.frame(int(j))
+        write_png(tmp / f"base{j:05d}.png", f.image, compression=1)
+        base_total += time.perf_counter() - t0
+        del fresh
+    base_per_frame = base_total / min(baseline_frames, len(frames))
+    del SceneRenderer
+
+    w, h = plan.resolution
+    fps = 1.0 / per_frame
+    panel_s = per_frame / len(plan.scenes)
+    note = (f"{fps:.2f} frames/s ({1000 * per_frame:.0f} ms: {100 * outside:.0f}% outside mi.render), "
+            f"PSNR {quality:.1f} dB vs {reference_spp} spp; load_dict every frame {1000 * base_per_frame:.0f} ms "
+            f"({base_per_frame / per_frame:.2f}x slower); Cycles needs ~{CYCLES_PANEL_S:.2f} s/panel for 42 dB "
+            f"(notes) vs {panel_s:.3f} s here ({CYCLES_PANEL_S / panel_s:.1f}x)")
+    passed = fps >= TARGET_FPS and quality >= TARGET_PSNR
+    return Result("render", f"{label} {w}x{h} side by side, {plan.settings.spp} spp", per_frame, base_per_frame,
+                  "s/frame", f">= {TARGET_FPS:g} fps at >= {TARGET_PSNR:g} dB", passed, note,
+                  {"fps": fps, "psnr": quality, "outside_share": outside, "loaddict_ratio": base_per_frame / per_frame})
+
+
+def bench_memory(n_frames: int = 1000, baseline_frames: int = 100) -> Result:
+    """Resident memory growth over many frames: update in place vs load_dict per frame."""
+    from pipeline.render.views import FrameRenderer
+
+    plan = _plan(["render.resolution=[160,90]", "render.spp=1"])
+    fr = FrameRenderer(plan)
+    n = plan.n_output
+    for j in range(20):
+        fr.frame(j % n)
+    rss = []
+    for j in range(n_frames):
+        fr.frame(j % n)
+        if j % 100 == 0 or j == n_frames - 1:
+            rss.append(_rss_mb())
+    growth = rss[-1] - rss[1] if len(rss) > 2 else rss[-1] - rss[0]
+    del fr
+    base = []
+    for j in range(baseline_frames):
+        FrameRenderer(plan).frame(j % n)
+        if j in (10, baseline_frames - 1):
+            base.append(_rss_mb())
+    base_growth = (base[-1] - base[0]) * (n_frames - 100) / max(baseline_frames - 11, 1)
+    note = (f"RSS {rss[1]:.0f} -> {rss[-1]:.0f} MB from frame 100 to {n_frames}; load_dict per frame grew "
+            f"{base[-1] - base[0]:.1f} MB over {baseline_frames - 11} frames (~{base_growth:.0f} MB per {n_frames - 100})")
+    return Result("memory", f"RSS growth over {n_frames} frames (160x90, 1 spp)", growth, base_growth, "MB",
+                  "flat (< 10 MB)", growth < 10.0, note)

@@ -1,0 +1,116 @@
+"""Reading a run config: YAML file + ``--set key.path=value`` overrides -> validated :class:`Config`.
+
+Errors name the key's full path and its line (``config.yaml:12: render.spp: ...``); values given
+with ``--set`` are reported as coming from the command line.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from pydantic import ValidationError
+from ruamel.yaml import YAML
+
+from pipeline.config.base import validation_error
+from pipeline.config.models import Config
+from pipeline.config.paths import PROJECT_ROOT, data_root
+from pipeline.config.yaml_source import YamlDoc, parse_yaml, read_yaml
+from pipeline.errors import InputError
+
+DEFAULT_CONFIG = PROJECT_ROOT / "configs" / "demo.yaml"
+COMMAND_LINE = 0  # the "line" of values from --set
+
+
+@dataclass(frozen=True)
+class LoadedConfig:
+    """A validated config and where its relative paths point."""
+
+    config: Config
+    path: Path | None
+    base: Path
+    data_root: Path | None
+    doc: YamlDoc
+
+    @property
+    def name(self) -> str:
+        return self.config.name or (self.path.stem if self.path else "demo")
+
+    def resolved(self) -> dict:
+        """Every value, defaults included, as plain JSON data (what the hash covers)."""
+        return self.config.model_dump(mode="json")
+
+    def hash(self) -> str:
+        return config_hash(self.resolved())
+
+
+def config_hash(data: dict) -> str:
+    """A short stable hash of JSON-able data (sorted keys)."""
+    blob = json.dumps(data, sort_keys=True, separators=(",", ":")).encode()
+    return hashlib.sha256(blob).hexdigest()[:16]
+
+
+def _parse_value(text: str):
+    """A --set value as YAML would read it: numbers, booleans, lists, null, or a string."""
+    try:
+        return YAML(typ="safe").load(text) if text.strip() else ""
+    except Exception:
+        return text
+
+
+def apply_sets(data: dict, sets: list[str], doc: YamlDoc) -> dict:
+    """``data`` with each ``a.b.c=value`` set (creating sections as needed)."""
+    for item in sets:
+        key, eq, value = item.partition("=")
+        if not eq or not key.strip():
+            raise InputError(f"expected --set KEY.PATH=VALUE, got {item!r}")
+        parts = [p for p in key.strip().split(".")]
+        if any(not p for p in parts):
+            raise InputError(f"expected --set KEY.PATH=VALUE with a dotted key, got {item!r}")
+        node = data
+        for p in parts[:-1]:
+            if not isinstance(node.get(p, {}), dict):
+                raise InputError(f"--set {key}: {p!r} is not a section")
+            node = node.setdefault(p, {})
+        node[parts[-1]] = _parse_value(value)
+        for i in range(1, len(parts) + 1):
+            doc.lines[tuple(parts[:i])] = COMMAND_LINE
+    return data
+
+
+def load_config(path: str | Path | None = None, sets: list[str] | tuple[str, ...] = (), root: str | Path | None = None) -> LoadedConfig:
+    """Read, override and validate a run config; ``path=None`` is the built-in demo config."""
+    if path is None:
+        path = DEFAULT_CONFIG if DEFAULT_CONFIG.is_file() else None
+    if path is None:
+        doc = parse_yaml("{}", None)
+        base = Path.cwd()
+    else:
+        path = Path(path)
+        doc = read_yaml(path)
+        base = path.resolve().parent
+    if not isinstance(doc.data, dict):
+        raise InputError("expected a mapping of sections (motion, warp, view, ...) at the top level", doc.path, 1)
+    data = apply_sets(doc.data, list(sets), doc)
+    try:
+        config = Config.model_validate(data)
+    except ValidationError as exc:
+        err = validation_error(exc, doc)
+        if err.line == COMMAND_LINE:
+            err = InputError(f"{err.message} (from --set)", None, None, err.key)
+        raise err from None
+    return LoadedConfig(config, None if path is None else Path(path), base, data_root(root), doc)
+
+
+def where(loaded: LoadedConfig, *key) -> dict:
+    """``path``/``line``/``key`` keyword arguments of an :class:`InputError` about ``key``
+    (the line of the key, or of the section around it, when the file has them)."""
+    line = loaded.doc.line_of(tuple(key))
+    text = ".".join(str(k) for k in key)
+    if line == COMMAND_LINE:
+        return {"path": None, "line": None, "key": f"{text} (from --set)"}
+    if tuple(key[:1]) not in loaded.doc.lines:
+        line = None
+    return {"path": loaded.path, "line": line, "key": text}

@@ -1,0 +1,242 @@
+"""The run config: one model per section. ``mocap schema`` prints it as JSON Schema.
+
+Every section is optional (defaults in the field descriptions); unknown keys are errors. See
+``configs/demo.yaml`` for a complete example and the README for a reference of every key.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Literal
+
+from pydantic import Field, PositiveFloat, field_validator, model_validator
+
+from pipeline.config.base import Model
+from pipeline.config.warp_model import WarpConfig
+
+RGB = tuple[float, float, float]
+
+
+def _color(v):
+    if isinstance(v, str):
+        m = re.fullmatch(r"#?([0-9a-fA-F]{6})", v.strip())
+        if not m:
+            raise ValueError("expected a colour as '#rrggbb' or three numbers in [0, 1]")
+        h = m.group(1)
+        return tuple(int(h[i: i + 2], 16) / 255.0 for i in (0, 2, 4))
+    if isinstance(v, (list, tuple)) and len(v) == 3 and all(isinstance(c, (int, float)) and 0 <= c <= 1 for c in v):
+        return tuple(float(c) for c in v)
+    raise ValueError("expected a colour as '#rrggbb' or three numbers in [0, 1]")
+
+
+def _enabled(v):
+    """``key: false`` / ``key: true`` as a shorthand for ``{enabled: ...}``."""
+    return {"enabled": v} if isinstance(v, bool) else v
+
+
+class MotionConfig(Model):
+    """The motion to show: an ASF skeleton and an AMC motion."""
+
+    asf: str = Field("builtin:demo", description="Skeleton file: a path relative to the config, 'data:REL' under the data root, or 'builtin:demo'.")
+    amc: str = Field("builtin:demo", description="Motion file, same forms as asf.")
+    fps: PositiveFloat = Field(120.0, description="Frame rate of the AMC (the file does not say; CMU records at 120 Hz).")
+    units: Literal["auto"] | PositiveFloat = Field("auto", description="Metres per ASF length unit; 'auto' reads the ASF's :units (CMU: 0.056444).")
+    up: Literal["y", "z"] = Field("y", description="The motion's up axis (CMU and BioVision: y).")
+
+
+class Labels(Model):
+    original: str = Field("original", description="Title of the original motion's panel.")
+    warped: str = Field("warped", description="Title of the warped motion's panel.")
+    counter: bool = Field(True, description="Draw a frame counter in each panel.")
+
+
+class Colors(Model):
+    original: RGB = Field((0.23, 0.45, 0.80), description="Colour of the original skeleton ('#rrggbb' or linear RGB).")
+    warped: RGB = Field((0.90, 0.52, 0.16), description="Colour of the warped skeleton.")
+
+    @field_validator("original", "warped", mode="before")
+    @classmethod
+    def _c(cls, v):
+        return _color(v)
+
+
+class ViewConfig(Model):
+    """What the frames show."""
+
+    layout: Literal["side_by_side", "overlay", "single"] = Field("side_by_side", description="Two panels, both motions in one scene, or one motion.")
+    show: Literal["original", "warped"] = Field("warped", description="Which motion a 'single' layout shows.")
+    labels: Labels = Field(default_factory=Labels)
+    colors: Colors = Field(default_factory=Colors)
+    overlay_opacity: float = Field(0.5, gt=0, le=1, description="Opacity of the original in the overlay layout.")
+    radius_scale: PositiveFloat = Field(1.0, description="Scales every default capsule radius.")
+    radii: dict[str, PositiveFloat] = Field(default_factory=dict, description="Radius in metres by bone name or pattern, e.g. {'*finger*': 0.008}.")
+    joint_scale: float = Field(1.15, ge=0, le=3, description="Joint spheres relative to the thickest bone meeting there; 0 for none.")
+
+
+class CameraConfig(Model):
+    """The camera. A preset (scenes/cameras.yaml) gives the defaults; any field overrides it."""
+
+    preset: str = Field("three_quarter", description="A preset of scenes/cameras.yaml: front, three_quarter, side, top, follow, follow_side, turntable, blueprint.")
+    mode: Literal["fixed", "track", "orbit"] | None = Field(None, description="fixed: frames the whole clip; track: follows the root (smoothed); orbit: circles it.")
+    projection: Literal["perspective", "orthographic"] | None = None
+    fov: float | None = Field(None, ge=1, le=120, description="Vertical field of view, degrees.")
+    azimuth: float | None = Field(None, description="Degrees around the up axis, 0 = from +Z (the front of a CMU figure), 90 = from +X.")
+    elevation: float | None = Field(None, ge=-10, le=90, description="Degrees above the horizon.")
+    distance: PositiveFloat | None = Field(None, description="Metres from the target; default: what frames the subject.")
+    smoothing: float | None = Field(None, ge=0, description="track: Gaussian smoothing of the followed root, seconds.")
+    orbit: float | None = Field(None, description="orbit: degrees turned over the clip.")
+    margin: float | None = Field(None, ge=1, le=5, description="Framing margin (1 = tight).")
+    target_height: float | None = Field(None, description="Height the camera looks at, metres; default: the subject's centre.")
+
+
+class SceneConfig(Model):
+    template: str = Field("studio", description="A template of scenes/ (studio, white, grid) or a path to one.")
+    overrides: dict = Field(default_factory=dict, description="Nested keys merged into the template, e.g. {ground: {pattern: grid}}.")
+
+
+class RenderConfig(Model):
+    """How frames are rendered."""
+
+    resolution: tuple[int, int] = Field((1280, 360), description="Width and height of an output frame in pixels (even); side_by_side splits the width.")
+    spp: int = Field(8, ge=1, le=65536, description="Samples per pixel (8 with multijitter: about 41 dB at 0.11 s per 640x360 panel).")
+    sampler: Literal["multijitter", "ldsampler", "stratified", "independent"] = Field("multijitter", description="multijitter/ldsampler are ~15 dB better than independent at the same cost.")
+    integrator: Literal["path", "direct"] = Field("path", description="path (with indirect light) or direct.")
+    max_depth: int = Field(4, ge=1, le=64, description="path: longest light path.")
+    variant: Literal["auto", "llvm_ad_rgb", "scalar_rgb"] = Field("auto", description="Mitsuba variant; auto picks llvm_ad_rgb when a working libLLVM >= 16 exists.")
+    seed: int = Field(0, ge=0, description="Base seed; frame j renders with seed + j, so every frame is reproducible.")
+    denoise: bool = Field(False, description="Intel OIDN on the CPU (pip install mitsuba-oidn); worth it below about 4 spp.")
+
+    @field_validator("resolution")
+    @classmethod
+    def _even(cls, v):
+        w, h = v
+        if w < 16 or h < 16 or w % 2 or h % 2:
+            raise ValueError("expected an even width and height of at least 16 pixels (H.264 needs even sizes)")
+        return v
+
+
+class FramesConfig(Model):
+    """Which output frames to render (for quick previews): rows start, start+stride, ... < stop."""
+
+    start: int = Field(0, ge=0)
+    stop: int | None = Field(None, ge=1, description="First frame not rendered; default: the end.")
+    stride: int = Field(1, ge=1, description="Render every stride-th frame (the video then plays at fps/stride).")
+
+    @model_validator(mode="after")
+    def _range(self):
+        if self.stop is not None and self.stop <= self.start:
+            raise ValueError(f"expected stop > start, got start {self.start} and stop {self.stop}")
+        return self
+
+
+class FramesOutput(Model):
+    png: bool = Field(True, description="8-bit sRGB PNG frames (needed by the video, GIF and contact sheet).")
+    exr: bool = Field(False, description="Also half-float linear EXR frames.")
+
+
+class VideoOutput(Model):
+    enabled: bool = True
+    crf: int = Field(20, ge=0, le=51, description="H.264 quality (lower is better).")
+    preset: Literal["ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow"] = "veryfast"
+    fps: PositiveFloat | None = Field(None, description="Playback rate; default: the output motion's rate / stride (real time).")
+
+
+class GifOutput(Model):
+    enabled: bool = True
+    fps: PositiveFloat = Field(15.0, le=50, description="Frames per second of the GIF (delays are in 1/100 s).")
+    width: int = Field(640, ge=64, le=4096, description="Width in pixels (height keeps the aspect).")
+
+
+class ContactSheetOutput(Model):
+    enabled: bool = True
+    every: int | None = Field(None, ge=1, description="Show every k-th rendered frame; default: about `columns` across.")
+    columns: int = Field(8, ge=1, le=32)
+    width: int = Field(1600, ge=200, le=8192, description="Width of the sheet in pixels.")
+
+
+class OnionSkinOutput(Model):
+    enabled: bool = True
+    poses: int = Field(7, ge=2, le=32, description="Poses drawn, fading from the first to the last.")
+    resolution: tuple[int, int] = Field((1280, 540), description="Size of the still (for both motions side by side).")
+    spp: int = Field(64, ge=1, le=4096)
+
+    @field_validator("resolution")
+    @classmethod
+    def _even(cls, v):
+        if v[0] < 32 or v[1] < 32 or v[0] % 2 or v[1] % 2:
+            raise ValueError("expected an even width and height of at least 32 pixels")
+        return v
+
+
+class PlotOutput(Model):
+    enabled: bool = True
+
+
+class JointSpeedOutput(Model):
+    enabled: bool = True
+    joint: str | None = Field(None, description="Bone whose end point's speed is plotted; default: the fastest wrist or hand of the original.")
+
+
+class OutputsConfig(Model):
+    """Which artefacts a render writes under outputs/<name>/."""
+
+    frames: FramesOutput = Field(default_factory=FramesOutput)
+    video: VideoOutput = Field(default_factory=VideoOutput)
+    gif: GifOutput = Field(default_factory=GifOutput)
+    contact_sheet: ContactSheetOutput = Field(default_factory=ContactSheetOutput)
+    onion_skin: OnionSkinOutput = Field(default_factory=OnionSkinOutput)
+    warp_curve: PlotOutput = Field(default_factory=PlotOutput)
+    joint_speed: JointSpeedOutput = Field(default_factory=JointSpeedOutput)
+    figure_formats: list[Literal["png", "pdf", "svg"]] = Field(default_factory=lambda: ["png"], description="Formats of the plots (png, pdf, svg).")
+
+    @field_validator("video", "gif", "contact_sheet", "onion_skin", "warp_curve", "joint_speed", mode="before")
+    @classmethod
+    def _switch(cls, v):
+        return _enabled(v)
+
+
+class Thresholds(Model):
+    """When a rendered frame counts as different from its golden (OpenImageIO compare)."""
+
+    fail: float = Field(0.05, gt=0, le=1, description="Per-pixel error (in [0, 1] sRGB) above which a pixel fails.")
+    failpercent: float = Field(0.5, ge=0, le=100, description="Largest share of failing pixels, percent.")
+    psnr: float = Field(30.0, ge=0, description="Smallest PSNR, dB.")
+
+
+class CheckConfig(Model):
+    """Golden-image checks (``mocap check``): a few small, seeded frames."""
+
+    frames: list[int] | None = Field(None, description="Output frames to check; default: first, middle and last.")
+    resolution: tuple[int, int] = Field((320, 120), description="Size of the check renders.")
+    spp: int = Field(32, ge=1, le=4096)
+    seed: int = Field(7, ge=0)
+    thresholds: Thresholds = Field(default_factory=Thresholds)
+
+    @field_validator("resolution")
+    @classmethod
+    def _even(cls, v):
+        if v[0] < 16 or v[1] < 16 or v[0] % 2 or v[1] % 2:
+            raise ValueError("expected an even width and height of at least 16 pixels")
+        return v
+
+
+class Config(Model):
+    """A render run: what motion, how warped, how it looks, what comes out."""
+
+    name: str | None = Field(None, description="Output folder name (outputs/<name>); default: the config file's name.")
+    motion: MotionConfig = Field(default_factory=MotionConfig)
+    warp: WarpConfig = Field(default_factory=WarpConfig)
+    view: ViewConfig = Field(default_factory=ViewConfig)
+    camera: CameraConfig = Field(default_factory=CameraConfig)
+    scene: SceneConfig = Field(default_factory=SceneConfig)
+    render: RenderConfig = Field(default_factory=RenderConfig)
+    frames: FramesConfig = Field(default_factory=FramesConfig)
+    outputs: OutputsConfig = Field(default_factory=OutputsConfig)
+    check: CheckConfig = Field(default_factory=CheckConfig)
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v):
+        if v is not None and not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", v):
+            raise ValueError("expected a name of letters, digits, '_', '-' and '.' (it names the output folder)")
+        return v

@@ -1,0 +1,249 @@
+"""From a validated config to everything a render needs (no Mitsuba here).
+
+The plan loads the motion, warps it, decides what each output frame shows, builds the capsule
+rig, the camera paths and the floor height, picks the frames to render, and computes a
+``render_key``: a hash of everything that decides the pixels (resolved config, the bytes of the
+input files, the package and Mitsuba versions), stamped into every frame so an interrupted run
+can resume and a changed config re-renders.
+
+What each panel shows at output frame ``j``: the warped motion's frame ``j`` and the original
+at the same moment of playback (resampled to the output frame rate). When one is shorter, it
+holds its last frame.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pipeline import __version__
+from pipeline.config.load import LoadedConfig, config_hash, where
+from pipeline.config.paths import resolve_input
+from pipeline.config.warp_model import spec_from_config
+from pipeline.errors import InputError
+from pipeline.geometry.capsules import CapsuleRig, build_rig, mesh_bounds
+from pipeline.geometry.radii import bone_radii
+from pipeline.kinematics.fk import Poses, forward_kinematics
+from pipeline.mocap.amc import read_amc
+from pipeline.mocap.asf import read_asf
+from pipeline.mocap.motion import Motion
+from pipeline.mocap.skeleton import Skeleton
+from pipeline.render.camera import CameraPath, CameraSpec, camera_paths
+from pipeline.render.scene import RenderSettings
+from pipeline.render.templates import SceneTemplate, camera_presets, load_template
+from pipeline.timewarp.resample import resample
+from pipeline.timewarp.spec import WarpSpec, warp_motion
+from pipeline.timewarp.timemap import TimeMap, from_keys
+
+log = logging.getLogger(__name__)
+
+RGB = tuple[float, float, float]
+LLVM_SAMPLES_PER_S = 16e6  # measured on this project's 2-core machine (0.22 s for 640x360 x 16 spp)
+SCALAR_SAMPLES_PER_S = 4.5e6
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One skeleton in a scene: which motion, its title, colour and see-through-ness."""
+
+    key: str  # "original" or "warped"
+    title: str
+    color: RGB
+    opacity: float
+    poses: Poses  # one per output frame, metres, Y up
+
+
+@dataclass(frozen=True)
+class Plan:
+    loaded: LoadedConfig
+    skeleton: Skeleton
+    original: Motion
+    warped: Motion
+    timemap: TimeMap
+    fps: float
+    n_output: int
+    frames: NDArray[np.int64]
+    scenes: list[list[Panel]]  # side_by_side: two scenes of one panel; overlay: one of two; single: one of one
+    rig: CapsuleRig
+    ground: float
+    cameras: list[CameraPath]
+    template: SceneTemplate
+    settings: RenderSettings  # of one scene (a panel's width in side_by_side)
+    resolution: tuple[int, int]
+    inputs: dict[str, str]
+    render_key: str
+
+    @property
+    def name(self) -> str:
+        return self.loaded.name
+
+    @property
+    def config(self):
+        return self.loaded.config
+
+    @property
+    def video_fps(self) -> float:
+        out = self.config.outputs.video
+        return float(out.fps) if out.fps else self.fps / self.config.frames.stride
+
+    def input_times(self, key: str, j: int) -> float:
+        """The input frame row a panel shows at output frame ``j``."""
+        if key == "warped":
+            return float(self.timemap.times[min(j, self.timemap.n_output - 1)])
+        return min(j * self.original.fps / self.fps, self.original.n_frames - 1)
+
+    def estimate_seconds(self, llvm: bool = True) -> float:
+        """Rough render time: samples over the measured throughput of this kind of scene."""
+        w, h = self.resolution
+        rate = LLVM_SAMPLES_PER_S if llvm else SCALAR_SAMPLES_PER_S
+        return len(self.frames) * (w * h * self.settings.spp / rate + 0.03)
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _to_display(poses: Poses, scale: float, up: str) -> Poses:
+    """Scale lengths and turn a Z-up motion Y-up (the renderer's up)."""
+    start, end, q = poses.start * scale, poses.end * scale, poses.orientation
+    if up == "z":
+        r = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # (x, y, z) -> (x, z, -y)
+        start, end = start @ r.T, end @ r.T
+        from pipeline.rotations import matrix_to_quat, quat_multiply
+
+        q = quat_multiply(matrix_to_quat(r), q)
+    return Poses(poses.skeleton, start, end, q, poses.fps, poses.frame_ids)
+
+
+def _hold(poses: Poses, n: int) -> Poses:
+    """``poses`` padded to ``n`` frames by holding the last one."""
+    idx = np.minimum(np.arange(n), poses.n_frames - 1)
+    return poses[idx]
+
+
+def camera_spec(loaded: LoadedConfig) -> CameraSpec:
+    cam = loaded.config.camera
+    presets = camera_presets()
+    if cam.preset not in presets:
+        raise InputError(f"unknown camera preset {cam.preset!r}; expected one of {', '.join(presets)}",
+                         **where(loaded, "camera", "preset"))
+    values = dict(presets[cam.preset])
+    for k, v in cam.model_dump(exclude={"preset"}).items():
+        if v is not None:
+            values[k] = v
+    return CameraSpec(**values)
+
+
+def load_motions(loaded: LoadedConfig) -> tuple[Skeleton, Motion, dict[str, str]]:
+    """The config's skeleton and motion, and the SHA-256 of their files."""
+    m = loaded.config.motion
+    asf = resolve_input(m.asf, "asf", loaded.base, loaded.data_root, where(loaded, "motion", "asf"))
+    amc = resolve_input(m.amc, "amc", loaded.base, loaded.data_root, where(loaded, "motion", "amc"))
+    skel = read_asf(asf)
+    motion = read_amc(amc, skel, fps=m.fps)
+    if motion.n_frames < 2:
+        raise InputError(f"the motion has {motion.n_frames} frame(s); expected at least 2 to render", amc)
+    return skel, motion, {str(asf): _sha256(asf), str(amc): _sha256(amc)}
+
+
+def warp_spec(loaded: LoadedConfig, motion: Motion) -> tuple[WarpSpec, dict[str, str]]:
+    cfg = loaded.config.warp
+    extra = {}
+    if cfg.align is not None:
+        p = resolve_input(cfg.align.amc, "amc", loaded.base, loaded.data_root, where(loaded, "warp", "align_to"))
+        extra[str(p)] = _sha256(p)
+    return spec_from_config(cfg, motion, loaded.base, loaded.data_root, loaded.doc, ("warp",)), extra
+
+
+def make_plan(loaded: LoadedConfig) -> Plan:
+    """Everything a render of ``loaded`` needs (see the module docstring)."""
+    cfg = loaded.config
+    skel, original, inputs = load_motions(loaded)
+    spec, extra = warp_spec(loaded, original)
+    inputs.update(extra)
+    try:
+        warped, tm = warp_motion(original, spec)
+    except InputError as exc:
+        if exc.path is None:
+            raise InputError(exc.message, **where(loaded, "warp")) from None
+        raise
+    fps = tm.fps_out
+    shown = resample(original, from_keys([], original.n_frames, fps_in=original.fps, fps_out=fps))
+    n_output = max(warped.n_frames, shown.n_frames)
+
+    f = cfg.frames
+    stop = n_output if f.stop is None else f.stop
+    if f.start >= n_output:
+        raise InputError(f"frames.start {f.start} is past the last output frame ({n_output - 1})", **where(loaded, "frames", "start"))
+    if stop > n_output:
+        raise InputError(f"frames.stop {stop} is past the end of the output ({n_output} frames)", **where(loaded, "frames", "stop"))
+    frames = np.arange(f.start, stop, f.stride, dtype=np.int64)
+
+    scale = 1.0 if cfg.motion.units == "auto" else float(cfg.motion.units) / skel.unit_m
+    up_axis = 1
+    radii = bone_radii(skel, cfg.view.radii, cfg.view.radius_scale, up_axis=2 if cfg.motion.up == "z" else 1) * scale
+    rig = build_rig(skel, radii, cfg.view.joint_scale)
+    poses = {
+        "original": _hold(_to_display(forward_kinematics(shown), scale, cfg.motion.up), n_output),
+        "warped": _hold(_to_display(forward_kinematics(warped), scale, cfg.motion.up), n_output),
+    }
+    v = cfg.view
+
+    def panel(key: str, opacity: float = 1.0) -> Panel:
+        return Panel(key, getattr(v.labels, key), getattr(v.colors, key), opacity, poses[key])
+
+    if v.layout == "side_by_side":
+        scenes = [[panel("original")], [panel("warped")]]
+    elif v.layout == "overlay":
+        scenes = [[panel("original", v.overlay_opacity), panel("warped")]]
+    else:
+        scenes = [[panel(v.show)]]
+
+    w, h = cfg.render.resolution
+    panel_w = w // len(scenes)
+    if panel_w % 2:
+        raise InputError(f"render.resolution width {w} splits into panels of odd width {panel_w}; use a multiple of 4",
+                         **where(loaded, "render", "resolution"))
+    settings = RenderSettings(panel_w, h, cfg.render.spp, cfg.render.integrator, cfg.render.max_depth, cfg.render.sampler)
+
+    bounds_all = {k: mesh_bounds(rig, p) for k, p in poses.items()}
+    ground = float(min(b[0][up_axis] for b in bounds_all.values()))
+    cam = camera_spec(loaded)
+    roots, bounds = [], []
+    for sc in scenes:
+        rs = [p.poses.root_position for p in sc]
+        roots.append(np.mean(rs, axis=0))
+        lo = np.min([bounds_all[p.key][0] for p in sc], axis=0)
+        hi = np.max([bounds_all[p.key][1] for p in sc], axis=0)
+        bounds.append((lo, hi))
+    reach = max(_reach(p.poses, rig) for sc in scenes for p in sc)
+    cameras = camera_paths(cam, roots, bounds, reach, fps, panel_w / h, shared=len(scenes) > 1)
+    template = load_template(cfg.scene.template, cfg.scene.overrides, loaded.base)
+
+    key_data = {k: val for k, val in loaded.resolved().items() if k not in ("outputs", "check", "name")}
+    key_data["inputs"] = sorted(inputs.values())
+    key_data["versions"] = _versions()
+    render_key = config_hash(key_data)
+    return Plan(loaded, skel, original, warped, tm, fps, n_output, frames, scenes, rig, ground, cameras,
+                template, settings, (w, h), inputs, render_key)
+
+
+def _reach(poses: Poses, rig: CapsuleRig) -> float:
+    """Radius around the root that holds the figure in every frame, metres."""
+    d = np.linalg.norm(poses.end - poses.root_position[:, None], axis=-1).max()
+    return float(d + max(rig.radii.max(initial=0.0), rig.joint_radii.max(initial=0.0)))
+
+
+def _versions() -> dict[str, str]:
+    from importlib.metadata import version
+
+    return {"pipeline": __version__, "mitsuba": version("mitsuba"), "drjit": version("drjit")}

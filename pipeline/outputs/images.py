@@ -1,0 +1,194 @@
+"""Images: linear renders to display pixels, labels, panels side by side, files on disk.
+
+Arrays are ``(H, W, 3)``: float32 linear RGB from the renderer, float32 sRGB-encoded in [0, 1]
+for display work, uint8 for 8-bit files and video. Text uses OpenImageIO's bundled Droid fonts
+(found by name on any machine; system fonts are not), so labels look the same everywhere.
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import numpy as np
+import OpenImageIO as oiio
+from numpy.typing import NDArray
+
+from pipeline import atomic
+from pipeline.errors import InputError
+
+FONT = "DroidSans"
+FONT_BOLD = "DroidSans-Bold"
+
+
+def linear_to_srgb(linear: NDArray) -> NDArray[np.float32]:
+    """The sRGB transfer function (IEC 61966-2-1), clipped to [0, 1]."""
+    x = np.clip(np.asarray(linear, dtype=np.float32), 0.0, 1.0)
+    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055).astype(np.float32)
+
+
+def srgb_to_linear(srgb: NDArray) -> NDArray[np.float32]:
+    x = np.clip(np.asarray(srgb, dtype=np.float32), 0.0, 1.0)
+    return np.where(x <= 0.04045, x / 12.92, np.power((x + 0.055) / 1.055, 2.4)).astype(np.float32)
+
+
+def to_uint8(srgb: NDArray) -> NDArray[np.uint8]:
+    """sRGB floats in [0, 1] to 8 bits (round to nearest)."""
+    return np.clip(np.rint(np.asarray(srgb) * 255.0), 0, 255).astype(np.uint8)
+
+
+_LUT_SIZE = 1 << 16
+_SRGB8_LUT = to_uint8(linear_to_srgb(np.arange(_LUT_SIZE, dtype=np.float32) / (_LUT_SIZE - 1)))
+_SRGB8_LUT.setflags(write=False)
+
+
+def linear_to_srgb8(linear: NDArray) -> NDArray[np.uint8]:
+    """Linear floats to 8-bit sRGB through a 65536-entry table (a few times faster than the
+    formula; equal to ``to_uint8(linear_to_srgb(x))`` to within one level at a rounding edge)."""
+    idx = np.clip(np.asarray(linear, dtype=np.float32), 0.0, 1.0) * np.float32(_LUT_SIZE - 1) + np.float32(0.5)
+    return _SRGB8_LUT[idx.astype(np.uint16)]
+
+
+def _buf(img: NDArray) -> oiio.ImageBuf:
+    img = np.ascontiguousarray(img)
+    h, w, c = img.shape
+    fmt = oiio.UINT8 if img.dtype == np.uint8 else oiio.FLOAT
+    buf = oiio.ImageBuf(oiio.ImageSpec(w, h, c, fmt))
+    buf.set_pixels(oiio.ROI(0, w, 0, h, 0, 1, 0, c), img if fmt == oiio.UINT8 else img.astype(np.float32))
+    return buf
+
+
+def _array(buf: oiio.ImageBuf, dtype=np.float32) -> NDArray:
+    return np.asarray(buf.get_pixels(oiio.UINT8 if dtype == np.uint8 else oiio.FLOAT))
+
+
+def text_size(text: str, size: int, font: str = FONT) -> tuple[int, int]:
+    """Width and height in pixels of ``text`` at ``size``."""
+    roi = oiio.ImageBufAlgo.text_size(text, size, font)
+    return roi.width, roi.height
+
+
+@functools.lru_cache(maxsize=512)
+def text_mask(text: str, size: int, font: str = FONT) -> tuple[NDArray[np.float32], int, int]:
+    """Coverage ``(h, w)`` in [0, 1] of ``text`` at ``size``, and the baseline's ``(dx, dy)`` in it.
+
+    OpenImageIO rasterises the string once (it costs about 3 ms a call); drawing then is numpy
+    compositing. Titles repeat every frame, so masks are kept.
+    """
+    tw, _ = text_size(text, size, font)
+    w, h = tw + size, 2 * size
+    dx, dy = size // 4, int(1.4 * size)
+    buf = oiio.ImageBuf(oiio.ImageSpec(w, h, 1, oiio.FLOAT))
+    if not oiio.ImageBufAlgo.render_text(buf, dx, dy, text, size, font, [1.0]):
+        raise RuntimeError(f"OpenImageIO could not draw text: {oiio.geterror()}")
+    mask = np.asarray(buf.get_pixels(oiio.FLOAT), dtype=np.float32)[..., 0]
+    mask.setflags(write=False)
+    return mask, dx, dy
+
+
+def draw_text(img: NDArray, text: str, x: int, y: int, size: int, color=(1.0, 1.0, 1.0),
+              font: str = FONT, shadow: bool = True) -> NDArray:
+    """``img`` (sRGB, H x W x 3, float in [0, 1] or uint8) with ``text`` drawn at baseline
+    ``(x, y)`` in ``color`` (in [0, 1]); a dark shadow keeps it legible on any background."""
+    mask, dx, dy = text_mask(text, int(size), font)
+    out = np.array(img, copy=True)
+    scale = 255.0 if out.dtype == np.uint8 else 1.0  # 8-bit images take colours in [0, 1] too
+    layers = [(max(1, size // 16), (0.0, 0.0, 0.0))] if shadow else []
+    layers.append((0, tuple(float(c) for c in color)))
+    h, w = out.shape[:2]
+    for off, col in layers:
+        x0, y0 = x - dx + off, y - dy + off
+        xs, ys = max(0, x0), max(0, y0)
+        xe, ye = min(w, x0 + mask.shape[1]), min(h, y0 + mask.shape[0])
+        if xe <= xs or ye <= ys:
+            continue
+        m = mask[ys - y0: ye - y0, xs - x0: xe - x0, None]
+        region = out[ys:ye, xs:xe].astype(np.float32)
+        blended = region * (1.0 - m) + np.asarray(col, dtype=np.float32) * scale * m
+        out[ys:ye, xs:xe] = np.rint(blended) if out.dtype == np.uint8 else blended
+    return out
+
+
+def label_panel(img: NDArray, title: str | None, counter: str | None, color=(1.0, 1.0, 1.0)) -> NDArray:
+    """A panel with its title at the top left and a frame counter at the bottom left."""
+    h = img.shape[0]
+    size = max(10, int(round(h * 0.06)))
+    pad = max(4, size // 2)
+    out = img
+    if title:
+        out = draw_text(out, title, pad, pad + size, size, color, FONT_BOLD)
+    if counter:
+        small = max(9, int(round(size * 0.75)))
+        out = draw_text(out, counter, pad, h - pad, small, color, FONT)
+    return out
+
+
+def hstack(panels: list[NDArray]) -> NDArray:
+    """Panels of equal height side by side."""
+    if len({p.shape[0] for p in panels}) != 1:
+        raise ValueError("panels must have the same height")
+    return np.concatenate(panels, axis=1)
+
+
+def resize(img: NDArray, width: int, height: int) -> NDArray[np.float32]:
+    """Filtered resize (OpenImageIO's default filter for the direction of scaling)."""
+    out = oiio.ImageBufAlgo.resize(_buf(img), roi=oiio.ROI(0, width, 0, height, 0, 1, 0, img.shape[2]))
+    return _array(out)
+
+
+def write_png(path: str | Path, srgb: NDArray, metadata: dict[str, str] | None = None, compression: int = 6) -> Path:
+    """An 8-bit sRGB PNG (input sRGB float in [0, 1], or uint8), written atomically.
+
+    ``metadata`` goes into the PNG's text chunks (e.g. the render's config hash, for resuming).
+    ``compression`` is zlib's level: 1 writes a 1280x360 frame in 30 ms instead of 100 ms at the
+    default 6, for files 17 % larger (right for intermediate frames).
+    """
+    img = srgb if np.asarray(srgb).dtype == np.uint8 else to_uint8(srgb)
+    buf = _buf(img)
+    for k, v in (metadata or {}).items():
+        buf.specmod().attribute(k, str(v))
+    buf.specmod().attribute("png:compressionLevel", int(compression))
+    path = Path(path)
+    with atomic.atomic_path(path) as tmp:
+        if not buf.write(str(tmp), oiio.UINT8):
+            raise OSError(f"cannot write {path}: {buf.geterror()}")
+    return path
+
+
+def write_exr(path: str | Path, linear: NDArray[np.float32], metadata: dict[str, str] | None = None) -> Path:
+    """A half-float linear EXR, written atomically."""
+    buf = _buf(np.asarray(linear, dtype=np.float32))
+    for k, v in (metadata or {}).items():
+        buf.specmod().attribute(k, str(v))
+    path = Path(path)
+    with atomic.atomic_path(path) as tmp:
+        if not buf.write(str(tmp), oiio.HALF):
+            raise OSError(f"cannot write {path}: {buf.geterror()}")
+    return path
+
+
+def read_image(path: str | Path) -> NDArray[np.float32]:
+    """An image file as float32 ``(H, W, C)`` (8-bit files scaled to [0, 1]); bad files raise
+    :class:`InputError`."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("image not found", path)
+    buf = oiio.ImageBuf(str(path))
+    if buf.has_error:
+        raise InputError(f"cannot read image: {buf.geterror().strip() or 'unknown format'}", path)
+    arr = buf.get_pixels(oiio.FLOAT)
+    if buf.has_error or arr is None:
+        raise InputError(f"cannot read image: {buf.geterror().strip() or 'corrupt data'}", path)
+    return np.asarray(arr, dtype=np.float32)
+
+
+def read_metadata(path: str | Path, key: str) -> str | None:
+    """One metadata attribute of an image file, reading only its header."""
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        return None
+    try:
+        v = inp.spec().getattribute(key)
+        return None if v is None else str(v)
+    finally:
+        inp.close()

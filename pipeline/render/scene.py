@@ -1,0 +1,186 @@
+"""Mitsuba scene descriptions: the template's floor and light, the skeleton meshes, the camera.
+
+Every name a renderer updates per frame lives here (``PARAM_*``), so a Mitsuba upgrade that
+renames scene parameters touches one module. Requires a variant to be set (see ``variant``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mitsuba as mi
+import numpy as np
+from numpy.typing import NDArray
+
+from pipeline.render.lights import emitters
+from pipeline.render.templates import Ground, Material, SceneTemplate
+
+RGB = tuple[float, float, float]
+SAMPLERS = ("multijitter", "ldsampler", "stratified", "independent")
+INTEGRATORS = ("path", "direct")
+
+PARAM_POSITIONS = "{mesh}.vertex_positions"
+PARAM_NORMALS = "{mesh}.vertex_normals"
+PARAM_FACES = "faces"
+PARAM_SENSOR = "sensor.to_world"
+
+
+@dataclass(frozen=True)
+class MeshSpec:
+    """A triangle mesh whose vertices change every frame (its topology never does)."""
+
+    name: str
+    faces: NDArray[np.uint32]
+    n_vertices: int
+    color: RGB
+    opacity: float = 1.0
+
+
+def effective_spp(sampler: str, spp: int) -> int:
+    """The sample count a Mitsuba sampler really takes for a requested ``spp``.
+
+    multijitter uses ``x * ceil(spp / x)`` with ``x = floor(sqrt(spp))`` (32 -> 35), stratified
+    the next square, ldsampler the next power of 4; independent takes any count.
+    """
+    spp = max(1, int(spp))
+    if sampler == "multijitter":
+        x = math.isqrt(spp)
+        return x * -(-spp // x)
+    if sampler == "stratified":
+        r = math.isqrt(spp)
+        return (r if r * r == spp else r + 1) ** 2
+    if sampler == "ldsampler":
+        p = 4
+        while p < spp:
+            p *= 4
+        return p
+    return spp
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    """Image size and how it is sampled.
+
+    ``sampler`` defaults to ``multijitter``: at the same cost per sample it is about 15 dB less
+    noisy than Mitsuba's default ``independent`` (see the README's measurements). The film uses
+    the ``box`` reconstruction filter: faster than the default gaussian, and renders are then
+    bit-identical across runs and thread counts.
+    """
+
+    width: int
+    height: int
+    spp: int = 16
+    integrator: str = "path"
+    max_depth: int = 4
+    sampler: str = "multijitter"
+
+    def __post_init__(self) -> None:
+        # the count the sampler really takes, so what is recorded is what ran
+        object.__setattr__(self, "spp", effective_spp(self.sampler, self.spp))
+
+
+def _rgb(c) -> dict:
+    return {"type": "rgb", "value": [float(v) for v in c]}
+
+
+def material(m: Material, color: RGB, opacity: float = 1.0) -> dict:
+    """A BSDF description for a skeleton of ``color`` (and ``opacity`` < 1 for see-through)."""
+    if m.type == "diffuse":
+        bsdf = {"type": "diffuse", "reflectance": _rgb(color)}
+    elif m.type == "plastic":
+        bsdf = {"type": "plastic", "diffuse_reflectance": _rgb(color), "int_ior": 1.5}
+    else:
+        bsdf = {"type": "roughplastic", "diffuse_reflectance": _rgb(color), "alpha": float(m.roughness), "int_ior": 1.5}
+    if opacity < 1.0:
+        bsdf = {"type": "mask", "opacity": {"type": "rgb", "value": [float(opacity)] * 3}, "material": bsdf}
+    return bsdf
+
+
+def _grid_image(ground: Ground, px: int = 256) -> NDArray[np.float32]:
+    bg, line = np.array(ground.colors[0]), np.array(ground.colors[-1])
+    t = (np.arange(px) + 0.5) / px
+    edge = np.minimum(t, 1 - t)  # distance to the cell border, in cells
+    on = (edge[:, None] < ground.line_width / 2) | (edge[None, :] < ground.line_width / 2)
+    return np.where(on[..., None], line, bg).astype(np.float32)
+
+
+def ground_shape(ground: Ground, height: float) -> dict:
+    """A large square floor at ``y = height`` with the template's pattern."""
+    half = ground.size / 2
+    to_world = (mi.ScalarTransform4f().translate([0.0, height, 0.0])
+                @ mi.ScalarTransform4f().rotate([1, 0, 0], -90)
+                @ mi.ScalarTransform4f().scale([half, half, 1.0]))
+    if ground.pattern == "checker":
+        c0, c1 = ground.colors[0], ground.colors[-1]
+        k = ground.size / (2.0 * ground.tile)  # the checkerboard has two tiles per unit of uv
+        refl = {"type": "checkerboard", "color0": _rgb(c0), "color1": _rgb(c1), "to_uv": mi.ScalarTransform3f().scale([k, k])}
+    elif ground.pattern == "grid":
+        k = ground.size / ground.tile
+        refl = {"type": "bitmap", "bitmap": mi.Bitmap(_grid_image(ground)), "wrap_mode": "repeat",
+                "raw": True, "to_uv": mi.ScalarTransform3f().scale([k, k])}
+    else:
+        refl = _rgb(ground.colors[0])
+    return {"type": "rectangle", "to_world": to_world, "bsdf": {"type": "diffuse", "reflectance": refl}}
+
+
+def sensor_transform(origin, target, up, orthographic: bool, half_height: float, aspect: float):
+    """The sensor's ``to_world``; for orthographic views it also scales to the view's size."""
+    t = mi.ScalarTransform4f().look_at(origin=[float(v) for v in origin], target=[float(v) for v in target],
+                                       up=[float(v) for v in up])
+    if orthographic:
+        s = half_height * aspect  # x spans +-s, y spans +-s / aspect = +-half_height
+        t = t @ mi.ScalarTransform4f().scale([s, s, 1.0])
+    return t
+
+
+def make_mesh(spec: MeshSpec, template: SceneTemplate) -> mi.Mesh:
+    """A Mitsuba mesh with the spec's faces and placeholder vertices (updated per frame)."""
+    props = mi.Properties()
+    props["bsdf"] = mi.load_dict(material(template.material, spec.color, spec.opacity))
+    mesh = mi.Mesh(spec.name, spec.n_vertices, len(spec.faces), props=props, has_vertex_normals=True)
+    p = mi.traverse(mesh)
+    p[PARAM_FACES] = type(p[PARAM_FACES])(np.ascontiguousarray(spec.faces, dtype=np.uint32).ravel())
+    # a valid (tiny, spread out) placeholder so the first build has a proper bounding box
+    pos = np.zeros((spec.n_vertices, 3), np.float32)
+    pos[:, 0] = np.linspace(-1e-3, 1e-3, spec.n_vertices)
+    p["vertex_positions"] = type(p["vertex_positions"])(pos.ravel())
+    p["vertex_normals"] = type(p["vertex_normals"])(np.tile(np.float32([0, 1, 0]), spec.n_vertices))
+    p.update()
+    return mesh
+
+
+def scene_dict(
+    template: SceneTemplate,
+    meshes: dict[str, mi.Mesh],
+    settings: RenderSettings,
+    ground_height: float,
+    sensor_to_world,
+    fov: float,
+    orthographic: bool,
+) -> dict:
+    """The whole scene for ``mi.load_dict``."""
+    if settings.sampler not in SAMPLERS:
+        raise ValueError(f"unknown sampler {settings.sampler!r}")
+    backdrop = template.background_color() is not None
+    integrator = {"type": settings.integrator, "hide_emitters": backdrop}
+    if settings.integrator == "path":
+        integrator["max_depth"] = int(settings.max_depth)
+    film = {"type": "hdrfilm", "width": int(settings.width), "height": int(settings.height),
+            "rfilter": {"type": "box"}, "pixel_format": "rgba" if backdrop else "rgb"}
+    sampler = {"type": settings.sampler, "sample_count": int(settings.spp)}
+    if orthographic:
+        sensor = {"type": "orthographic", "to_world": sensor_to_world, "film": film, "sampler": sampler,
+                  "near_clip": 0.01, "far_clip": 10000.0}
+    else:
+        sensor = {"type": "perspective", "fov": float(fov), "fov_axis": "y", "to_world": sensor_to_world,
+                  "film": film, "sampler": sampler, "near_clip": 0.01, "far_clip": 10000.0}
+    scene = {
+        "type": "scene",
+        "integrator": integrator,
+        "sensor": sensor,
+        "ground": ground_shape(template.ground, ground_height),
+    }
+    scene.update(emitters(template.environment))
+    scene.update(meshes)
+    return scene

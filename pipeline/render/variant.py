@@ -1,0 +1,138 @@
+"""Choosing Mitsuba's CPU variant: ``llvm_ad_rgb`` when a working libLLVM >= 16 is found, else
+``scalar_rgb`` (3.5-4.5x slower, needs nothing).
+
+Debian 12's own LLVM 15 aborts the llvm variant on its first render ("Cannot select ...
+fminimum") and LLVM 14 is refused, so a candidate is only used after a tiny render succeeds in
+a separate process; an abort there cannot take this process down. Candidates: the user's
+``DRJIT_LIBLLVM_PATH``, then libLLVM.so.N found in the system library folders, newest first
+(the set-up installs Debian's ``libllvm19``). The choice, and why, is logged and recorded in
+every run's manifest.
+
+The variant is global to a process: the CLI (or a test fixture) calls :func:`select_variant`
+once, before any scene is built.
+"""
+
+from __future__ import annotations
+
+import functools
+import glob
+import logging
+import os
+import re
+import subprocess
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from pipeline.errors import InputError
+
+log = logging.getLogger(__name__)
+
+VARIANTS = ("auto", "llvm_ad_rgb", "scalar_rgb")
+MIN_LLVM = 16
+_SEARCH = (
+    "/usr/lib/*-linux-gnu/libLLVM.so.*",
+    "/usr/lib/*-linux-gnu/libLLVM-*.so*",
+    "/usr/lib/llvm-*/lib/libLLVM*.so*",
+    "/usr/lib64/libLLVM*.so*",
+    "/usr/local/lib/libLLVM*.so*",
+    "/opt/homebrew/opt/llvm/lib/libLLVM.dylib",
+    "/usr/local/opt/llvm/lib/libLLVM.dylib",
+)
+_PROBE = """
+import numpy as np, mitsuba as mi
+mi.set_variant("llvm_ad_rgb")
+scene = mi.load_dict({"type": "scene", "integrator": {"type": "direct"}, "e": {"type": "constant"}, "s": {"type": "sphere"},
+    "sensor": {"type": "perspective", "to_world": mi.ScalarTransform4f().look_at([0, 0, 4], [0, 0, 0], [0, 1, 0]),
+               "film": {"type": "hdrfilm", "width": 8, "height": 8}}})
+img = np.array(mi.render(scene, spp=2))
+assert np.isfinite(img).all() and img.mean() > 0
+print("ok")
+"""
+
+
+@dataclass(frozen=True)
+class VariantChoice:
+    """Which variant runs, with which libLLVM, and why."""
+
+    variant: str
+    llvm_path: str | None
+    llvm_version: int | None
+    reason: str
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def _version(path: str) -> int | None:
+    m = re.search(r"libLLVM[.-](?:so\.)?(\d+)", Path(path).name) or re.search(r"llvm-(\d+)", path)
+    return int(m.group(1)) if m else None
+
+
+def llvm_candidates() -> list[str]:
+    """libLLVM files of version >= 16, newest first (duplicates by real path dropped)."""
+    seen, out = set(), []
+    for pattern in _SEARCH:
+        for p in glob.glob(pattern):
+            real = os.path.realpath(p)
+            v = _version(p) or _version(real)
+            if real in seen or v is None or v < MIN_LLVM or not os.path.isfile(real):
+                continue
+            seen.add(real)
+            out.append(p)
+    return sorted(out, key=lambda p: -(_version(p) or 0))
+
+
+@functools.lru_cache(maxsize=None)
+def probe_llvm(path: str, timeout: float = 120.0) -> tuple[bool, str]:
+    """Whether Mitsuba's llvm variant renders with this libLLVM (tested in a child process)."""
+    env = dict(os.environ, DRJIT_LIBLLVM_PATH=path)
+    try:
+        r = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return False, f"probe timed out after {timeout:.0f} s"
+    if r.returncode == 0 and r.stdout.strip().endswith("ok"):
+        return True, "probe render succeeded"
+    last = (r.stderr.strip().splitlines() or [f"exit status {r.returncode}"])[-1]
+    return False, last[:200]
+
+
+def choose_variant(requested: str = "auto") -> VariantChoice:
+    """Decide the variant without setting it (see the module docstring)."""
+    if requested not in VARIANTS:
+        raise InputError(f"expected render.variant auto, llvm_ad_rgb or scalar_rgb, got {requested!r}", key="render.variant")
+    if requested == "scalar_rgb":
+        return VariantChoice("scalar_rgb", None, None, "requested")
+    user = os.environ.get("DRJIT_LIBLLVM_PATH")
+    candidates = ([user] if user else []) + [c for c in llvm_candidates() if c != user]
+    failures = []
+    for path in candidates:
+        ok, why = probe_llvm(path)
+        if ok:
+            src = "DRJIT_LIBLLVM_PATH" if path == user else "found"
+            return VariantChoice("llvm_ad_rgb", path, _version(path) or _version(os.path.realpath(path)), f"{src} libLLVM works")
+        failures.append(f"{path}: {why}")
+    reason = ("no libLLVM >= 16 found" if not candidates else "no libLLVM worked (" + "; ".join(failures) + ")")
+    if requested == "llvm_ad_rgb":
+        raise InputError(f"render.variant llvm_ad_rgb needs a working libLLVM >= {MIN_LLVM}: {reason}. "
+                         "On Debian: apt-get install libllvm19 (scripts/setup.sh does this as root)", key="render.variant")
+    return VariantChoice("scalar_rgb", None, None, f"fallback: {reason}")
+
+
+def select_variant(requested: str = "auto") -> VariantChoice:
+    """Choose and set the variant for this process; returns the choice."""
+    choice = choose_variant(requested)
+    apply_variant(choice)
+    return choice
+
+
+def apply_variant(choice: VariantChoice) -> None:
+    """Set a variant chosen before (e.g. by a parent process)."""
+    if choice.llvm_path:
+        os.environ["DRJIT_LIBLLVM_PATH"] = choice.llvm_path
+    import mitsuba as mi
+
+    if mi.variant() != choice.variant:
+        mi.set_variant(choice.variant)
+    log.info("Mitsuba variant %s (%s%s)", choice.variant, choice.reason,
+             f", {choice.llvm_path}" if choice.llvm_path else "")

@@ -1,0 +1,119 @@
+"""Output frames of a plan: panels rendered, labelled and joined.
+
+- ``side_by_side``: two scenes (one skeleton each) rendered with the same camera relative to
+  their motion, joined left (original) to right (warped), each titled and with a frame counter;
+- ``overlay``: both skeletons in one scene, in two colours, the original see-through;
+- ``single``: one skeleton.
+
+Each scene is built once (:class:`~pipeline.render.renderer.SceneRenderer`); a frame updates its
+meshes and camera and renders with seed ``render.seed + j``, so frame ``j`` always renders the
+same.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pipeline.geometry.capsules import rig_mesh
+from pipeline.jobs.plan import Panel, Plan
+from pipeline.outputs.images import FONT_BOLD, draw_text, hstack, label_panel, linear_to_srgb, linear_to_srgb8, text_size
+from pipeline.render.renderer import SceneRenderer
+from pipeline.render.scene import MeshSpec, RenderSettings
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One output frame: ``linear`` (H, W, 3) float32 as rendered, ``image`` (H, W, 3) uint8 sRGB
+    with labels, and how long the Mitsuba render calls took (seconds)."""  # noqa: D400
+
+    linear: NDArray[np.float32]
+    image: NDArray[np.uint8]
+    render_seconds: float
+
+
+class FrameRenderer:
+    """Renders the frames of ``plan``; ``settings`` (e.g. a smaller check size) overrides its own."""
+
+    def __init__(self, plan: Plan, settings: RenderSettings | None = None, denoise: bool | None = None) -> None:
+        self.plan = plan
+        self.settings = settings or plan.settings
+        self.denoise = plan.config.render.denoise if denoise is None else denoise
+        self.scenes = []
+        for scene, cam in zip(plan.scenes, plan.cameras):
+            meshes = [MeshSpec(f"skeleton{i}", plan.rig.faces, plan.rig.n_vertices, p.color, p.opacity)
+                      for i, p in enumerate(scene)]
+            self.scenes.append(SceneRenderer(plan.template, meshes, self.settings, plan.ground, cam.fov, cam.orthographic))
+        self._denoiser = None
+
+    def render_panels(self, j: int, seed: int) -> tuple[list[NDArray[np.float32]], float]:
+        """Linear ``(H, w, 3)`` of each scene at output frame ``j``, and the render seconds."""
+        import time
+
+        out, spent = [], 0.0
+        for renderer, scene, cam in zip(self.scenes, self.plan.scenes, self.plan.cameras):
+            verts = []
+            for p in scene:
+                pos, nrm = rig_mesh(self.plan.rig, p.poses[[j]])
+                verts.append((pos[0], nrm[0]))
+            renderer.update(verts, cam.origin[j], cam.target[j], cam.up, cam.half_height)
+            t0 = time.perf_counter()
+            img = renderer.render(seed)
+            spent += time.perf_counter() - t0
+            if self.denoise:
+                img = self._denoise(img)
+            out.append(img)
+        return out, spent
+
+    def _denoise(self, img: NDArray[np.float32]) -> NDArray[np.float32]:
+        from pipeline.render.denoise import denoise
+
+        return denoise(img)
+
+    def frame(self, j: int, labels: bool = True) -> Frame:
+        """Output frame ``j`` rendered, sRGB-encoded and labelled."""
+        seed = self.plan.config.render.seed + int(j)
+        panels, spent = self.render_panels(j, seed)
+        images = []
+        for lin, scene in zip(panels, self.plan.scenes):
+            srgb = linear_to_srgb8(lin)
+            if labels:
+                srgb = self._label(srgb, scene, j)
+            images.append(srgb)
+        linear = panels[0] if len(panels) == 1 else hstack(panels)
+        return Frame(linear, images[0] if len(images) == 1 else hstack(images), spent)
+
+    def _label(self, srgb: NDArray[np.uint8], scene: list[Panel], j: int) -> NDArray[np.uint8]:
+        plan = self.plan
+        lab = plan.config.view.labels
+        n = plan.n_output
+        t = j / plan.fps
+        if len(scene) == 1:
+            p = scene[0]
+            if lab.counter:
+                shown = plan.input_times(p.key, j)
+                counter = f"frame {j}/{n - 1}   {t:.2f} s   input frame {shown:.1f}"
+            else:
+                counter = None
+            return label_panel(srgb, p.title, counter)
+        # overlay: titles in the skeletons' colours, one counter
+        h = srgb.shape[0]
+        size = max(10, int(round(h * 0.06)))
+        pad = max(4, size // 2)
+        x = pad
+        out = srgb
+        for p in scene:
+            color = tuple(float(c) for c in linear_to_srgb(np.array(p.color, dtype=np.float32)))
+            out = draw_text(out, p.title, x, pad + size, size, color, FONT_BOLD)
+            x += text_size(p.title, size, FONT_BOLD)[0] + size
+        if lab.counter:
+            a, b = (plan.input_times(p.key, j) for p in scene)
+            out = label_panel(out, None, f"frame {j}/{n - 1}   {t:.2f} s   input frames {a:.1f} | {b:.1f}")
+        return out
+
+
+def scaled_settings(plan: Plan, width: int, height: int, spp: int | None = None) -> RenderSettings:
+    """The plan's settings for another output size (split across panels like the plan's)."""
+    return replace(plan.settings, width=width // len(plan.scenes), height=height, spp=spp or plan.settings.spp)

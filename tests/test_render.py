@@ -1,0 +1,127 @@
+"""Rendering: deterministic, pixels where the camera says, layouts, labels, both variants."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pipeline.config.load import load_config
+from pipeline.jobs.plan import make_plan
+from pipeline.outputs.images import linear_to_srgb, read_image
+from pipeline.render.camera import project
+from pipeline.render.scene import effective_spp
+
+pytestmark = pytest.mark.render
+
+SMALL = ["render.resolution=[320,90]", "render.spp=16"]
+
+
+def plan_of(*sets):
+    return make_plan(load_config(None, [*SMALL, *sets]))
+
+
+@pytest.fixture(scope="module")
+def renderer_of(variant):
+    from pipeline.render.views import FrameRenderer
+
+    return FrameRenderer
+
+
+def test_the_same_frame_renders_identically(renderer_of):
+    plan = plan_of()
+    a = renderer_of(plan).frame(30)
+    b = renderer_of(plan).frame(30)  # a new scene, built from scratch
+    c = renderer_of(plan)
+    c.frame(5)
+    np.testing.assert_array_equal(a.linear, b.linear)
+    np.testing.assert_array_equal(a.linear, c.frame(30).linear)  # updated to the frame == built at it
+    assert a.image.dtype == np.uint8 and a.image.shape == (90, 320, 3)
+
+
+def test_skeleton_pixels_are_where_the_camera_projects_the_joints(renderer_of):
+    plan = plan_of("view.layout=single", "view.show=original", "scene.template=white", "render.resolution=[480,270]")
+    j = 40
+    img = linear_to_srgb(renderer_of(plan).frame(j, labels=False).linear)
+    # the white scene is grey-white; the skeleton is blue: blue clearly above red
+    mask = (img[..., 2] - img[..., 0]) > 0.15
+    assert 0.01 < mask.mean() < 0.5
+    poses = plan.scenes[0][0].poses
+    pts = np.concatenate([poses.start[j], poses.end[j]])
+    px = project(plan.cameras[0], j, pts, 480, 270)
+    h, w = mask.shape
+    dilated = mask.copy()
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            dilated |= np.roll(np.roll(mask, dy, 0), dx, 1)
+    inside = [dilated[int(y), int(x)] for x, y in px if 0 <= x < w and 0 <= y < h]
+    assert len(inside) == len(px) and all(inside)  # every joint's centre is on the skeleton
+    # and the skeleton's pixels are near the projected joints (within the thickest radius)
+    ys, xs = np.nonzero(mask)
+    pad = 0.1 * h
+    assert xs.min() >= px[:, 0].min() - pad and xs.max() <= px[:, 0].max() + pad
+    assert ys.min() >= px[:, 1].min() - pad and ys.max() <= px[:, 1].max() + pad
+
+
+def test_side_by_side_has_two_labelled_panels(renderer_of):
+    plan = plan_of("render.resolution=[640,180]")
+    r = renderer_of(plan)
+    labelled = r.frame(10).image.astype(int)
+    bare = r.frame(10, labels=False).image.astype(int)
+    assert labelled.shape == (180, 640, 3)
+    diff = np.abs(labelled - bare).max(axis=-1) > 40
+    for x0 in (0, 320):  # each panel: a title at the top left, a counter at the bottom left
+        assert diff[:30, x0: x0 + 120].sum() > 50
+        assert diff[-25:, x0: x0 + 200].sum() > 50
+        assert diff[40:-40, x0 + 160: x0 + 320].sum() == 0  # nothing drawn over the middle
+    # the two panels show different colours: blue original, orange warped
+    left, right = bare[:, :320].reshape(-1, 3), bare[:, 320:].reshape(-1, 3)
+    assert np.sum((left[:, 2] - left[:, 0]) > 40) > 200 and np.sum((left[:, 0] - left[:, 2]) > 60) < 20
+    assert np.sum((right[:, 0] - right[:, 2]) > 60) > 200 and np.sum((right[:, 2] - right[:, 0]) > 40) < 20
+
+
+def test_overlay_shows_both_colours_in_one_scene(renderer_of):
+    plan = plan_of("view.layout=overlay", "render.resolution=[320,180]", "view.overlay_opacity=1.0")
+    assert len(plan.scenes) == 1 and len(plan.scenes[0]) == 2
+    img = renderer_of(plan).frame(20, labels=False).image.astype(int).reshape(-1, 3)
+    assert np.sum((img[:, 2] - img[:, 0]) > 40) > 100  # blue original
+    assert np.sum((img[:, 0] - img[:, 2]) > 60) > 100  # orange warped
+
+
+def test_orthographic_and_track_cameras_render(renderer_of):
+    for preset in ("blueprint", "follow", "turntable"):
+        plan = plan_of(f"camera.preset={preset}")
+        img = renderer_of(plan).frame(30, labels=False).linear
+        assert np.isfinite(img).all() and img.std() > 0.01
+
+
+def test_effective_spp_matches_mitsuba(variant):
+    import mitsuba as mi
+
+    for sampler in ("multijitter", "ldsampler", "stratified", "independent"):
+        for n in (1, 5, 8, 17, 32, 100, 128):
+            assert effective_spp(sampler, n) == mi.load_dict({"type": sampler, "sample_count": n}).sample_count()
+
+
+def _render_in_subprocess(variant_name, out):
+    r = subprocess.run([sys.executable, "-m", "pipeline", "-q", "render-frame", *sum((["--set", s] for s in SMALL), []),
+                        "--set", "render.spp=64", "--set", f"render.variant={variant_name}", "--frame", "20",
+                        "--no-labels", "-o", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return read_image(out)
+
+
+def test_both_variants_agree_within_their_noise(tmp_path, variant):
+    """scalar_rgb and llvm_ad_rgb draw different random samples, so they differ by Monte Carlo
+    noise only: measured 40 dB at 32 spp and 44-50 dB at 64-128 spp on this scene."""
+    scalar = _render_in_subprocess("scalar_rgb", tmp_path / "scalar.exr")
+    if variant.variant != "llvm_ad_rgb":
+        pytest.skip(f"llvm_ad_rgb is not available here ({variant.reason}); scalar_rgb rendered")
+    llvm = _render_in_subprocess("llvm_ad_rgb", tmp_path / "llvm.exr")
+    a, b = linear_to_srgb(llvm), linear_to_srgb(scalar)
+    psnr = 10 * np.log10(1.0 / np.mean((a - b) ** 2))
+    assert psnr > 38.0
+    assert np.abs(a - b).mean() < 0.01
+    assert np.abs(a.mean() - b.mean()) < 0.003  # the same light and exposure
