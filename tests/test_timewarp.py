@@ -333,3 +333,23 @@ def test_export_with_warp_flags_equals_export_of_written_amc(tmp_path):
     a, b = np.load(tmp_path / "a.npz"), np.load(tmp_path / "b.npz")
     for name in a["bone_names"]:
         np.testing.assert_allclose(a[name], b[name], atol=1e-6)
+
+
+def test_dtw_is_not_biased_towards_the_diagonal():
+    """Every frame of the motion differs from the reference by a large constant offset: the path
+    weights are symmetric, so the offset adds the same to every path and the warp is found."""
+    from pipeline.timewarp.dtw import dtw_path
+
+    m = 200
+    t = np.arange(m) / m
+
+    def curve(u):
+        return np.stack([np.sin(6 * np.pi * u), np.cos(4 * np.pi * u)], axis=1)
+
+    true = t + 0.12 * np.sin(2 * np.pi * t)  # where in the motion each reference frame is (monotone)
+    ref = np.column_stack([curve(true), np.zeros(m)])  # the reference shows the motion at the warped times
+    mot = np.column_stack([curve(t), np.full(m, 5.0)])  # every pair of frames is at least 5 apart
+    path, _ = dtw_path(ref, mot, band=None, max_slope=3)
+    found = np.interp(np.arange(m), path[:, 0], path[:, 1]) / m
+    assert np.abs(found - true).max() * m < 3.0  # frames
+    assert np.abs(found - t).max() * m > 10.0  # clearly not the identity

@@ -121,3 +121,43 @@ def bench_memory(n_frames: int = 1000, baseline_frames: int = 100) -> Result:
             f"{base[-1] - base[0]:.1f} MB over {baseline_frames - 11} frames (~{base_growth:.0f} MB per {n_frames - 100})")
     return Result("memory", f"RSS growth over {n_frames} frames (160x90, 1 spp)", growth, base_growth, "MB",
                   "flat (< 10 MB)", growth < 10.0, note)
+
+
+def bench_e2e() -> Result:
+    """``configs/demo.yaml`` at its defaults, from scratch: wall time and the time outside rendering."""
+    from pipeline.jobs import render_job
+
+    out = Path(tempfile.mkdtemp(prefix="mocap-e2e-"))
+    t0 = time.perf_counter()
+    res = render_job.run(load_config(None), out, force=True, show_progress=False)
+    wall = time.perf_counter() - t0
+    t = res.timings
+    strict = render_job.outside_render_share(res)
+    # stages that do not overlap the frames: parse/FK/warp/plan, the finishing files, plots after the frames
+    stages = (t["startup_s"] + t["finish_s"]) / t["total_s"]
+    note = (f"{res.frames_total} frames in {wall:.1f} s with {res.workers} worker(s) ({t['frames_s'] / max(res.frames_rendered, 1):.3f} s/frame); "
+            f"outside mi.render {100 * strict:.0f}% (PNG frames, scene updates, labels, encoding, figures), "
+            f"non-overlapped stages (parse, FK, warp, plan, finishing) {100 * stages:.0f}%")
+    return Result("e2e", f"configs/demo.yaml, {res.frames_total} frames", wall, None, "s", "outside render <= 10%",
+                  strict <= 0.10, note, {"outside": strict, "stages": stages})
+
+
+def bench_workers(frames: int = 60) -> Result:
+    """Frames only (no video or figures), 1 vs 2 workers on the same frames."""
+    from pipeline.jobs import render_job
+
+    sets = ["outputs.video=false", "outputs.gif=false", "outputs.contact_sheet=false", "outputs.onion_skin=false",
+            "outputs.warp_curve=false", "outputs.joint_speed=false", f"frames.stop={frames}"]
+    loaded = load_config(None, sets)
+    out = Path(tempfile.mkdtemp(prefix="mocap-workers-"))
+    runs = {}
+    for label, w, th in (("1 worker x 1 thread", 1, 1), ("1 worker x 2 threads", 1, None), ("2 workers x 1 thread", 2, None)):
+        t0 = time.perf_counter()
+        render_job.run(loaded, out, n_workers=w, force=True, show_progress=False, threads=th)
+        runs[label] = time.perf_counter() - t0
+    two = runs["2 workers x 1 thread"]
+    one1, one2 = runs["1 worker x 1 thread"], runs["1 worker x 2 threads"]
+    note = f"{frames} frames: " + ", ".join(f"{k} {v:.1f} s" for k, v in runs.items()) + \
+        f"; 2 workers are {one1 / two:.2f}x faster than 1 single-thread worker, {one2 / two:.2f}x than 1 worker using both cores"
+    return Result("workers", "2 workers vs 1 (same frames)", one1 / two, None, "x faster", ">= 1.6x", one1 / two >= 1.6, note,
+                  {"vs_two_threads": one2 / two})

@@ -54,13 +54,22 @@ def median(xs: list[float]) -> float:
 class CpuLoad:
     """Share of the machine's CPU time used by *other* processes while a block runs.
 
-    Reads ``/proc/stat`` (all CPUs) and this process's own CPU time; 0.0 means nothing else ran.
+    Reads ``/proc/stat`` (all CPUs) and the CPU time of this process and its children (the
+    render workers); 0.0 means nothing else ran.
     Returns ``None`` where ``/proc/stat`` is unavailable.
     """
 
+    @staticmethod
+    def _own() -> float:
+        """CPU seconds of this process and of its finished children (render workers)."""
+        import resource
+
+        me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+        return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
     def __enter__(self) -> CpuLoad:
         self._t0 = self._read()
-        self._own0 = time.process_time()
+        self._own0 = self._own()
         self.other = None
         return self
 
@@ -70,7 +79,7 @@ class CpuLoad:
             return
         busy = (t1[0] - self._t0[0]) / os.sysconf("SC_CLK_TCK")
         total = (t1[1] - self._t0[1]) / os.sysconf("SC_CLK_TCK")
-        own = time.process_time() - self._own0
+        own = self._own() - self._own0
         self.other = max(0.0, busy - own) / total if total > 0 else None
 
     @staticmethod

@@ -10,7 +10,7 @@ import click
 
 from pipeline.bench.timing import CpuLoad, Result
 
-CASES = ("parse", "fk", "warp", "render", "memory")
+CASES = ("parse", "fk", "warp", "render", "memory", "e2e", "workers")
 
 
 def _default_pair() -> tuple[Path, Path]:
@@ -57,7 +57,8 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
     """Measure speed against baselines in the same run; print ratios and targets.
 
     Cases: parse, fk, warp (motion stages, on walk_fwd_circle when ../shared/mocap is there),
-    render (side-by-side frames of the demo and punch_kick), memory (1000 frames).
+    render (side-by-side frames of the demo and punch_kick), memory (1000 frames), e2e (the demo
+    config from scratch), workers (1 vs 2 render processes).
     """
     from pipeline.bench import mocap_bench
 
@@ -75,7 +76,7 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
             results.append(mocap_bench.bench_fk(asf, amc, repeat))
         if "warp" in cases:
             results.append(mocap_bench.bench_warp(asf, amc, max(repeat, 9)))
-        if "render" in cases or "memory" in cases:
+        if {"render", "memory", "e2e", "workers"} & set(cases):
             from pipeline.bench import render_bench
             from pipeline.render.variant import select_variant
 
@@ -90,6 +91,10 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
                     "warp.keys=['160:150']", "warp.fps=30"], reference_spp=reference_spp))
         if "memory" in cases:
             results.append(render_bench.bench_memory())
+        if "e2e" in cases:
+            results.append(render_bench.bench_e2e())
+        if "workers" in cases:
+            results.append(render_bench.bench_workers())
     print_results(results)
     if load.other is not None:
         click.echo(f"other processes used {100 * load.other:.0f}% of the CPU during the run")

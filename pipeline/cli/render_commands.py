@@ -73,3 +73,104 @@ def render_frame(config, sets, data_root, skeleton_file, motion_file, warp_keys,
     click.echo(f"wrote {output}: frame {frame_index}/{plan.n_output - 1} of {plan.name}, "
                f"{plan.resolution[0]}x{plan.resolution[1]} at {plan.settings.spp} spp, {choice.variant}, "
                f"{time.perf_counter() - t0:.2f} s")
+
+
+@click.command()
+@config_options
+@click.option("--out-dir", type=click.Path(path_type=Path, file_okay=False), default=Path("outputs"), show_default=True,
+              help="Where outputs/<name>/ goes.")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Render processes (default: one per CPU core, each with one render thread).")
+@click.option("--threads", type=click.IntRange(min=1), default=None,
+              help="Render threads per worker (default: the CPU cores shared out among the workers).")
+@click.option("--force", is_flag=True, help="Re-render frames that are already there.")
+@click.option("--dry-run", is_flag=True, help="Print the resolved config and the work plan; render nothing.")
+@click.option("--no-progress", is_flag=True, help="No progress bar or progress log lines.")
+def render(config, sets, data_root, skeleton_file, motion_file, warp_keys, out_dir, workers, threads, force, dry_run,
+           no_progress):
+    """Render CONFIG (default: configs/demo.yaml, the built-in demo) to outputs/<name>/.
+
+    Writes frames/, <name>.mp4, <name>.gif, figures/ and manifest.json. Frames already rendered
+    for the same resolved config are reused, so an interrupted run resumes where it stopped.
+    """
+    from pipeline.jobs import render_job
+
+    loaded = load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys)
+    if dry_run:
+        _dry_run(loaded, out_dir, workers, force)
+        return
+    try:
+        result = render_job.run(loaded, out_dir, workers, force, show_progress=not no_progress, threads=threads)
+    except render_job.Interrupted as exc:
+        click.echo(f"interrupted: {exc.done} of {exc.total} frames are in {exc.out_dir}/frames; "
+                   "run the same command again to resume", err=True)
+        raise KeyboardInterrupt from None
+    t = result.timings
+    click.echo(f"{result.out_dir}: {result.frames_total} frames ({result.frames_rendered} rendered, "
+               f"{result.frames_skipped} reused) with {result.variant} in {t['total_s']:.1f} s")
+    for p in result.outputs:
+        click.echo(f"  {p}")
+    click.echo(f"  {result.out_dir / 'manifest.json'}")
+
+
+def _dry_run(loaded, out_dir: Path, workers, force) -> None:
+    import io
+
+    from ruamel.yaml import YAML
+
+    from pipeline.jobs import render_job
+    from pipeline.jobs.plan import make_plan
+    from pipeline.jobs.workers import FrameFiles
+    from pipeline.render.variant import choose_variant
+
+    plan = make_plan(loaded)
+    choice = choose_variant(loaded.config.render.variant)
+    files = FrameFiles(out_dir / plan.name / "frames", loaded.config.outputs.frames.exr)
+    done = set() if force else render_job.done_frames(plan, files, render_job.frame_key(plan, choice.variant))
+    buf = io.StringIO()
+    yaml = YAML()
+    yaml.default_flow_style = None
+    yaml.dump(loaded.resolved(), buf)
+    click.echo("# resolved config (every default filled in)")
+    click.echo(buf.getvalue().rstrip())
+    todo = len(plan.frames) - len(done)
+    est = plan.estimate_seconds(choice.variant == "llvm_ad_rgb") * todo / max(len(plan.frames), 1)
+    n_workers = workers or render_job.default_workers()
+    o = loaded.config.outputs
+    wanted = [n for n, on in (("mp4", o.video.enabled), ("gif", o.gif.enabled), ("contact sheet", o.contact_sheet.enabled),
+                              ("onion skin", o.onion_skin.enabled), ("warp curve", o.warp_curve.enabled),
+                              ("joint speed", o.joint_speed.enabled)) if on]
+    click.echo("# work plan")
+    click.echo(f"output:     {out_dir / plan.name}/")
+    click.echo(f"motion:     {plan.original.n_frames} frames at {plan.original.fps:g} fps -> {plan.n_output} output "
+               f"frames at {plan.fps:g} fps ({plan.timemap.curve} warp)")
+    click.echo(f"frames:     {len(plan.frames)} selected, {len(done)} already rendered, {todo} to render")
+    click.echo(f"render:     {plan.resolution[0]}x{plan.resolution[1]}, {plan.config.view.layout}, {plan.settings.spp} spp "
+               f"{plan.settings.sampler}, {choice.variant} ({choice.reason}), {n_workers} worker(s)")
+    click.echo(f"estimate:   about {est:.0f} s of rendering")
+    click.echo(f"outputs:    frames, {', '.join(wanted)}, manifest")
+
+
+@click.command()
+@config_options
+def validate(config, sets, data_root, skeleton_file, motion_file, warp_keys):
+    """Check CONFIG without rendering: keys, types, files, warp and frame range."""
+    from pipeline.jobs.plan import make_plan
+
+    loaded = load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys)
+    plan = make_plan(loaded)
+    click.echo(f"ok: {loaded.path or 'built-in demo'}: {plan.name}, {len(plan.frames)} frames of {plan.n_output} "
+               f"at {plan.fps:g} fps, {plan.config.view.layout} {plan.resolution[0]}x{plan.resolution[1]}")
+
+
+@click.command()
+def schema():
+    """Print the JSON Schema of run configs (point your editor's YAML support at it)."""
+    import json
+
+    from pipeline.config.models import Config
+
+    s = Config.model_json_schema()
+    s["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    s["title"] = "mocap-pipeline run config"
+    click.echo(json.dumps(s, indent=2))

@@ -18,12 +18,14 @@ RGB = tuple[float, float, float]
 
 
 def _color(v):
+    """A colour: ``'#rrggbb'`` (sRGB, as on the web and in most tools) or three linear numbers."""
     if isinstance(v, str):
         m = re.fullmatch(r"#?([0-9a-fA-F]{6})", v.strip())
         if not m:
             raise ValueError("expected a colour as '#rrggbb' or three numbers in [0, 1]")
         h = m.group(1)
-        return tuple(int(h[i: i + 2], 16) / 255.0 for i in (0, 2, 4))
+        srgb = [int(h[i: i + 2], 16) / 255.0 for i in (0, 2, 4)]
+        return tuple(c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in srgb)
     if isinstance(v, (list, tuple)) and len(v) == 3 and all(isinstance(c, (int, float)) and 0 <= c <= 1 for c in v):
         return tuple(float(c) for c in v)
     raise ValueError("expected a colour as '#rrggbb' or three numbers in [0, 1]")
@@ -51,7 +53,7 @@ class Labels(Model):
 
 
 class Colors(Model):
-    original: RGB = Field((0.23, 0.45, 0.80), description="Colour of the original skeleton ('#rrggbb' or linear RGB).")
+    original: RGB = Field((0.23, 0.45, 0.80), description="Colour of the original skeleton: '#rrggbb' (sRGB) or linear RGB numbers.")
     warped: RGB = Field((0.90, 0.52, 0.16), description="Colour of the warped skeleton.")
 
     @field_validator("original", "warped", mode="before")
@@ -157,8 +159,9 @@ class ContactSheetOutput(Model):
 class OnionSkinOutput(Model):
     enabled: bool = True
     poses: int = Field(7, ge=2, le=32, description="Poses drawn, fading from the first to the last.")
-    resolution: tuple[int, int] = Field((1280, 540), description="Size of the still (for both motions side by side).")
-    spp: int = Field(64, ge=1, le=4096)
+    fade: Literal["tint", "transparent"] = Field("tint", description="Earlier poses paler (opaque), or see-through (needs ~4x the spp).")
+    resolution: tuple[int, int] = Field((1280, 480), description="Size of the still (for both motions side by side).")
+    spp: int = Field(16, ge=1, le=4096)
 
     @field_validator("resolution")
     @classmethod

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import Field, PositiveFloat, ValidationError, field_validator, model_validator
+from pydantic import BeforeValidator, Field, PositiveFloat, ValidationError, model_validator
 
 from pipeline.config.base import Model, validation_error
 from pipeline.config.paths import resolve_input
@@ -16,6 +16,19 @@ from pipeline.mocap.asf import read_asf
 from pipeline.mocap.motion import Motion
 from pipeline.timewarp.spec import WarpSpec
 from pipeline.timewarp.timemap import parse_key
+
+
+def _key(value):
+    """One warp key: ``"OLD:NEW"`` or ``[OLD, NEW]``."""
+    if isinstance(value, str):
+        try:
+            return parse_key(value)
+        except InputError as exc:
+            raise ValueError(exc.message) from None
+    return value
+
+
+WarpKey = Annotated[tuple[int, int], BeforeValidator(_key)]
 
 
 class AlignTo(Model):
@@ -43,7 +56,7 @@ class WarpConfig(Model):
     pinned. ``align_to`` instead finds the map by DTW against another motion.
     """
 
-    keys: list[str | tuple[int, int]] = Field(default_factory=list, description="OLD:NEW pairs, e.g. ['160:150', '300:320'].")
+    keys: list[WarpKey] = Field(default_factory=list, description="OLD:NEW pairs, e.g. ['160:150', '300:320'].")
     curve: Literal["linear", "smooth"] = Field("linear", description="Between keys: piecewise linear, or a monotone cubic (PCHIP).")
     frames: int | None = Field(None, ge=2, description="Output length in frames at the input rate (default: the input's).")
     speed: PositiveFloat = Field(1.0, description="Global playback speed (2: twice as fast, half the frames).")
@@ -52,17 +65,6 @@ class WarpConfig(Model):
     interpolation: Literal["linear", "cubic"] = Field("linear", description="slerp + lerp, or squad + Catmull-Rom.")
     align_to: AlignTo | str | None = Field(None, description="Reference motion (AMC path, or {amc, asf, fps}) to align to by DTW.")
     dtw: Dtw = Field(default_factory=Dtw, description="DTW options (with align_to).")
-
-    @field_validator("keys")
-    @classmethod
-    def _keys(cls, keys):
-        out = []
-        for k in keys:
-            try:
-                out.append(parse_key(k) if isinstance(k, str) else (int(k[0]), int(k[1])))
-            except InputError as exc:
-                raise ValueError(exc.message) from None
-        return out
 
     @model_validator(mode="after")
     def _one_source(self):

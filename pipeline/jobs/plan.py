@@ -65,6 +65,7 @@ class Plan:
     original: Motion
     warped: Motion
     timemap: TimeMap
+    warp_spec: WarpSpec
     fps: float
     n_output: int
     frames: NDArray[np.int64]
@@ -229,11 +230,12 @@ def make_plan(loaded: LoadedConfig) -> Plan:
     cameras = camera_paths(cam, roots, bounds, reach, fps, panel_w / h, shared=len(scenes) > 1)
     template = load_template(cfg.scene.template, cfg.scene.overrides, loaded.base)
 
-    key_data = {k: val for k, val in loaded.resolved().items() if k not in ("outputs", "check", "name")}
+    # what decides the pixels of a frame: not the outputs, the checks, the name or which frames are picked
+    key_data = {k: val for k, val in loaded.resolved().items() if k not in ("outputs", "check", "name", "frames")}
     key_data["inputs"] = sorted(inputs.values())
     key_data["versions"] = _versions()
     render_key = config_hash(key_data)
-    return Plan(loaded, skel, original, warped, tm, fps, n_output, frames, scenes, rig, ground, cameras,
+    return Plan(loaded, skel, original, warped, tm, spec, fps, n_output, frames, scenes, rig, ground, cameras,
                 template, settings, (w, h), inputs, render_key)
 
 

@@ -6,9 +6,11 @@ between a reference frame's and a motion frame's features.
 
 Path: from (0, 0) to (M-1, N-1) (reference frame i, motion frame j) by steps (1, 1), (1, k)
 and (k, 1) for k = 2 .. ``max_slope``, so the aligned motion plays between 1/max_slope and
-max_slope times its own speed and never stands still or runs backwards. A (1, k) step charges
-the k cells it crosses in row i, a (k, 1) step the k cells in column j, so skipping frames is not
-free. A Sakoe-Chiba band keeps ``|j - i (N-1)/(M-1)| <= band``.
+max_slope times its own speed and never stands still or runs backwards. Weights are symmetric
+(Sakoe and Chiba): a step's first cell counts twice and each further cell it crosses once, so
+every path weighs the same in total and none is favoured for its shape (without this, the
+diagonal wins whenever two motions differ everywhere). A Sakoe-Chiba band keeps
+``|j - i (N-1)/(M-1)| <= band``.
 
 The dynamic programme runs row by row (one numpy pass over the band per reference frame); the
 time map is the path as a polyline sampled at each reference frame, so it is strictly increasing.
@@ -41,7 +43,7 @@ class Alignment:
     path : (P, 2) int64
         The step end points ``(i, j)`` of the optimal path, from (0, 0) to (M-1, N-1).
     cost : float
-        Accumulated cost per reference frame (metres of pose distance).
+        Mean weighted pose distance along the path, metres.
     """
 
     timemap: TimeMap
@@ -145,20 +147,20 @@ def dtw_path(ref: NDArray, mot: NDArray, band: int | None = None, max_slope: int
         a, b = pad + lo[i], pad + lo[i] + width
         c_rows[0, a:b] = cost[i]
         c = cost[i]
-        best = d_rows[1, a - 1 : b - 1] + c  # (1, 1)
+        best = d_rows[1, a - 1 : b - 1] + 2.0 * c  # (1, 1)
         pick = np.zeros(width, dtype=np.int8)
         cum = np.concatenate([[0.0], np.cumsum(c)])  # along the band of row i
         for k in range(2, s + 1):
-            # (1, k): from (i-1, j-k), crossing (i, j-k+1) .. (i, j); all k cells inside the band
+            # (1, k): from (i-1, j-k) diagonally to (i, j-k+1) (weight 2), then along row i to j
             run = np.full(width, inf)
-            run[k - 1 :] = cum[k:] - cum[: width + 1 - k]
+            run[k - 1 :] = 2.0 * c[: width + 1 - k] + (cum[k:] - cum[1 : width + 2 - k])
             cand = d_rows[1, a - k : b - k] + run
             better = cand < best
             best = np.where(better, cand, best)
             pick[better] = k - 1
             if k <= i:
-                # (k, 1): from (i-k, j-1), crossing (i-k+1, j) .. (i, j)
-                col = c_rows[:k, a:b].sum(axis=0)
+                # (k, 1): from (i-k, j-1) diagonally to (i-k+1, j) (weight 2), then up column j to i
+                col = c_rows[: k - 1, a:b].sum(axis=0) + 2.0 * c_rows[k - 1, a:b]
                 cand = d_rows[k, a - 1 : b - 1] + col
                 better = cand < best
                 best = np.where(better, cand, best)
@@ -184,7 +186,7 @@ def dtw_path(ref: NDArray, mot: NDArray, band: int | None = None, max_slope: int
             raise AssertionError("DTW backtrack left the grid")  # a bug
         path.append((i, j))
     path = np.array(path[::-1], dtype=np.int64)
-    return path, float(total) / m
+    return path, float(total) / (m + n - 1)  # every path weighs (m - 1) + (n - 1) + 1 cells
 
 
 def touches_band(path: NDArray[np.int64], m: int, n: int, band: int) -> bool:

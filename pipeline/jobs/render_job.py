@@ -1,0 +1,400 @@
+"""The main job: a config in, ``outputs/<name>/`` out.
+
+Order: plan (validates everything, writes nothing), choose the Mitsuba variant, skip frames
+already rendered with the same key, render the rest (in ``workers`` processes, or in this one)
+while a writer thread here writes each finished frame and streams it, in order, into the MP4
+encoder and the GIF and contact-sheet buffers, so encoding overlaps rendering; then the GIF, the
+sheet, the plots, the onion skin (one more render task) and finally ``manifest.json``. Every file is written atomically, so an interrupted run (Ctrl-C, a
+crash, a killed machine) leaves only complete frames, and the same command resumes it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import multiprocessing
+import os
+import pickle
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pipeline import atomic
+from pipeline.config.load import LoadedConfig, config_hash
+from pipeline.jobs import workers
+from pipeline.jobs.plan import Plan, make_plan
+from pipeline.jobs.progress import Progress
+from pipeline.jobs.workers import ONION, RENDER_KEY_ATTR, FrameFiles
+from pipeline.outputs.images import read_image, read_metadata, to_uint8
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class RunResult:
+    out_dir: Path
+    frames_total: int
+    frames_rendered: int
+    frames_skipped: int
+    workers: int = 1
+    outputs: list[Path] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)
+    variant: str = ""
+
+
+class Interrupted(Exception):
+    """Ctrl-C during a run: how far it got."""
+
+    def __init__(self, done: int, total: int, out_dir: Path) -> None:
+        self.done, self.total, self.out_dir = done, total, out_dir
+        super().__init__(f"interrupted after {done} of {total} frames")
+
+
+def frame_key(plan: Plan, variant: str) -> str:
+    """What a frame file must carry to be reused: the plan's render key and the variant."""
+    return config_hash({"render": plan.render_key, "variant": variant})
+
+
+def default_workers() -> int:
+    """One worker per CPU core, each with one render thread (the README has the measurements)."""
+    return max(1, os.cpu_count() or 1)
+
+
+def done_frames(plan: Plan, files: FrameFiles, key: str) -> set[int]:
+    """Frames whose files exist and carry ``key`` (complete by construction: writes are atomic)."""
+    done = set()
+    for j in map(int, plan.frames):
+        p = files.png(j)
+        if p.is_file() and read_metadata(p, RENDER_KEY_ATTR) == key:
+            if not files.exr or (files.exr_path(j).is_file() and read_metadata(files.exr_path(j), RENDER_KEY_ATTR) == key):
+                done.add(j)
+    return done
+
+
+def subject_box(plan: Plan, frames, margin: float = 0.12) -> tuple[int, int, int, int]:
+    """The part of a panel the figures occupy in ``frames`` (projected joints, with a margin)."""
+    from pipeline.render.camera import project
+
+    w, h = plan.settings.width, plan.settings.height
+    pts = []
+    for scene, cam in zip(plan.scenes, plan.cameras):
+        for p in scene:
+            for j in frames:
+                pts.append(project(cam, int(j), np.concatenate([p.poses.start[j], p.poses.end[j]]), w, h))
+    pts = np.concatenate(pts)
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    (x0, y0), (x1, y1) = pts.min(axis=0), pts.max(axis=0)
+    pad = margin * max(x1 - x0, y1 - y0) + 0.08 * h
+    x0, x1 = int(max(0, x0 - pad)), int(min(w, x1 + pad))
+    y0, y1 = int(max(0.1 * h, y0 - pad)), int(min(0.92 * h, y1 + pad))  # clear of the title and counter
+    return (x0, x1, y0, y1) if x1 - x0 > 8 and y1 - y0 > 8 else (0, w, 0, h)
+
+
+class FrameSink:
+    """Everything made from the frames, fed in output order: the MP4 (encoded as frames come),
+    and the frames the GIF and the contact sheet keep."""
+
+    def __init__(self, plan: Plan, out_dir: Path) -> None:
+        from pipeline.outputs.video import Mp4Writer
+
+        out = plan.config.outputs
+        self.plan, self.out_dir = plan, out_dir
+        self.mp4 = Mp4Writer(out_dir / f"{plan.name}.mp4", plan.video_fps, out.video.crf, out.video.preset) \
+            if out.video.enabled else None
+        self.gif_step = max(1, round(plan.video_fps / out.gif.fps))
+        self.gif = [] if out.gif.enabled else None
+        cs = out.contact_sheet
+        self.every = cs.every or max(1, math.ceil(len(plan.frames) / cs.columns))
+        self.sheet = [] if cs.enabled else None
+
+    def add(self, k: int, j: int, image: np.ndarray) -> None:
+        """Frame ``j``, the ``k``-th of the run."""
+        from pipeline.outputs.video import gif_frame
+
+        if self.mp4 is not None:
+            self.mp4.add(image)
+        if self.gif is not None and k % self.gif_step == 0:
+            self.gif.append(gif_frame(image, self.plan.config.outputs.gif.width))
+        if self.sheet is not None and k % self.every == 0:
+            self.sheet.append((j, image))
+
+    def finish(self) -> list[Path]:
+        from pipeline.outputs.images import write_png
+        from pipeline.outputs.sheets import contact_sheet
+        from pipeline.outputs.video import write_gif
+
+        made = []
+        if self.mp4 is not None:
+            made.append(self.mp4.close())
+            self.mp4 = None
+        if self.gif:
+            made.append(write_gif(self.gif, self.out_dir / f"{self.plan.name}.gif", self.plan.video_fps / self.gif_step,
+                                  self.plan.config.outputs.gif.width))
+        if self.sheet:
+            cs = self.plan.config.outputs.contact_sheet
+            panels = len(self.plan.scenes)
+            titles = [scene[0].title for scene in self.plan.scenes] if panels > 1 else []
+            box = subject_box(self.plan, [j for j, _ in self.sheet])
+            img = contact_sheet(self.sheet, panels, titles, cs.columns, cs.width, box)
+            made.append(write_png(self.out_dir / "figures" / "contact_sheet.png", img))
+        return made
+
+    def abort(self) -> None:
+        if self.mp4 is not None:
+            self.mp4.abort()
+            self.mp4 = None
+
+
+def _plots(plan: Plan, fig_dir: Path) -> list[Path]:
+    """The warp curve and the joint-speed plot (this process does them while workers render)."""
+    from pipeline.kinematics.fk import forward_kinematics
+    from pipeline.outputs import figures
+    from pipeline.timewarp.resample import resample
+    from pipeline.timewarp.spec import build_timemap
+
+    out, cfg = plan.config.outputs, plan.config
+    formats = list(dict.fromkeys(out.figure_formats))
+    made = []
+    if out.warp_curve.enabled:
+        made += figures.write_figure(figures.warp_curve_figure(plan.timemap, f"{plan.name}: time warp"),
+                                     fig_dir / "warp_curve", formats)
+    if out.joint_speed.enabled:
+        # the warped motion at the input's rate, so the speed curve is as smooth as the original's
+        fine = plan.warped
+        if plan.timemap.fps_out < plan.original.fps:
+            spec = dataclasses.replace(plan.warp_spec, fps=None, speed=plan.warp_spec.speed)
+            fine = resample(plan.original, build_timemap(spec, plan.original) if spec.align_to is None
+                            else _fine_dtw(plan), spec.interpolation)
+        po, pw = forward_kinematics(plan.original), forward_kinematics(fine)
+        bone = out.joint_speed.joint or figures.fastest_hand(po)
+        tm = plan.timemap
+        made += figures.write_figure(
+            figures.joint_speed_figure(po, pw, bone, tm, (cfg.view.labels.original, cfg.view.labels.warped)),
+            fig_dir / "joint_speed", formats)
+    return made
+
+
+def _fine_dtw(plan: Plan):
+    from pipeline.timewarp.spec import retime
+
+    return retime(plan.timemap, 1.0, plan.original.fps)
+
+
+def _results(plan: Plan, tasks: list[int], choice, n_workers: int, want_linear: bool, threads: int | None = None):
+    """Yield ``(task, image, linear, render_s, total_s)`` as workers finish them (a generator that
+    owns the pool: closing it stops the workers). ``threads`` per worker defaults to the CPU
+    cores shared out."""
+    blob = pickle.dumps(plan)
+    threads = threads or max(1, (os.cpu_count() or 1) // n_workers)
+    if n_workers <= 1 or len(tasks) <= 1:
+        workers.init(blob, choice, threads, want_linear, ignore_sigint=False)
+        for t in tasks:
+            yield workers.work(t)
+        return
+    ctx = multiprocessing.get_context("spawn")
+    pool = ctx.Pool(processes=min(n_workers, len(tasks)), initializer=workers.init,
+                    initargs=(blob, choice, threads, want_linear))
+    try:
+        yield from pool.imap_unordered(workers.work, tasks, chunksize=1)
+        pool.close()
+        pool.join()
+    finally:
+        pool.terminate()
+        pool.join()
+
+
+class FrameWriter:
+    """A thread that writes frames and feeds the sink in output order, so file encoding overlaps
+    rendering. ``put`` blocks when it is a few frames behind; errors surface in ``put``/``close``."""
+
+    def __init__(self, files: FrameFiles, key: str, sink: FrameSink, depth: int = 4) -> None:
+        import queue
+        import threading
+
+        self.files, self.key, self.sink = files, key, sink
+        self.queue: queue.Queue = queue.Queue(maxsize=depth)
+        self.error: BaseException | None = None
+        self.thread = threading.Thread(target=self._run, name="frame-writer", daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        from pipeline.outputs.images import write_exr, write_png
+
+        meta = {RENDER_KEY_ATTR: self.key}
+        while True:
+            item = self.queue.get()
+            if item is None:
+                return
+            if self.error is not None:
+                continue
+            k, j, image, linear, new = item
+            try:
+                if new:
+                    if self.files.exr and linear is not None:
+                        write_exr(self.files.exr_path(j), linear, meta)
+                    write_png(self.files.png(j), image, meta, compression=1)
+                elif image is None:
+                    image = to_uint8(read_image(self.files.png(j))[..., :3])
+                self.sink.add(k, j, image)
+            except BaseException as exc:  # noqa: BLE001 - handed to the main thread
+                self.error = exc
+
+    def put(self, k: int, j: int, image, linear, new: bool) -> None:
+        if self.error is not None:
+            raise self.error
+        self.queue.put((k, j, image, linear, new))
+
+    def close(self) -> None:
+        self.queue.put(None)
+        self.thread.join()
+        if self.error is not None:
+            raise self.error
+
+
+def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, force: bool = False,
+        show_progress: bool = True, threads: int | None = None) -> RunResult:
+    """Render ``loaded`` into ``out_root/<name>/``; see the module docstring."""
+    from pipeline.render.variant import choose_variant
+
+    t_start = time.perf_counter()
+    plan = make_plan(loaded)
+    choice = choose_variant(loaded.config.render.variant)
+    cfg = loaded.config
+    out_dir = Path(out_root) / plan.name
+    files = FrameFiles(out_dir / "frames", cfg.outputs.frames.exr)
+    files.folder.mkdir(parents=True, exist_ok=True)
+    if atomic.remove_partials(out_dir):
+        log.info("removed unfinished files of an interrupted run")
+    key = frame_key(plan, choice.variant)
+    done = set() if force else done_frames(plan, files, key)
+    order = [int(j) for j in plan.frames]
+    todo = [j for j in order if j not in done]
+    n_workers = default_workers() if n_workers is None else n_workers
+    log.info("%s: %d frames, %d already rendered, %d to render with %d worker(s), %s", plan.name, len(order),
+             len(done), len(todo), n_workers, choice.variant)
+    timings = {"startup_s": time.perf_counter() - t_start}
+
+    result = RunResult(out_dir, len(order), len(todo), len(done), n_workers, variant=choice.variant)
+    tasks = ([ONION] if cfg.outputs.onion_skin.enabled else []) + todo
+    sink = FrameSink(plan, out_dir)
+    writer = FrameWriter(files, key, sink)
+    made: list[Path] = []
+    stats = {"mitsuba_render_s": 0.0, "worker_busy_s": 0.0}
+    onion = None
+    progress = Progress(len(todo), f"rendering {plan.name}", enabled=show_progress and bool(todo))
+    t0 = time.perf_counter()
+    pending: dict[int, tuple] = {}
+    k = 0
+    results = _results(plan, tasks, choice, n_workers, cfg.outputs.frames.exr, threads)
+    try:
+        with progress:
+            if n_workers > 1 or not todo:
+                made += _plots(plan, out_dir / "figures")  # while the workers start up
+            for j, image, linear, rs, ts in results:
+                stats["mitsuba_render_s"] += rs
+                stats["worker_busy_s"] += ts
+                if j == ONION:
+                    onion = image
+                    continue
+                pending[j] = (image, linear)
+                progress.advance()
+                while k < len(order) and (order[k] in pending or order[k] in done):
+                    jj = order[k]
+                    if jj in pending:
+                        writer.put(k, jj, *pending.pop(jj), True)
+                    else:
+                        writer.put(k, jj, None, None, False)  # reused: the writer reads it back
+                    k += 1
+            for kk in range(k, len(order)):  # frames reused from an earlier run, after the last new one
+                writer.put(kk, order[kk], None, None, False)
+            writer.close()
+            if n_workers <= 1 and todo:
+                made += _plots(plan, out_dir / "figures")
+    except KeyboardInterrupt:
+        results.close()
+        _stop(writer)
+        sink.abort()
+        atomic.remove_partials(out_dir)
+        raise Interrupted(len(done) + progress.done, len(order), out_dir) from None
+    except BaseException:
+        results.close()
+        _stop(writer)
+        sink.abort()
+        raise
+    timings["frames_s"] = time.perf_counter() - t0
+
+    t1 = time.perf_counter()
+    made = sink.finish() + made
+    if onion is not None:
+        from pipeline.outputs.images import write_png
+
+        made.append(write_png(out_dir / "figures" / "onion_skin.png", onion))
+    made += _warp_files(plan, out_dir)
+    timings["finish_s"] = time.perf_counter() - t1
+    timings.update(stats)
+    timings["total_s"] = time.perf_counter() - t_start
+    result.outputs = made
+    result.timings = timings
+    _manifest(plan, out_dir, choice, key, result)
+    return result
+
+
+def _stop(writer: FrameWriter) -> None:
+    """Stop the writer thread, dropping what it has not written."""
+    import queue
+
+    writer.error = writer.error or RuntimeError("stopped")
+    while True:
+        try:
+            writer.queue.get_nowait()
+        except queue.Empty:
+            break
+    writer.queue.put(None)
+    writer.thread.join(timeout=30)
+
+
+def _warp_files(plan: Plan, out_dir: Path) -> list[Path]:
+    from pipeline.mocap.amc_writer import write_amc
+
+    warp_dir = out_dir / "warp"
+    atomic.write_text(warp_dir / "timemap.csv", plan.timemap.to_csv())
+    amc = write_amc(plan.warped, warp_dir / "warped.amc", comment=f"{plan.name}: the warped motion (mocap-pipeline)")
+    return [warp_dir / "timemap.csv", amc]
+
+
+def outside_render_share(result: RunResult) -> float:
+    """Share of the run's wall time not spent inside Mitsuba's render calls (per worker)."""
+    t = result.timings
+    inside = t.get("mitsuba_render_s", 0.0) / max(result.workers, 1)
+    return max(0.0, 1.0 - inside / t["total_s"]) if t.get("total_s") else float("nan")
+
+
+def _manifest(plan: Plan, out_dir: Path, choice, key: str, result: RunResult) -> Path:
+    from pipeline.outputs.manifest import file_entry, package_versions, write_manifest
+
+    t = result.timings
+    data = {
+        "name": plan.name,
+        "config": plan.loaded.resolved(),
+        "config_file": None if plan.loaded.path is None else str(plan.loaded.path),
+        "config_hash": plan.loaded.hash(),
+        "render_key": key,
+        "inputs": [{"path": p, "sha256": h} for p, h in plan.inputs.items()],
+        "versions": package_versions(),
+        "variant": choice.as_dict(),
+        "workers": result.workers,
+        "frames": {"count": len(plan.frames), "rendered": result.frames_rendered, "reused": result.frames_skipped,
+                   "output_length": plan.n_output, "fps": plan.fps, "video_fps": plan.video_fps,
+                   "resolution": list(plan.resolution), "spp": plan.settings.spp,
+                   "files": [file_entry(out_dir / "frames" / f"frame_{int(j):05d}.png", out_dir) for j in plan.frames]},
+        "timemap": {"n_input": plan.timemap.n_input, "n_output": plan.timemap.n_output, "curve": plan.timemap.curve,
+                    "keys": plan.timemap.keys.tolist()},
+        "timings_s": {k: round(v, 4) for k, v in t.items()},
+        "seconds_per_frame": round(t["frames_s"] / result.frames_rendered, 4) if result.frames_rendered else None,
+        "outside_render_share": round(outside_render_share(result), 4),
+        "outputs": [file_entry(p, out_dir) for p in result.outputs],
+    }
+    return write_manifest(out_dir / "manifest.json", data)

@@ -1,0 +1,74 @@
+"""Rendering frames in worker processes, each building its Mitsuba scene once.
+
+Workers start with "spawn" (Mitsuba and Dr.Jit state is not fork-safe), ignore Ctrl-C (the
+parent handles it and stops them), set the variant the parent chose, and render the frames they
+are handed, sending the pixels back; the parent writes every file. One task may be the
+onion-skin still instead of a frame. With one worker, the parent itself is the worker.
+"""
+
+from __future__ import annotations
+
+import pickle
+import signal
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+RENDER_KEY_ATTR = "mocap:render_key"
+ONION = -1  # the task number of the onion-skin still
+
+
+@dataclass(frozen=True)
+class FrameFiles:
+    """Where frame ``j`` goes."""
+
+    folder: Path
+    exr: bool
+
+    def png(self, j: int) -> Path:
+        return self.folder / f"frame_{j:05d}.png"
+
+    def exr_path(self, j: int) -> Path:
+        return self.folder / f"frame_{j:05d}.exr"
+
+
+_worker: dict = {}  # this worker process's plan, renderer and targets (set once by init)
+
+
+def init(plan_blob: bytes, choice, threads: int, want_linear: bool, ignore_sigint: bool = True) -> None:
+    """Set up a worker (or the parent, for one worker): variant, threads, the plan."""
+    if ignore_sigint:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from pipeline.render.variant import apply_variant
+
+    apply_variant(choice)
+    import drjit as dr
+
+    if threads:
+        dr.set_thread_count(int(threads))
+    _worker.update(plan=pickle.loads(plan_blob), renderer=None, want_linear=want_linear)
+
+
+def work(j: int):
+    """Render frame ``j`` (or the onion skin for :data:`ONION`).
+
+    Returns ``(j, image (H, W, 3) uint8, linear (H, W, 3) float32 or None, seconds in mi.render,
+    seconds in all)``.
+    """
+    t0 = time.perf_counter()
+    plan = _worker["plan"]
+    if j == ONION:
+        from pipeline.jobs.plan import camera_spec
+        from pipeline.render.onion import onion_skin
+
+        o = plan.config.outputs.onion_skin
+        img = onion_skin(plan, o.poses, tuple(o.resolution), o.spp, camera_spec(plan.loaded), o.fade)
+        dt = time.perf_counter() - t0
+        return ONION, img, None, dt, dt
+    from pipeline.render.views import FrameRenderer
+
+    if _worker["renderer"] is None:
+        _worker["renderer"] = FrameRenderer(plan)
+    frame = _worker["renderer"].frame(int(j))
+    linear = frame.linear if _worker["want_linear"] else None
+    return int(j), frame.image, linear, frame.render_seconds, time.perf_counter() - t0

@@ -1,0 +1,117 @@
+"""Plots for reports: the warp curve and a joint's speed, original vs warped (matplotlib, Agg).
+
+Figures are built on ``matplotlib.figure.Figure`` directly (no pyplot, no global state) and
+saved atomically in each requested format (png, pdf, svg).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+from numpy.typing import NDArray
+
+from pipeline import atomic
+from pipeline.errors import InputError
+from pipeline.kinematics.fk import Poses
+from pipeline.timewarp.timemap import TimeMap
+
+BLUE, ORANGE, GREY = "#3a73cc", "#e5852a", "#888888"
+
+
+def _save(fig: Figure, path_stem: Path, formats: list[str]) -> list[Path]:
+    out = []
+    for fmt in formats:
+        path = path_stem.with_suffix(f".{fmt}")
+        with atomic.atomic_path(path) as tmp:
+            fig.savefig(tmp, format=fmt, dpi=150, bbox_inches="tight")
+        out.append(path)
+    return out
+
+
+def key_output_times(tm: TimeMap) -> list[tuple[int, float, float]]:
+    """``(old, input time s, output time s)`` of each interior key of a keyed map."""
+    keys = tm.keys[1:-1] if len(tm.keys) > 2 else np.zeros((0, 2), dtype=np.int64)
+    j = np.arange(tm.n_output)
+    out = []
+    for old, _ in keys:
+        if tm.times[0] <= old <= tm.times[-1]:
+            out.append((int(old), old / tm.fps_in, float(np.interp(old, tm.times, j)) / tm.fps_out))
+    return out
+
+
+def warp_curve_figure(tm: TimeMap, title: str = "") -> Figure:
+    """Input time shown at each output time (with the identity and the keys), and the speed."""
+    fig = Figure(figsize=(7.0, 5.0))
+    top, bottom = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1.3]})
+    t_out = np.arange(tm.n_output) / tm.fps_out
+    t_in = tm.times / tm.fps_in
+    top.plot(t_out, t_in, color=ORANGE, lw=2, label=f"warp ({tm.curve})")
+    end = max(t_out[-1], t_in[-1])
+    top.plot([0, end], [0, end], ls="--", color=GREY, lw=1, label="unchanged")
+    for old, ti, to in key_output_times(tm):
+        top.plot([to], [ti], "o", color="black", ms=5)
+        top.annotate(f"input frame {old}", (to, ti), textcoords="offset points", xytext=(6, -12), fontsize=8)
+    top.set_ylabel("input time shown (s)")
+    top.set_xlim(0, t_out[-1])
+    top.set_ylim(0, t_in[-1] * 1.02)
+    top.grid(alpha=0.3)
+    top.legend(loc="upper left", frameon=False)
+    top.set_title(title or "Time warp: which moment of the input each output frame shows")
+    bottom.plot(t_out, tm.speed(), color=ORANGE, lw=1.5)
+    bottom.axhline(1.0, color=GREY, ls="--", lw=1)
+    bottom.set_ylabel("speed (x)")
+    bottom.set_xlabel("output time (s)")
+    bottom.grid(alpha=0.3)
+    return fig
+
+
+def joint_speed(poses: Poses, bone: str) -> NDArray[np.float64]:
+    """``(F,)`` speed of a bone's end point in m/s (central differences)."""
+    j = poses.skeleton.index[bone]
+    p = poses.end[:, j]
+    if len(p) < 2:
+        return np.zeros(len(p))
+    return np.linalg.norm(np.gradient(p, axis=0), axis=1) * poses.fps
+
+
+def fastest_hand(poses: Poses) -> str:
+    """The wrist or hand bone with the highest peak speed (the punching one)."""
+    names = [n for n in poses.skeleton.bone_names if any(k in n.lower() for k in ("wrist", "hand"))]
+    if not names:
+        names = [n for n in poses.skeleton.bone_names if n != "root"]
+    return max(names, key=lambda n: float(joint_speed(poses, n).max()))
+
+
+def joint_speed_figure(original: Poses, warped: Poses, bone: str, tm: TimeMap, labels=("original", "warped")) -> Figure:
+    """Speed of ``bone`` over time in the original and the warped motion, keys marked."""
+    if bone not in original.skeleton.index:
+        raise InputError(f"unknown bone {bone!r} for the joint-speed plot", key="outputs.joint_speed.joint")
+    fig = Figure(figsize=(7.0, 3.6))
+    ax = fig.subplots()
+    so, sw = joint_speed(original, bone), joint_speed(warped, bone)
+    to, tw = np.arange(len(so)) / original.fps, np.arange(len(sw)) / warped.fps
+    ax.plot(to, so, color=BLUE, lw=1.6, label=labels[0])
+    ax.plot(tw, sw, color=ORANGE, lw=1.6, label=labels[1])
+    for old, ti, tout in key_output_times(tm):
+        ax.axvline(ti, color=BLUE, ls=":", lw=1)
+        ax.axvline(tout, color=ORANGE, ls=":", lw=1)
+        ax.annotate("", xy=(tout, so.max() * 1.05), xytext=(ti, so.max() * 1.05),
+                    arrowprops={"arrowstyle": "->", "color": "black", "lw": 1})
+        ax.annotate(f"frame {old}: {ti:.2f} s -> {tout:.2f} s", ((ti + tout) / 2, so.max() * 1.08), ha="center", fontsize=8)
+    for t, s, c in ((to, so, BLUE), (tw, sw, ORANGE)):
+        k = int(np.argmax(s))
+        ax.plot([t[k]], [s[k]], "v", color=c, ms=6)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel(f"{bone} speed (m/s)")
+    ax.set_ylim(0, max(so.max(), sw.max()) * 1.18)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", frameon=False)
+    ax.set_title(f"Speed of {bone}: original vs warped")
+    return fig
+
+
+def write_figure(fig: Figure, path_stem: str | Path, formats: list[str]) -> list[Path]:
+    """Save ``fig`` as ``path_stem.<fmt>`` for each format; returns the paths."""
+    return _save(fig, Path(path_stem), formats)

@@ -1,0 +1,45 @@
+"""``manifest.json``: what a run made, from what, with what, and how long it took."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+import sys
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+from pipeline import atomic
+
+PACKAGES = ("mocap-pipeline", "mitsuba", "drjit", "numpy", "scipy", "OpenImageIO", "av", "Pillow", "matplotlib",
+            "pydantic", "ruamel.yaml", "click", "rich", "mitsuba-oidn")
+
+
+def sha256(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def package_versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            pass
+    return out
+
+
+def file_entry(path: Path, root: Path) -> dict:
+    return {"path": path.relative_to(root).as_posix(), "bytes": path.stat().st_size, "sha256": sha256(path)}
+
+
+def write_manifest(path: Path, data: dict) -> Path:
+    """Write the manifest atomically (sorted keys, stable)."""
+    data = dict(data)
+    data.setdefault("command", sys.argv)
+    atomic.write_text(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
+    return path

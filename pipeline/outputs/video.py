@@ -1,0 +1,127 @@
+"""Videos and GIFs of rendered frames.
+
+MP4: H.264 (libx264, which PyAV's wheels carry; they have no openh264) in yuv420p, which every
+player and browser plays, at the run's frame rate; yuv420p needs an even width and height.
+GIF: Pillow, one palette for the whole clip (computed from frames spread over it, so colours do
+not flicker), Floyd-Steinberg dithering, reduced size and rate for slides.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from fractions import Fraction
+from pathlib import Path
+
+import av
+import numpy as np
+from numpy.typing import NDArray
+from PIL import Image
+
+from pipeline import atomic
+
+
+def frame_rate(fps: float) -> Fraction:
+    """A rational frame rate (29.97 -> 30000/1001)."""
+    return Fraction(fps).limit_denominator(1001)
+
+
+class Mp4Writer:
+    """An H.264 MP4 written frame by frame, to a temporary file renamed into place by
+    :meth:`close` (:meth:`abort` deletes it), so a final name never holds half a video.
+
+    ``with Mp4Writer(path, fps) as mp4: mp4.add(frame)`` closes on success, aborts on error.
+    """
+
+    def __init__(self, path: str | Path, fps: float, crf: int = 20, preset: str = "veryfast") -> None:
+        self.path = Path(path)
+        self.fps, self.crf, self.preset = fps, crf, preset
+        self._ctx = atomic.atomic_path(self.path)
+        self._tmp = self._ctx.__enter__()
+        self._container = av.open(str(self._tmp), mode="w", format="mp4")
+        self._stream = None
+        self.frames = 0
+
+    def add(self, img: NDArray[np.uint8]) -> None:
+        if self._stream is None:
+            h, w = img.shape[:2]
+            if w % 2 or h % 2:
+                raise ValueError(f"H.264 in yuv420p needs an even frame size, got {w}x{h}")
+            self._stream = self._container.add_stream("libx264", rate=frame_rate(self.fps))
+            self._stream.width, self._stream.height, self._stream.pix_fmt = w, h, "yuv420p"
+            self._stream.options = {"crf": str(self.crf), "preset": self.preset, "movflags": "+faststart"}
+        for packet in self._stream.encode(av.VideoFrame.from_ndarray(np.ascontiguousarray(img), format="rgb24")):
+            self._container.mux(packet)
+        self.frames += 1
+
+    def close(self) -> Path:
+        if self._stream is None:
+            self.abort()
+            raise ValueError("no frames to encode")
+        for packet in self._stream.encode():
+            self._container.mux(packet)
+        self._container.close()
+        self._ctx.__exit__(None, None, None)
+        return self.path
+
+    def abort(self) -> None:
+        try:
+            self._container.close()
+        except Exception:  # noqa: BLE001 - closing a half-written container may fail; it is deleted anyway
+            pass
+        self._ctx.__exit__(RuntimeError, RuntimeError("aborted"), None)
+
+    def __enter__(self) -> Mp4Writer:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+def write_mp4(frames: Iterable[NDArray[np.uint8]], path: str | Path, fps: float, crf: int = 20,
+              preset: str = "veryfast") -> Path:
+    """Encode ``(H, W, 3)`` uint8 sRGB frames to an H.264 MP4, atomically; returns the path."""
+    with Mp4Writer(path, fps, crf, preset) as mp4:
+        for img in frames:
+            mp4.add(img)
+    return Path(path)
+
+
+def probe_video(path: str | Path) -> dict:
+    """Frame count, size, frame rate, codec and pixel format of a video (decoding every frame)."""
+    with av.open(str(path)) as c:
+        s = c.streams.video[0]
+        n = sum(1 for _ in c.decode(s))
+        return {"frames": n, "width": s.codec_context.width, "height": s.codec_context.height,
+                "fps": float(s.average_rate), "codec": s.codec_context.name, "pix_fmt": s.codec_context.pix_fmt}
+
+
+def gif_frame(img: NDArray[np.uint8], width: int) -> Image.Image:
+    """One frame shrunk to ``width`` (aspect kept) for :func:`write_gif`."""
+    h0, w0 = img.shape[:2]
+    size = (min(width, w0), max(2, round(h0 * min(width, w0) / w0)))
+    return Image.fromarray(img).resize(size, Image.Resampling.LANCZOS)
+
+
+def write_gif(images: list, path: str | Path, fps: float, width: int) -> Path:
+    """A looping GIF of ``(H, W, 3)`` uint8 frames (or frames from :func:`gif_frame`) at ``fps``
+    (GIF delays are in 1/100 s)."""
+    path = Path(path)
+    if not images:
+        raise ValueError("no frames for the GIF")
+    frames = [im if isinstance(im, Image.Image) else gif_frame(im, width) for im in images]
+    size = frames[0].size
+    # one palette for every frame, from a mosaic of frames spread over the clip
+    pick = np.linspace(0, len(frames) - 1, min(16, len(frames))).astype(int)
+    mosaic = Image.new("RGB", (size[0], size[1] * len(pick)))
+    for k, i in enumerate(pick):
+        mosaic.paste(frames[i], (0, k * size[1]))
+    palette = mosaic.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+    indexed = [f.quantize(palette=palette, dither=Image.Dither.FLOYDSTEINBERG) for f in frames]
+    delay = max(2, round(100.0 / fps)) * 10  # ms, in GIF's 10 ms steps
+    with atomic.atomic_path(path) as tmp:
+        indexed[0].save(tmp, format="GIF", save_all=True, append_images=indexed[1:], duration=delay, loop=0,
+                        optimize=False, disposal=1)
+    return path

@@ -1,0 +1,88 @@
+"""Onion skin: several poses of a motion in one still, the earlier ones fading (a classic motion
+figure). Each pose is its own mesh with a see-through material (later poses more opaque); the
+original and the warped motion are drawn side by side with the same camera, at the same output
+frames, so the figure shows where the warp moved the action. A motion on the spot is spread
+sideways (a strobe figure) so its poses do not pile up."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pipeline.geometry.capsules import mesh_bounds, rig_mesh
+from pipeline.jobs.plan import Plan
+from pipeline.outputs.images import hstack, label_panel, linear_to_srgb8
+from pipeline.render.camera import CameraSpec, camera_paths
+from pipeline.render.renderer import SceneRenderer
+from pipeline.render.scene import MeshSpec, RenderSettings
+
+
+def strobe_offsets(plan: Plan, frames: NDArray[np.int64], camera: CameraSpec) -> NDArray[np.float64]:
+    """``(K, 3)`` sideways offsets of the poses: none when the figure travels across the view by
+    at least its own width; otherwise the poses are spread along the camera's right axis (a
+    strobe figure), so a motion on the spot does not pile up into one silhouette."""
+    az = np.deg2rad(camera.azimuth)
+    right = np.array([np.cos(az), 0.0, -np.sin(az)])  # horizontal, perpendicular to the view
+    poses = [p.poses[frames] for scene in plan.scenes for p in scene]
+    width = max(float(np.ptp(ps.end[:, :, :] @ right, axis=1).max()) for ps in poses)
+    travel = max(float(np.ptp(ps.root_position @ right)) for ps in poses)
+    if travel >= width:
+        return np.zeros((len(frames), 3))
+    step = 0.75 * width
+    return (np.arange(len(frames)) - (len(frames) - 1) / 2)[:, None] * step * right[None]
+
+
+def _shifted(poses, shift):
+    from pipeline.kinematics.fk import Poses
+
+    return Poses(poses.skeleton, poses.start + shift[:, None], poses.end + shift[:, None], poses.orientation,
+                 poses.fps, poses.frame_ids)
+
+
+def onion_frames(plan: Plan, n_poses: int) -> NDArray[np.int64]:
+    """Output frames to draw: evenly spaced over the rendered range, with the nearest one moved
+    onto each warp key's output frame (so the key pose, e.g. the punch, is in the figure)."""
+    lo, hi = int(plan.frames[0]), int(plan.frames[-1])
+    frames = np.linspace(lo, hi, n_poses).round().astype(np.int64)
+    tm = plan.timemap
+    for old, _ in tm.keys[1:-1] if len(tm.keys) > 2 else []:
+        j = int(np.argmin(np.abs(tm.times - old)))  # the output frame showing the key's input frame
+        if lo < j < hi:
+            frames[np.argmin(np.abs(frames - j))] = j
+    return np.unique(frames)
+
+
+def onion_skin(plan: Plan, n_poses: int, resolution: tuple[int, int], spp: int, camera: CameraSpec,
+               fade: str = "tint") -> NDArray[np.uint8]:
+    """``(H, W, 3)`` uint8 still: one panel per motion the plan shows.
+
+    ``fade="tint"`` draws earlier poses opaque in paler colours (clean at low spp);
+    ``"transparent"`` makes them see-through instead (needs several times the samples).
+    """
+    frames = onion_frames(plan, n_poses)
+    panels = [p for scene in plan.scenes for p in scene]
+    w, h = resolution
+    pw = w // len(panels)
+    settings = RenderSettings(pw, h, spp, plan.settings.integrator, plan.settings.max_depth, plan.settings.sampler)
+    ramp = np.linspace(0.25, 1.0, len(frames))
+    opacity = ramp if fade == "transparent" else np.ones(len(frames))
+    tint = np.ones(len(frames)) if fade == "transparent" else ramp
+    shift = strobe_offsets(plan, frames, camera)
+    posed = {p.key: _shifted(p.poses[frames], shift) for p in panels}
+    bounds = [mesh_bounds(plan.rig, posed[p.key]) for p in panels]
+    spec = CameraSpec(mode="fixed", projection=camera.projection, fov=camera.fov, azimuth=camera.azimuth,
+                      elevation=camera.elevation, margin=camera.margin)
+    roots = [posed[p.key].root_position for p in panels]
+    cams = camera_paths(spec, roots, bounds, 1.0, plan.fps, pw / h, shared=True)
+    images = []
+    for p, cam in zip(panels, cams):
+        colors = [tuple(float(1.0 - t * (1.0 - c)) for c in p.color) for t in tint]  # towards white
+        meshes = [MeshSpec(f"pose{k}", plan.rig.faces, plan.rig.n_vertices, colors[k], float(opacity[k]))
+                  for k in range(len(frames))]
+        r = SceneRenderer(plan.template, meshes, settings, plan.ground, cam.fov, cam.orthographic)
+        pos, nrm = rig_mesh(plan.rig, posed[p.key])
+        r.update(list(zip(pos, nrm)), cam.origin[0], cam.target[0], cam.up, cam.half_height)
+        img = linear_to_srgb8(r.render(seed=plan.config.render.seed))
+        span = f"frames {frames[0]}-{frames[-1]} ({frames[0] / plan.fps:.2f}-{frames[-1] / plan.fps:.2f} s), {len(frames)} poses"
+        images.append(label_panel(img, p.title, span))
+    return hstack(images)

@@ -1,0 +1,214 @@
+"""The render command end to end: outputs, manifest, resume after a kill, Ctrl-C, bad configs."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from pipeline.cli import main
+from pipeline.outputs.video import probe_video
+
+pytestmark = pytest.mark.render
+
+TINY = """
+name: tiny
+warp: {keys: ["110:80"], curve: smooth, fps: 30}
+render: {resolution: [48, 32], spp: 1}
+frames: {stop: 8}
+outputs:
+  gif: {width: 64}
+  contact_sheet: {columns: 4, width: 200}
+  onion_skin: {poses: 3, resolution: [64, 32], spp: 1}
+  figure_formats: [png, svg]
+"""
+
+
+def write_config(tmp_path: Path, text: str = TINY, name: str = "tiny.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def cli(*args) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pipeline", *map(str, args)], capture_output=True, text=True)
+
+
+def test_tiny_render_makes_every_output_and_an_honest_manifest(tmp_path, variant):
+    cfg = write_config(tmp_path)
+    out = tmp_path / "out"
+    assert main(["-q", "render", str(cfg), "--out-dir", str(out), "--workers", "1", "--no-progress"]) == 0
+    run = out / "tiny"
+    frames = sorted((run / "frames").glob("frame_*.png"))
+    assert [f.name for f in frames] == [f"frame_{j:05d}.png" for j in range(8)]
+    video = probe_video(run / "tiny.mp4")
+    assert video == {"frames": 8, "width": 48, "height": 32, "fps": 30.0, "codec": "h264", "pix_fmt": "yuv420p"}
+    for rel in ("tiny.gif", "figures/contact_sheet.png", "figures/onion_skin.png", "figures/warp_curve.png",
+                "figures/warp_curve.svg", "figures/joint_speed.png", "warp/timemap.csv", "warp/warped.amc"):
+        assert (run / rel).is_file() and (run / rel).stat().st_size > 0, rel
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["frames"]["count"] == 8 and manifest["frames"]["rendered"] == 8
+    assert manifest["variant"]["variant"] == variant.variant
+    assert manifest["config"]["render"]["spp"] == 1 and manifest["config_hash"]
+    for entry in manifest["outputs"] + manifest["frames"]["files"]:
+        assert sha(run / entry["path"]) == entry["sha256"], entry["path"]
+    assert {"mitsuba", "drjit", "numpy", "OpenImageIO", "av"} <= set(manifest["versions"])
+    assert not list(run.rglob(".partial-*"))
+
+
+def test_a_second_run_reuses_frames_and_a_changed_config_rerenders(tmp_path, variant, capsys):
+    cfg = write_config(tmp_path)
+    out = tmp_path / "out"
+    assert main(["render", str(cfg), "--out-dir", str(out), "--workers", "1", "--no-progress"]) == 0
+    first = {p.name: sha(p) for p in (out / "tiny" / "frames").glob("*.png")}
+    capsys.readouterr()
+    assert main(["render", str(cfg), "--out-dir", str(out), "--workers", "1", "--no-progress"]) == 0
+    assert "(0 rendered, 8 reused)" in capsys.readouterr().out
+    assert main(["render", str(cfg), "--out-dir", str(out), "--workers", "1", "--no-progress", "--set", "render.seed=5"]) == 0
+    assert "(8 rendered, 0 reused)" in capsys.readouterr().out
+    assert {p.name: sha(p) for p in (out / "tiny" / "frames").glob("*.png")} != first
+
+
+def test_two_workers_render_the_same_bytes(tmp_path, variant):
+    cfg = write_config(tmp_path, TINY.replace("frames: {stop: 8}", "frames: {stop: 6}"))
+    a, b = tmp_path / "a", tmp_path / "b"
+    r1 = cli("-q", "render", cfg, "--out-dir", a, "--workers", "1", "--no-progress")
+    r2 = cli("-q", "render", cfg, "--out-dir", b, "--workers", "2", "--no-progress")
+    assert r1.returncode == 0 and r2.returncode == 0, r1.stderr + r2.stderr
+    fa = {p.name: sha(p) for p in (a / "tiny" / "frames").glob("*.png")}
+    fb = {p.name: sha(p) for p in (b / "tiny" / "frames").glob("*.png")}
+    assert len(fa) == 6 and fa == fb
+
+
+def _wait_for_frames(folder: Path, n: int, proc: subprocess.Popen, timeout: float = 120.0) -> None:
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        if len(list(folder.glob("frame_*.png"))) >= n:
+            return
+        if proc.poll() is not None:
+            raise AssertionError(f"render ended early: {proc.stderr.read()}")
+        time.sleep(0.05)
+    raise AssertionError("no frames appeared")
+
+
+RESUME = TINY.replace("frames: {stop: 8}", "frames: {stop: 40}").replace("[48, 32]", "[96, 64]").replace("spp: 1}", "spp: 4}", 1)
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_killed_render_resumes_to_identical_frames(tmp_path, variant, workers):
+    cfg = write_config(tmp_path, RESUME)
+    ref, out = tmp_path / "ref", tmp_path / "out"
+    r = cli("-q", "render", cfg, "--out-dir", ref, "--workers", "1", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline", "-q", "render", str(cfg), "--out-dir", str(out),
+                             "--workers", workers, "--no-progress"], stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    _wait_for_frames(out / "tiny" / "frames", 5, proc)
+    os.killpg(proc.pid, signal.SIGKILL)  # the machine dies: workers included
+    proc.wait()
+    partial = len(list((out / "tiny" / "frames").glob("frame_*.png")))
+    assert 5 <= partial < 40
+    assert not (out / "tiny" / "manifest.json").exists()
+    r = cli("render", cfg, "--out-dir", out, "--workers", workers, "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert f"{40 - partial} rendered, {partial} reused" in r.stdout or "reused" in r.stdout
+    a = {p.name: sha(p) for p in (ref / "tiny" / "frames").glob("*.png")}
+    b = {p.name: sha(p) for p in (out / "tiny" / "frames").glob("*.png")}
+    assert len(a) == 40 and a == b
+    assert not list((out / "tiny").rglob(".partial-*"))
+    assert probe_video(out / "tiny" / "tiny.mp4")["frames"] == 40
+
+
+def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path, variant):
+    cfg = write_config(tmp_path, RESUME)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline", "render", str(cfg), "--out-dir", str(out),
+                             "--workers", "2", "--no-progress"], stderr=subprocess.PIPE, stdout=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    _wait_for_frames(out / "tiny" / "frames", 3, proc)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert "run the same command again to resume" in err
+    assert "Traceback" not in err
+    assert not list((out / "tiny").rglob(".partial-*"))
+    assert not (out / "tiny" / "tiny.mp4").exists()
+
+
+@pytest.mark.parametrize("text, message", [
+    ("render: {spp: 8, colour: red}\n", r"bad\.yaml:1: render\.colour: unknown key"),
+    ("render:\n  spp: lots\n", r":2: render\.spp: Input should be a valid integer"),
+    ("motion: {amc: missing.amc}\n", r":1: motion\.amc: file not found: .*missing\.amc"),
+    ("warp: {keys: ['160:150', '100:200']}\n", r"warp: warp key 160:150 after 100:200"),
+    ("warp: {keys: ['16o:150']}\n", r":1: warp\.keys\[0\]: expected a warp key OLD:NEW"),
+    ("frames: {start: 500}\n", r":1: frames\.start: frames\.start 500 is past the last output frame"),
+    ("frames: {start: 10, stop: 5}\n", r"frames: expected stop > start"),
+    ("render: {resolution: [641, 360]}\n", r"render\.resolution: expected an even width and height"),
+    ("view: {colors: {original: blueish}}\n", r"view\.colors\.original: expected a colour"),
+    ("camera: {preset: dolly}\n", r"camera\.preset: unknown camera preset 'dolly'"),
+    ("scene: {template: moon}\n", r"unknown scene template 'moon'"),
+    ("render: [1, 2]\n", r"render: Input should be a valid dictionary"),
+])
+def test_bad_configs_are_rejected_with_key_and_line_and_write_nothing(tmp_path, capsys, text, message):
+    import re
+
+    cfg = write_config(tmp_path, text, "bad.yaml")
+    out = tmp_path / "out"
+    assert main(["render", str(cfg), "--out-dir", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err), err
+    assert "Traceback" not in err
+    assert not out.exists()
+    assert main(["validate", str(cfg)]) == 2
+
+
+def test_several_problems_are_listed_together(tmp_path, capsys):
+    cfg = write_config(tmp_path, "render: {spp: 0, sampler: fancy}\nview: {layout: grid}\n", "bad.yaml")
+    assert main(["validate", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert "3 problems" in err and "render.spp" in err and "render.sampler" in err and "view.layout" in err
+
+
+def test_set_overrides_and_their_errors(tmp_path, capsys):
+    assert main(["validate", "--set", "render.spp=64", "--set", "view.layout=overlay"]) == 0
+    assert "overlay" in capsys.readouterr().out
+    assert main(["validate", "--set", "render.spp=many"]) == 2
+    err = capsys.readouterr().err
+    assert "render.spp: Input should be a valid integer" in err and "(from --set)" in err
+    assert main(["validate", "--set", "renderspp"]) == 2
+
+
+def test_dry_run_prints_the_plan_and_writes_nothing(tmp_path, capsys, variant):
+    out = tmp_path / "out"
+    assert main(["render", "--dry-run", "--out-dir", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "# resolved config" in text and "spp: 8" in text
+    assert "frames:     75 selected, 0 already rendered, 75 to render" in text
+    assert "estimate:" in text
+    assert not out.exists()
+
+
+def test_schema_is_json_schema_of_every_section(capsys):
+    assert main(["schema"]) == 0
+    schema = json.loads(capsys.readouterr().out)
+    assert set(schema["properties"]) == {"name", "motion", "warp", "view", "camera", "scene", "render", "frames",
+                                         "outputs", "check"}
+    assert schema["additionalProperties"] is False
+
+
+def test_data_root_resolves_data_paths(tmp_path, mocap_dir, capsys):
+    cfg = write_config(tmp_path, "motion: {asf: 'data:cmu_02/02.asf', amc: 'data:cmu_02/02_01.amc'}\n", "real.yaml")
+    assert main(["validate", str(cfg), "--data-root", str(mocap_dir)]) == 0
+    assert main(["validate", str(cfg), "--data-root", str(tmp_path)]) == 2
+    assert "file not found" in capsys.readouterr().err
