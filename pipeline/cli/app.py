@@ -36,7 +36,7 @@ def cli(verbose: int, quiet: bool) -> None:
 
 
 def _register() -> None:
-    from pipeline.cli import bench_command, mocap_commands, render_commands
+    from pipeline.cli import bench_command, check_commands, mocap_commands, render_commands
 
     cli.add_command(mocap_commands.export)
     cli.add_command(mocap_commands.warp)
@@ -45,6 +45,8 @@ def _register() -> None:
     cli.add_command(render_commands.render_frame)
     cli.add_command(render_commands.validate)
     cli.add_command(render_commands.schema)
+    cli.add_command(check_commands.diff)
+    cli.add_command(check_commands.check)
     cli.add_command(bench_command.bench)
 
 

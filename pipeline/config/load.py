@@ -33,6 +33,7 @@ class LoadedConfig:
     base: Path
     data_root: Path | None
     doc: YamlDoc
+    sets: tuple[str, ...] = ()
 
     @property
     def name(self) -> str:
@@ -101,7 +102,7 @@ def load_config(path: str | Path | None = None, sets: list[str] | tuple[str, ...
         if err.line == COMMAND_LINE:
             err = InputError(f"{err.message} (from --set)", None, None, err.key)
         raise err from None
-    return LoadedConfig(config, None if path is None else Path(path), base, data_root(root), doc)
+    return LoadedConfig(config, None if path is None else Path(path), base, data_root(root), doc, tuple(sets))
 
 
 def where(loaded: LoadedConfig, *key) -> dict:

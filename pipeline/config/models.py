@@ -199,11 +199,17 @@ class OutputsConfig(Model):
 
 
 class Thresholds(Model):
-    """When a rendered frame counts as different from its golden (OpenImageIO compare)."""
+    """When an image counts as different from its reference (OpenImageIO compare).
 
-    fail: float = Field(0.05, gt=0, le=1, description="Per-pixel error (in [0, 1] sRGB) above which a pixel fails.")
-    failpercent: float = Field(0.5, ge=0, le=100, description="Largest share of failing pixels, percent.")
-    psnr: float = Field(30.0, ge=0, description="Smallest PSNR, dB.")
+    The defaults are measured (README, "Golden-image checks"): at 64 spp the two Mitsuba CPU
+    variants differ by noise only (PSNR >= 45.9 dB, <= 0.008 % of pixels over 0.1), while a 10 %
+    thicker bone, the neighbouring frame, a 1 degree camera turn or other warp keys give PSNR
+    <= 39.2 dB with 0.2-0.6 % of pixels over 0.1.
+    """
+
+    fail: float = Field(0.1, gt=0, le=1, description="Per-pixel error (sRGB, 0 to 1, any channel) above which a pixel fails.")
+    failpercent: float = Field(0.05, ge=0, le=100, description="Largest share of failing pixels, percent.")
+    psnr: float = Field(42.0, ge=0, description="Smallest PSNR, dB.")
 
 
 class CheckConfig(Model):
@@ -211,7 +217,7 @@ class CheckConfig(Model):
 
     frames: list[int] | None = Field(None, description="Output frames to check; default: first, middle and last.")
     resolution: tuple[int, int] = Field((320, 120), description="Size of the check renders.")
-    spp: int = Field(32, ge=1, le=4096)
+    spp: int = Field(64, ge=1, le=4096, description="Samples per pixel (the thresholds were measured at 64).")
     seed: int = Field(7, ge=0)
     thresholds: Thresholds = Field(default_factory=Thresholds)
 

@@ -1,0 +1,120 @@
+"""The diff command: metrics, thresholds, report, exit codes."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pipeline.cli import main
+from pipeline.outputs.images import write_png
+
+
+def image(seed: int = 0, noise: float = 0.0, shape=(60, 80)) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[0: shape[0], 0: shape[1]]
+    base = np.stack([x / shape[1], y / shape[0], 0.5 + 0 * x], -1)
+    return np.clip(base + noise * rng.standard_normal(base.shape), 0, 1).astype(np.float32)
+
+
+@pytest.fixture
+def folders(tmp_path):
+    ref, cand = tmp_path / "ref", tmp_path / "cand"
+    for j in range(3):
+        write_png(ref / f"frame_{j:05d}.png", image())
+        write_png(cand / f"frame_{j:05d}.png", image())
+    return ref, cand
+
+
+def test_identical_folders_pass(folders, tmp_path, capsys):
+    ref, cand = folders
+    assert main(["diff", str(ref), str(cand), "--report", str(tmp_path / "r")]) == 0
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert summary["passed"] and len(summary["images"]) == 3
+    assert summary["images"][0]["psnr"] == float("inf") or summary["images"][0]["psnr"] > 99
+    assert "3/3 images match" in capsys.readouterr().out
+
+
+def test_a_changed_frame_fails_with_diff_images_and_a_report_that_references_only_existing_files(folders, tmp_path, capsys):
+    ref, cand = folders
+    changed = image()
+    changed[20:30, 30:50] = [1.0, 0.0, 0.0]  # a red bar
+    write_png(cand / "frame_00001.png", changed)
+    report = tmp_path / "r"
+    assert main(["diff", str(ref), str(cand), "--report", str(report)]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL frame_00001.png" in out and "2/3 images match" in out
+    page = (report / "index.html").read_text()
+    refs = re.findall(r"""(?:src|href)=['"]([^'"]+)['"]""", page)
+    assert refs and all((report / r).is_file() for r in refs)
+    assert {"images/frame_00001.reference.png", "images/frame_00001.difference.png", "images/frame_00001.heat.png"} <= set(refs)
+    summary = json.loads((report / "summary.json").read_text())
+    assert summary["failed"] == ["frame_00001.png"]
+    from pipeline.outputs.images import read_image
+
+    diff = read_image(report / "images/frame_00001.difference.png")
+    assert diff[25, 40].max() > 0.9 and diff[5, 5].max() < 0.01  # bright where the bar is, dark elsewhere
+
+
+def test_thresholds_decide(tmp_path):
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    write_png(a, image())
+    write_png(b, image(noise=0.03, seed=1))
+    assert main(["-q", "diff", str(a), str(b), "--report", str(tmp_path / "r1")]) == 1
+    assert main(["-q", "diff", str(a), str(b), "--psnr", "20", "--failpercent", "5", "--report", str(tmp_path / "r2")]) == 0
+    assert main(["-q", "diff", str(a), str(b), "--psnr", "20", "--fail", "0.01", "--failpercent", "5",
+                 "--report", str(tmp_path / "r3")]) == 1
+
+
+@pytest.mark.parametrize("case, message", [
+    ("size", "size mismatch for frame_00000.png: reference 80x60, candidate 40x30"),
+    ("missing", "missing in the candidate: frame_00002.png"),
+    ("extra", "not in the reference: frame_00009.png"),
+    ("corrupt", "cannot read image"),
+    ("nothing", "reference not found"),
+])
+def test_bad_input_exits_2_with_a_clear_message(folders, tmp_path, capsys, case, message):
+    ref, cand = folders
+    if case == "size":
+        write_png(cand / "frame_00000.png", image(shape=(30, 40)))
+    elif case == "missing":
+        (cand / "frame_00002.png").unlink()
+    elif case == "extra":
+        write_png(cand / "frame_00009.png", image())
+    elif case == "corrupt":
+        (cand / "frame_00001.png").write_bytes(b"\x89PNG\r\n\x1a\n" + b"garbage" * 20)
+    elif case == "nothing":
+        ref = tmp_path / "nope"
+    assert main(["diff", str(ref), str(cand), "--report", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_two_files(tmp_path):
+    a = tmp_path / "a.png"
+    write_png(a, image())
+    assert main(["-q", "diff", str(a), str(a), "--report", str(tmp_path / "r")]) == 0
+
+
+def test_pytest_plugin_is_registered(pytestconfig):
+    assert pytestconfig.pluginmanager.hasplugin("mocap_goldens")
+    assert pytestconfig.getoption("--update-goldens") in (True, False)
+
+
+def test_golden_fixture_check_and_update(golden, tmp_path, monkeypatch):
+    from pipeline.checks.pytest_plugin import GoldenChecker
+
+    checker = GoldenChecker(tmp_path / "g", tmp_path / "reports", update=True)
+    checker.check("grad", image())  # created
+    assert (tmp_path / "g" / "grad.png").is_file()
+    strict = GoldenChecker(tmp_path / "g", tmp_path / "reports", update=False)
+    strict.check("grad", image())  # the same: passes
+    bad = image()
+    bad[:, :20] = 0
+    with pytest.raises(pytest.fail.Exception, match=r"grad differs from its golden .* report: .*index\.html"):
+        strict.check("grad", bad)
+    with pytest.raises(pytest.fail.Exception, match="no golden image"):
+        strict.check("other", bad)
