@@ -105,23 +105,54 @@ def gif_frame(img: NDArray[np.uint8], width: int) -> Image.Image:
     return Image.fromarray(img).resize(size, Image.Resampling.LANCZOS)
 
 
-def write_gif(images: list, path: str | Path, fps: float, width: int) -> Path:
+def write_gif(images: list, path: str | Path, fps: float, width: int, hold: int = 4) -> Path:
     """A looping GIF of ``(H, W, 3)`` uint8 frames (or frames from :func:`gif_frame`) at ``fps``
-    (GIF delays are in 1/100 s)."""
+    (GIF delays are in 1/100 s).
+
+    One palette serves every frame. A pixel whose colour moved by at most ``hold`` 8-bit levels
+    (any channel) from what the GIF already shows there keeps it, written as the transparent
+    index: render noise then no longer rewrites every pixel of every frame, which makes the file
+    several times smaller (6x for the demo at ``hold=4``) for an error bounded by ``hold``.
+    ``hold=0`` keeps only pixels whose palette index is unchanged.
+    """
     path = Path(path)
     if not images:
         raise ValueError("no frames for the GIF")
     frames = [im if isinstance(im, Image.Image) else gif_frame(im, width) for im in images]
     size = frames[0].size
-    # one palette for every frame, from a mosaic of frames spread over the clip
+    # one palette for every frame, from a mosaic of frames spread over the clip; index 255 is
+    # left free to mean "unchanged"
     pick = np.linspace(0, len(frames) - 1, min(16, len(frames))).astype(int)
     mosaic = Image.new("RGB", (size[0], size[1] * len(pick)))
     for k, i in enumerate(pick):
         mosaic.paste(frames[i], (0, k * size[1]))
     palette = mosaic.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
-    indexed = [f.quantize(palette=palette, dither=Image.Dither.FLOYDSTEINBERG) for f in frames]
+    entries = np.asarray(palette.getpalette(), np.int16).reshape(-1, 3)[:_UNCHANGED]
+    colours = np.zeros((256, 3), np.int16)
+    colours[: len(entries)] = entries
+    colours[len(entries):] = entries[0]  # padding copies entry 0, so a pixel mapped there maps to 0
+    palette.putpalette(colours.astype(np.uint8).ravel().tolist())
+    indexed, shown = [], None
+    for f in frames:
+        q = np.asarray(f.quantize(palette=palette, dither=Image.Dither.FLOYDSTEINBERG))
+        q = np.where(q >= len(entries), np.uint8(0), q)
+        if shown is None:
+            shown, out = q, q
+        else:
+            if hold > 0:
+                keep = np.abs(colours[shown] - np.asarray(f, np.int16)).max(axis=-1) <= hold
+            else:
+                keep = q == shown
+            out = np.where(keep, np.uint8(_UNCHANGED), q)
+            shown = np.where(keep, shown, q)
+        im = Image.fromarray(out.astype(np.uint8), "P")
+        im.putpalette(colours.astype(np.uint8).ravel().tolist())
+        indexed.append(im)
     delay = max(2, round(100.0 / fps)) * 10  # ms, in GIF's 10 ms steps
     with atomic.atomic_path(path) as tmp:
         indexed[0].save(tmp, format="GIF", save_all=True, append_images=indexed[1:], duration=delay, loop=0,
-                        optimize=False, disposal=1)
+                        optimize=False, disposal=1, transparency=_UNCHANGED)
     return path
+
+
+_UNCHANGED = 255  # palette index of "keep what the previous frame showed"

@@ -1,0 +1,52 @@
+"""Output writers that need no renderer: the GIF encoder."""
+
+from __future__ import annotations
+
+import numpy as np
+from PIL import Image, ImageSequence
+
+from pipeline.outputs.video import write_gif
+
+
+def _noisy_clip(frames: int = 12, h: int = 48, w: int = 96, seed: int = 0) -> list[np.ndarray]:
+    """A grey gradient with per-frame render-like noise and a bright square moving across it."""
+    rng = np.random.default_rng(seed)
+    base = np.linspace(60, 200, w)[None, :, None].repeat(h, 0).repeat(3, 2)
+    clip = []
+    for k in range(frames):
+        img = base + rng.normal(0, 1.5, base.shape)
+        x = 4 + 6 * k
+        img[16:32, x:x + 12] = (240, 120, 30)
+        clip.append(np.clip(np.rint(img), 0, 255).astype(np.uint8))
+    return clip
+
+
+def _decode(path) -> list[np.ndarray]:
+    with Image.open(path) as gif:
+        return [np.asarray(f.convert("RGB")).astype(int) for f in ImageSequence.Iterator(gif)]
+
+
+def test_gif_hold_shrinks_noisy_clips_with_bounded_error(tmp_path):
+    clip = _noisy_clip()
+    exact = write_gif(clip, tmp_path / "exact.gif", fps=10, width=96, hold=0)
+    held = write_gif(clip, tmp_path / "held.gif", fps=10, width=96, hold=4)
+    assert held.stat().st_size < 0.7 * exact.stat().st_size
+    for path in (exact, held):
+        decoded = _decode(path)
+        assert len(decoded) == len(clip)
+        for frame, src in zip(decoded, clip):
+            err = np.abs(frame - src.astype(int)).max(axis=-1)
+            assert err.mean() < 4
+            # the moving square is where it should be in every frame: nothing stale is held
+            assert np.abs(frame[20:28] - src[20:28].astype(int)).max() <= 40
+
+
+def test_gif_first_frame_has_no_transparent_holes(tmp_path):
+    black_and_white = np.zeros((32, 64, 3), np.uint8)
+    black_and_white[:, 32:] = 255
+    path = write_gif([black_and_white, black_and_white], tmp_path / "bw.gif", fps=5, width=64)
+    with Image.open(path) as gif:
+        first = np.asarray(gif.convert("RGBA"))
+    assert (first[..., 3] == 255).all()
+    assert np.abs(first[..., :3].astype(int) - black_and_white).max() <= 2
+    assert [f.shape for f in _decode(path)] == [(32, 64, 3)] * 2
