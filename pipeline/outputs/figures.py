@@ -94,18 +94,20 @@ def joint_speed_figure(original: Poses, warped: Poses, bone: str, tm: TimeMap, l
     to, tw = np.arange(len(so)) / original.fps, np.arange(len(sw)) / warped.fps
     ax.plot(to, so, color=BLUE, lw=1.6, label=labels[0])
     ax.plot(tw, sw, color=ORANGE, lw=1.6, label=labels[1])
+    peak = max(so.max(), sw.max())
     for old, ti, tout in key_output_times(tm):
         ax.axvline(ti, color=BLUE, ls=":", lw=1)
         ax.axvline(tout, color=ORANGE, ls=":", lw=1)
-        ax.annotate("", xy=(tout, so.max() * 1.05), xytext=(ti, so.max() * 1.05),
+        ax.annotate("", xy=(tout, peak * 1.06), xytext=(ti, peak * 1.06),
                     arrowprops={"arrowstyle": "->", "color": "black", "lw": 1})
-        ax.annotate(f"frame {old}: {ti:.2f} s -> {tout:.2f} s", ((ti + tout) / 2, so.max() * 1.08), ha="center", fontsize=8)
+        ax.annotate(f"frame {old}: {ti:.2f} s -> {tout:.2f} s", ((ti + tout) / 2, peak * 1.06),
+                    textcoords="offset points", xytext=(0, 4), ha="center", va="bottom", fontsize=8)
     for t, s, c in ((to, so, BLUE), (tw, sw, ORANGE)):
         k = int(np.argmax(s))
         ax.plot([t[k]], [s[k]], "v", color=c, ms=6)
     ax.set_xlabel("time (s)")
     ax.set_ylabel(f"{bone} speed (m/s)")
-    ax.set_ylim(0, max(so.max(), sw.max()) * 1.18)
+    ax.set_ylim(0, peak * 1.22)
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right", frameon=False)
     ax.set_title(f"Speed of {bone}: original vs warped")
