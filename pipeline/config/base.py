@@ -27,9 +27,21 @@ def _message(err: dict) -> str:
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, "):]
     given = err.get("input")
-    if kind != "missing" and not isinstance(given, (dict, list)) and given is not None:
+    if kind != "missing" and not isinstance(given, (dict, list)) and given is not None and ", got " not in msg:
         return f"{msg}, got {given!r}"
     return msg
+
+
+class ConfigProblems(InputError):
+    """Several problems in one config file, each with its own line and key; ``line`` and ``key``
+    are the first problem's."""
+
+    def __init__(self, problems: list[str], path: str | Path | None, line: int | None, key: str | None) -> None:
+        self.problems = problems
+        super().__init__(f"{len(problems)} problems:\n  " + "\n  ".join(problems), path, line, key)
+
+    def __str__(self) -> str:
+        return f"{self.path}: {self.message}" if self.path else self.message
 
 
 def validation_error(exc: ValidationError, doc: YamlDoc | None, prefix: KeyPath = ()) -> InputError:
@@ -53,7 +65,7 @@ def validation_error(exc: ValidationError, doc: YamlDoc | None, prefix: KeyPath 
     path = doc.path if doc else None
     if len(problems) == 1:
         return InputError(_message(exc.errors()[0]), path, first_line, first_key)
-    return InputError(f"{len(problems)} problems:\n  " + "\n  ".join(problems), path, first_line, first_key)
+    return ConfigProblems(problems, path, first_line, first_key)
 
 
 def resolve_path(value: str | Path, base: Path) -> Path:
