@@ -47,12 +47,16 @@ class MotionConfig(Model):
 
 
 class Labels(Model):
+    """Titles and frame counters drawn on the frames."""
+
     original: str = Field("original", description="Title of the original motion's panel.")
     warped: str = Field("warped", description="Title of the warped motion's panel.")
     counter: bool = Field(True, description="Draw a frame counter in each panel.")
 
 
 class Colors(Model):
+    """Skeleton colours."""
+
     original: RGB = Field((0.23, 0.45, 0.80), description="Colour of the original skeleton: '#rrggbb' (sRGB) or linear RGB numbers.")
     warped: RGB = Field((0.90, 0.52, 0.16), description="Colour of the warped skeleton.")
 
@@ -80,7 +84,7 @@ class CameraConfig(Model):
 
     preset: str = Field("three_quarter", description="A preset of scenes/cameras.yaml: front, three_quarter, side, top, follow, follow_side, turntable, blueprint.")
     mode: Literal["fixed", "track", "orbit"] | None = Field(None, description="fixed: frames the whole clip; track: follows the root (smoothed); orbit: circles it.")
-    projection: Literal["perspective", "orthographic"] | None = None
+    projection: Literal["perspective", "orthographic"] | None = Field(None, description="Perspective, or orthographic (the view height then fits the subject times margin).")
     fov: float | None = Field(None, ge=1, le=120, description="Vertical field of view, degrees.")
     azimuth: float | None = Field(None, description="Degrees around the up axis, 0 = from +Z (the front of a CMU figure), 90 = from +X.")
     elevation: float | None = Field(None, ge=-10, le=90, description="Degrees above the horizon.")
@@ -92,6 +96,8 @@ class CameraConfig(Model):
 
 
 class SceneConfig(Model):
+    """Lights, ground and backdrop: a template of scenes/ and overrides of its keys."""
+
     template: str = Field("studio", description="A template of scenes/ (studio, white, grid) or a path to one.")
     overrides: dict = Field(default_factory=dict, description="Nested keys merged into the template, e.g. {ground: {pattern: grid}}.")
 
@@ -120,7 +126,7 @@ class RenderConfig(Model):
 class FramesConfig(Model):
     """Which output frames to render (for quick previews): rows start, start+stride, ... < stop."""
 
-    start: int = Field(0, ge=0)
+    start: int = Field(0, ge=0, description="First output frame rendered.")
     stop: int | None = Field(None, ge=1, description="First frame not rendered; default: the end.")
     stride: int = Field(1, ge=1, description="Render every stride-th frame (the video then plays at fps/stride).")
 
@@ -132,36 +138,48 @@ class FramesConfig(Model):
 
 
 class FramesOutput(Model):
+    """Image files per frame, in frames/."""
+
     png: bool = Field(True, description="8-bit sRGB PNG frames (needed by the video, GIF and contact sheet).")
     exr: bool = Field(False, description="Also half-float linear EXR frames.")
 
 
 class VideoOutput(Model):
-    enabled: bool = True
+    """The H.264 MP4, <name>.mp4 (libx264 from PyAV's wheels)."""
+
+    enabled: bool = Field(True, description="Write it.")
     crf: int = Field(20, ge=0, le=51, description="H.264 quality (lower is better).")
-    preset: Literal["ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow"] = "veryfast"
+    preset: Literal["ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow"] = Field(
+        "veryfast", description="x264 speed preset (slower: smaller files at the same crf).")
     fps: PositiveFloat | None = Field(None, description="Playback rate; default: the output motion's rate / stride (real time).")
 
 
 class GifOutput(Model):
-    enabled: bool = True
+    """A looping GIF, <name>.gif, for slides and web pages."""
+
+    enabled: bool = Field(True, description="Write it.")
     fps: PositiveFloat = Field(15.0, le=50, description="Frames per second of the GIF (delays are in 1/100 s).")
     width: int = Field(640, ge=64, le=4096, description="Width in pixels (height keeps the aspect).")
+    hold: int = Field(4, ge=0, le=32, description="Pixels that changed by at most this many 8-bit levels keep the previous frame's colour: render noise stops rewriting every pixel (the demo's GIF is 6x smaller at 4); 0 keeps only unchanged palette indices.")
 
 
 class ContactSheetOutput(Model):
-    enabled: bool = True
+    """figures/contact_sheet.png: a grid of frames, one row per motion, cropped to the subject."""
+
+    enabled: bool = Field(True, description="Write it.")
     every: int | None = Field(None, ge=1, description="Show every k-th rendered frame; default: about `columns` across.")
-    columns: int = Field(8, ge=1, le=32)
+    columns: int = Field(8, ge=1, le=32, description="Frames per row.")
     width: int = Field(1600, ge=200, le=8192, description="Width of the sheet in pixels.")
 
 
 class OnionSkinOutput(Model):
-    enabled: bool = True
+    """figures/onion_skin.png: several poses of each motion in one still."""
+
+    enabled: bool = Field(True, description="Write it.")
     poses: int = Field(7, ge=2, le=32, description="Poses drawn, fading from the first to the last.")
     fade: Literal["tint", "transparent"] = Field("tint", description="Earlier poses paler (opaque), or see-through (needs ~4x the spp).")
     resolution: tuple[int, int] = Field((1280, 480), description="Size of the still (for both motions side by side).")
-    spp: int = Field(16, ge=1, le=4096)
+    spp: int = Field(16, ge=1, le=4096, description="Samples per pixel of the still.")
 
     @field_validator("resolution")
     @classmethod
@@ -172,11 +190,15 @@ class OnionSkinOutput(Model):
 
 
 class PlotOutput(Model):
-    enabled: bool = True
+    """figures/warp_curve.png: the time map and the speed it implies."""
+
+    enabled: bool = Field(True, description="Write it.")
 
 
 class JointSpeedOutput(Model):
-    enabled: bool = True
+    """figures/joint_speed.png: one joint's speed over time, original vs warped."""
+
+    enabled: bool = Field(True, description="Write it.")
     joint: str | None = Field(None, description="Bone whose end point's speed is plotted; default: the fastest wrist or hand of the original.")
 
 
@@ -218,7 +240,7 @@ class CheckConfig(Model):
     frames: list[int] | None = Field(None, description="Output frames to check; default: first, middle and last.")
     resolution: tuple[int, int] = Field((320, 120), description="Size of the check renders.")
     spp: int = Field(64, ge=1, le=4096, description="Samples per pixel (the thresholds were measured at 64).")
-    seed: int = Field(7, ge=0)
+    seed: int = Field(7, ge=0, description="Base seed of the check renders (frame j: seed + j).")
     thresholds: Thresholds = Field(default_factory=Thresholds)
 
     @field_validator("resolution")

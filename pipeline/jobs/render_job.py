@@ -132,7 +132,7 @@ class FrameSink:
             self.mp4 = None
         if self.gif:
             made.append(write_gif(self.gif, self.out_dir / f"{self.plan.name}.gif", self.plan.video_fps / self.gif_step,
-                                  self.plan.config.outputs.gif.width))
+                                  self.plan.config.outputs.gif.width, self.plan.config.outputs.gif.hold))
         if self.sheet:
             cs = self.plan.config.outputs.contact_sheet
             panels = len(self.plan.scenes)
