@@ -1,0 +1,1 @@
+"""Benchmarks (``mocap bench``): each case timed against a baseline in the same run."""

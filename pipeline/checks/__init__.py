@@ -1,0 +1,2 @@
+"""Stage 7: image-diff checks: OpenImageIO metrics, difference images, HTML reports, goldens and
+the pytest plugin."""

@@ -1,0 +1,1 @@
+"""Run configs: YAML with line numbers, pydantic models, overrides, data paths."""

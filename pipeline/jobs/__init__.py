@@ -1,0 +1,1 @@
+"""Batch jobs: the render plan, worker processes, resume, progress."""
