@@ -164,12 +164,18 @@ def validate(config, sets, data_root, skeleton_file, motion_file, warp_keys):
 
 
 @click.command()
-def schema():
+@click.option("--markdown", is_flag=True, help="A Markdown table of every key instead (the README's config reference).")
+def schema(markdown: bool):
     """Print the JSON Schema of run configs (point your editor's YAML support at it)."""
     import json
 
     from pipeline.config.models import Config
 
+    if markdown:
+        from pipeline.config.reference import markdown_reference
+
+        click.echo(markdown_reference(), nl=False)
+        return
     s = Config.model_json_schema()
     s["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     s["title"] = "mocap-pipeline run config"
