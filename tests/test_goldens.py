@@ -78,13 +78,13 @@ def test_a_re_render_passes_and_is_bit_identical_in_the_same_variant(variant):
             np.testing.assert_array_equal(img, golden_img)
 
 
-def test_goldens_made_with_one_variant_pass_with_the_other(variant):
+def test_goldens_made_with_one_variant_pass_with_the_other(variant, tmp_path):
     """The goldens were made with llvm_ad_rgb; scalar_rgb draws other samples but must pass."""
     other = "scalar_rgb" if variant.variant == "llvm_ad_rgb" else "llvm_ad_rgb"
     if other == "llvm_ad_rgb":
         pytest.skip("llvm_ad_rgb is not available here")
     r = subprocess.run([sys.executable, "-m", "pipeline", "check", str(DEMO), "--golden", str(GOLDENS),
-                        "--set", f"render.variant={other}", "--report", str(HERE.parent / "outputs" / "scalar-check")],
+                        "--set", f"render.variant={other}", "--report", str(tmp_path / "report")],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "2/2 images match" in r.stdout

@@ -7,9 +7,9 @@ Every section is optional (defaults in the field descriptions); unknown keys are
 from __future__ import annotations
 
 import re
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import Field, PositiveFloat, field_validator, model_validator
+from pydantic import AfterValidator, Field, PositiveFloat, field_validator, model_validator
 
 from pipeline.config.base import Model
 from pipeline.config.warp_model import WarpConfig
@@ -29,6 +29,17 @@ def _color(v):
     if isinstance(v, (list, tuple)) and len(v) == 3 and all(isinstance(c, (int, float)) and 0 <= c <= 1 for c in v):
         return tuple(float(c) for c in v)
     raise ValueError("expected a colour as '#rrggbb' or three numbers in [0, 1]")
+
+
+def _even_size(v: tuple[int, int]) -> tuple[int, int]:
+    """Image sizes are even (H.264's 4:2:0 needs it) and at least 16 pixels each way."""
+    w, h = v
+    if w < 16 or h < 16 or w % 2 or h % 2:
+        raise ValueError("expected an even width and height of at least 16 pixels (H.264 needs even sizes)")
+    return v
+
+
+Resolution = Annotated[tuple[int, int], AfterValidator(_even_size)]
 
 
 def _enabled(v):
@@ -105,7 +116,7 @@ class SceneConfig(Model):
 class RenderConfig(Model):
     """How frames are rendered."""
 
-    resolution: tuple[int, int] = Field((1280, 360), description="Width and height of an output frame in pixels (even); side_by_side splits the width.")
+    resolution: Resolution = Field((1280, 360), description="Width and height of an output frame in pixels (even); side_by_side splits the width.")
     spp: int = Field(8, ge=1, le=65536, description="Samples per pixel (8 with multijitter: about 41 dB at 0.11 s per 640x360 panel).")
     sampler: Literal["multijitter", "ldsampler", "stratified", "independent"] = Field("multijitter", description="multijitter/ldsampler are ~15 dB better than independent at the same cost.")
     integrator: Literal["path", "direct"] = Field("path", description="path (with indirect light) or direct.")
@@ -113,14 +124,6 @@ class RenderConfig(Model):
     variant: Literal["auto", "llvm_ad_rgb", "scalar_rgb"] = Field("auto", description="Mitsuba variant; auto picks llvm_ad_rgb when a working libLLVM >= 16 exists.")
     seed: int = Field(0, ge=0, description="Base seed; frame j renders with seed + j, so every frame is reproducible.")
     denoise: bool = Field(False, description="Intel OIDN on the CPU (pip install mitsuba-oidn); worth it below about 4 spp.")
-
-    @field_validator("resolution")
-    @classmethod
-    def _even(cls, v):
-        w, h = v
-        if w < 16 or h < 16 or w % 2 or h % 2:
-            raise ValueError("expected an even width and height of at least 16 pixels (H.264 needs even sizes)")
-        return v
 
 
 class FramesConfig(Model):
@@ -178,15 +181,8 @@ class OnionSkinOutput(Model):
     enabled: bool = Field(True, description="Write it.")
     poses: int = Field(7, ge=2, le=32, description="Poses drawn, fading from the first to the last.")
     fade: Literal["tint", "transparent"] = Field("tint", description="Earlier poses paler (opaque), or see-through (needs ~4x the spp).")
-    resolution: tuple[int, int] = Field((1280, 480), description="Size of the still (for both motions side by side).")
+    resolution: Resolution = Field((1280, 480), description="Size of the still (for both motions side by side).")
     spp: int = Field(16, ge=1, le=4096, description="Samples per pixel of the still.")
-
-    @field_validator("resolution")
-    @classmethod
-    def _even(cls, v):
-        if v[0] < 32 or v[1] < 32 or v[0] % 2 or v[1] % 2:
-            raise ValueError("expected an even width and height of at least 32 pixels")
-        return v
 
 
 class PlotOutput(Model):
@@ -238,17 +234,10 @@ class CheckConfig(Model):
     """Golden-image checks (``mocap check``): a few small, seeded frames."""
 
     frames: list[int] | None = Field(None, description="Output frames to check; default: first, middle and last.")
-    resolution: tuple[int, int] = Field((320, 120), description="Size of the check renders.")
+    resolution: Resolution = Field((320, 120), description="Size of the check renders.")
     spp: int = Field(64, ge=1, le=4096, description="Samples per pixel (the thresholds were measured at 64).")
     seed: int = Field(7, ge=0, description="Base seed of the check renders (frame j: seed + j).")
     thresholds: Thresholds = Field(default_factory=Thresholds)
-
-    @field_validator("resolution")
-    @classmethod
-    def _even(cls, v):
-        if v[0] < 16 or v[1] < 16 or v[0] % 2 or v[1] % 2:
-            raise ValueError("expected an even width and height of at least 16 pixels")
-        return v
 
 
 class Config(Model):
