@@ -50,3 +50,18 @@ def test_gif_first_frame_has_no_transparent_holes(tmp_path):
     assert (first[..., 3] == 255).all()
     assert np.abs(first[..., :3].astype(int) - black_and_white).max() <= 2
     assert [f.shape for f in _decode(path)] == [(32, 64, 3)] * 2
+
+
+def test_png_round_trips_pixels_and_metadata_fast_or_not(tmp_path):
+    from pipeline.outputs.images import read_image, read_metadata, write_png
+
+    rng = np.random.default_rng(1)
+    img = rng.integers(0, 256, (36, 64, 3), dtype=np.uint8)
+    for fast in (False, True):
+        path = write_png(tmp_path / f"f{fast}.png", img, {"mocap:render_key": "abc123"}, fast=fast)
+        back = np.rint(read_image(path) * 255).astype(np.uint8)
+        np.testing.assert_array_equal(back, img)
+        assert read_metadata(path, "mocap:render_key") == "abc123"
+    gray = write_png(tmp_path / "gray.png", img[..., 0])
+    assert read_image(gray).shape[:2] == (36, 64)
+    assert not list(tmp_path.glob(".partial-*"))

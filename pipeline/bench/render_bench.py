@@ -58,7 +58,7 @@ def bench_render(label: str, sets: list[str], n_frames: int = 24, baseline_frame
     for j in frames:
         t0 = time.perf_counter()
         f = fr.frame(int(j))
-        write_png(tmp / f"{j:05d}.png", f.image, compression=1)
+        write_png(tmp / f"{j:05d}.png", f.image, fast=True)
         total += time.perf_counter() - t0
         inside += f.render_seconds
     per_frame = total / len(frames)
@@ -76,7 +76,7 @@ def bench_render(label: str, sets: list[str], n_frames: int = 24, baseline_frame
         t0 = time.perf_counter()
         fresh = FrameRenderer(plan)
         f = fresh.frame(int(j))
-        write_png(tmp / f"base{j:05d}.png", f.image, compression=1)
+        write_png(tmp / f"base{j:05d}.png", f.image, fast=True)
         base_total += time.perf_counter() - t0
         del fresh
     base_per_frame = base_total / min(baseline_frames, len(frames))

@@ -235,7 +235,7 @@ class FrameWriter:
                 if new:
                     if self.files.exr and linear is not None:
                         write_exr(self.files.exr_path(j), linear, meta)
-                    write_png(self.files.png(j), image, meta, compression=1)
+                    write_png(self.files.png(j), image, meta, fast=True)
                 elif image is None:
                     image = to_uint8(read_image(self.files.png(j))[..., :3])
                 self.sink.add(k, j, image)

@@ -136,23 +136,35 @@ def resize(img: NDArray, width: int, height: int) -> NDArray[np.float32]:
     return _array(out)
 
 
-def write_png(path: str | Path, srgb: NDArray, metadata: dict[str, str] | None = None, compression: int = 6) -> Path:
+def write_png(path: str | Path, srgb: NDArray, metadata: dict[str, str] | None = None, fast: bool = False) -> Path:
     """An 8-bit sRGB PNG (input sRGB float in [0, 1], or uint8), written atomically.
 
     ``metadata`` goes into the PNG's text chunks (e.g. the render's config hash, for resuming).
-    ``compression`` is zlib's level: 1 writes a 1280x360 frame in 30 ms instead of 100 ms at the
-    default 6, for files 17 % larger (right for intermediate frames).
+    ``fast`` is for rendered frames: zlib level 1 and no row filters writes a 1280x360 frame in
+    20 ms instead of 100 ms (level 6, adaptive filters) or 39 ms (level 1, adaptive), and the file
+    is even 9 % smaller than level 1's, since render noise defeats the filters' predictions. Flat
+    images (plots, sheets) keep the default.
     """
-    img = srgb if np.asarray(srgb).dtype == np.uint8 else to_uint8(srgb)
-    buf = _buf(img)
+    img = np.ascontiguousarray(srgb if np.asarray(srgb).dtype == np.uint8 else to_uint8(srgb))
+    if img.ndim == 2:
+        img = img[..., None]
+    h, w, c = img.shape
+    spec = oiio.ImageSpec(w, h, c, oiio.UINT8)
     for k, v in (metadata or {}).items():
-        buf.specmod().attribute(k, str(v))
-    buf.specmod().attribute("png:compressionLevel", int(compression))
+        spec.attribute(k, str(v))
+    if fast:
+        spec.attribute("png:compressionLevel", 1)
+        spec.attribute("png:filter", _PNG_FILTER_NONE)
     path = Path(path)
     with atomic.atomic_path(path) as tmp:
-        if not buf.write(str(tmp), oiio.UINT8):
-            raise OSError(f"cannot write {path}: {buf.geterror()}")
+        # straight to an ImageOutput: no ImageBuf copy of the pixels
+        out = oiio.ImageOutput.create(str(tmp), "png")
+        if out is None or not out.open(str(tmp), spec) or not out.write_image(img) or not out.close():
+            raise OSError(f"cannot write {path}: {oiio.geterror() if out is None else out.geterror()}")
     return path
+
+
+_PNG_FILTER_NONE = 8  # libpng's PNG_FILTER_NONE, as OpenImageIO's "png:filter" takes it
 
 
 def write_exr(path: str | Path, linear: NDArray[np.float32], metadata: dict[str, str] | None = None) -> Path:
