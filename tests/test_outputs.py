@@ -65,3 +65,28 @@ def test_png_round_trips_pixels_and_metadata_fast_or_not(tmp_path):
     gray = write_png(tmp_path / "gray.png", img[..., 0])
     assert read_image(gray).shape[:2] == (36, 64)
     assert not list(tmp_path.glob(".partial-*"))
+
+
+def test_colours_hex_is_srgb_numbers_are_linear():
+    import pytest
+
+    from pipeline.colors import linear_to_srgb, parse_color, srgb_to_linear
+
+    assert parse_color("#ffffff") == (1.0, 1.0, 1.0)
+    mid = parse_color("#808080")
+    assert abs(mid[0] - 0.2158605) < 1e-6  # sRGB 128 is about 21.6 % linear
+    assert parse_color([0.2, 0.4, 0.6]) == (0.2, 0.4, 0.6)
+    assert parse_color(0.5) == (0.5, 0.5, 0.5)
+    x = np.linspace(0, 1, 101, dtype=np.float32)
+    np.testing.assert_allclose(srgb_to_linear(linear_to_srgb(x)), x, atol=2e-6)
+    for bad in ("blueish", "#12345", [0.1, 0.2], [0, 0, 2], True):
+        with pytest.raises(ValueError, match="expected a colour"):
+            parse_color(bad)
+
+
+def test_scene_templates_take_hex_colours_too():
+    from pipeline.render.templates import load_template
+
+    t = load_template("studio", {"ground": {"colors": ["#ffffff", 0.25]}, "background": "#000000"})
+    assert t.ground.colors == [(1.0, 1.0, 1.0), (0.25, 0.25, 0.25)]
+    assert t.background_color() == (0.0, 0.0, 0.0)

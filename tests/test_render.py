@@ -10,7 +10,8 @@ import pytest
 
 from pipeline.config.load import load_config
 from pipeline.jobs.plan import make_plan
-from pipeline.outputs.images import linear_to_srgb, read_image
+from pipeline.colors import linear_to_srgb
+from pipeline.outputs.images import read_image
 from pipeline.render.camera import project
 from pipeline.render.scene import effective_spp
 

@@ -19,7 +19,8 @@ import numpy as np
 from pipeline.bench.timing import Result
 from pipeline.config.load import load_config
 from pipeline.jobs.plan import make_plan
-from pipeline.outputs.images import linear_to_srgb, write_png
+from pipeline.colors import linear_to_srgb
+from pipeline.outputs.images import write_png
 
 CYCLES_PANEL_S = 0.27  # Blender Cycles on the same scene, 2 threads, ~42 dB (docs/rendering-notes)
 TARGET_FPS = 4.0

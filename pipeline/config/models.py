@@ -11,25 +11,9 @@ from typing import Annotated, Literal
 
 from pydantic import AfterValidator, Field, PositiveFloat, field_validator, model_validator
 
+from pipeline.colors import RGB, parse_color
 from pipeline.config.base import Model
 from pipeline.config.warp_model import WarpConfig
-
-RGB = tuple[float, float, float]
-
-
-def _color(v):
-    """A colour: ``'#rrggbb'`` (sRGB, as on the web and in most tools) or three linear numbers."""
-    if isinstance(v, str):
-        m = re.fullmatch(r"#?([0-9a-fA-F]{6})", v.strip())
-        if not m:
-            raise ValueError("expected a colour as '#rrggbb' or three numbers in [0, 1]")
-        h = m.group(1)
-        srgb = [int(h[i: i + 2], 16) / 255.0 for i in (0, 2, 4)]
-        return tuple(c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in srgb)
-    if isinstance(v, (list, tuple)) and len(v) == 3 and all(isinstance(c, (int, float)) and 0 <= c <= 1 for c in v):
-        return tuple(float(c) for c in v)
-    raise ValueError("expected a colour as '#rrggbb' or three numbers in [0, 1]")
-
 
 def _even_size(v: tuple[int, int]) -> tuple[int, int]:
     """Image sizes are even (H.264's 4:2:0 needs it) and at least 16 pixels each way."""
@@ -74,7 +58,7 @@ class Colors(Model):
     @field_validator("original", "warped", mode="before")
     @classmethod
     def _c(cls, v):
-        return _color(v)
+        return parse_color(v)
 
 
 class ViewConfig(Model):

@@ -15,21 +15,11 @@ import OpenImageIO as oiio
 from numpy.typing import NDArray
 
 from pipeline import atomic
+from pipeline.colors import linear_to_srgb
 from pipeline.errors import InputError
 
 FONT = "DroidSans"
 FONT_BOLD = "DroidSans-Bold"
-
-
-def linear_to_srgb(linear: NDArray) -> NDArray[np.float32]:
-    """The sRGB transfer function (IEC 61966-2-1), clipped to [0, 1]."""
-    x = np.clip(np.asarray(linear, dtype=np.float32), 0.0, 1.0)
-    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055).astype(np.float32)
-
-
-def srgb_to_linear(srgb: NDArray) -> NDArray[np.float32]:
-    x = np.clip(np.asarray(srgb, dtype=np.float32), 0.0, 1.0)
-    return np.where(x <= 0.04045, x / 12.92, np.power((x + 0.055) / 1.055, 2.4)).astype(np.float32)
 
 
 def to_uint8(srgb: NDArray) -> NDArray[np.uint8]:

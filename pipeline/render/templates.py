@@ -4,7 +4,8 @@ A template names a look; a run config picks one by name (or path) and overrides 
 
     scene: {template: studio, overrides: {ground: {pattern: grid}}}
 
-Colours are linear RGB in [0, 1]; angles in degrees; sizes in metres. The scene is Y-up.
+Colours are three linear RGB numbers in [0, 1], one grey level, or ``'#rrggbb'`` (sRGB; see
+:mod:`pipeline.colors`); angles in degrees; sizes in metres. The scene is Y-up.
 """
 
 from __future__ import annotations
@@ -15,23 +16,13 @@ from typing import Literal
 
 from pydantic import Field, ValidationError, field_validator
 
+from pipeline.colors import RGB, parse_color
 from pipeline.config.base import Model, validation_error
 from pipeline.config.paths import PROJECT_ROOT
 from pipeline.config.yaml_source import read_yaml
 from pipeline.errors import InputError
 
 SCENES_DIR = PROJECT_ROOT / "scenes"
-
-RGB = tuple[float, float, float]
-
-
-def _rgb(v):
-    if isinstance(v, (int, float)):
-        v = (float(v),) * 3
-    if len(v) != 3 or any(not (0.0 <= float(c) <= 1.0) for c in v):
-        raise ValueError("expected an RGB colour: three numbers in [0, 1]")
-    return tuple(float(c) for c in v)
-
 
 class Sky(Model):
     """A uniform sky: soft light from every direction above the floor, and the background."""
@@ -42,7 +33,7 @@ class Sky(Model):
     @field_validator("color", mode="before")
     @classmethod
     def _colour(cls, v):
-        return _rgb(v)
+        return parse_color(v)
 
 
 class Sun(Model):
@@ -58,7 +49,7 @@ class Sun(Model):
     @field_validator("color", mode="before")
     @classmethod
     def _colour(cls, v):
-        return _rgb(v)
+        return parse_color(v)
 
 
 class Environment(Model):
@@ -82,7 +73,7 @@ class Ground(Model):
     def _colors(cls, v):
         if not v:
             raise ValueError("expected at least one colour")
-        return [_rgb(c) for c in v]
+        return [parse_color(c) for c in v]
 
 
 class Material(Model):
@@ -104,7 +95,7 @@ class SceneTemplate(Model):
     @field_validator("background", mode="before")
     @classmethod
     def _bg(cls, v):
-        return v if isinstance(v, str) else _rgb(v)
+        return v if v in ("auto", "sky") else parse_color(v)
 
     def background_color(self) -> RGB | None:
         """Linear RGB to composite behind the scene, or ``None`` to show the sky itself."""

@@ -19,7 +19,8 @@ from numpy.typing import NDArray
 
 from pipeline.geometry.capsules import rig_mesh
 from pipeline.jobs.plan import Panel, Plan
-from pipeline.outputs.images import FONT_BOLD, draw_text, hstack, label_panel, linear_to_srgb, linear_to_srgb8, text_size
+from pipeline.colors import linear_to_srgb
+from pipeline.outputs.images import FONT_BOLD, draw_text, hstack, label_panel, linear_to_srgb8, text_size
 from pipeline.render.renderer import SceneRenderer
 from pipeline.render.scene import MeshSpec, RenderSettings
 
