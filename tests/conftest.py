@@ -7,19 +7,15 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
-DEFAULT_DATA = REPO.parent / "shared" / "mocap"
-
-
 def mocap_data_dir() -> Path | None:
-    """``$MOCAP_DATA`` if set (it must exist), else ``../shared/mocap`` next to the repo, else None."""
-    env = os.environ.get("MOCAP_DATA")
-    if env:
-        path = Path(env)
-        if not path.is_dir():
-            raise RuntimeError(f"MOCAP_DATA={env} is not a folder")
-        return path
-    return DEFAULT_DATA if DEFAULT_DATA.is_dir() else None
+    """The data root the CLI would use (``$MOCAP_DATA``, else ``../shared/mocap``); a
+    ``$MOCAP_DATA`` that is not a folder is an error, not a reason to skip."""
+    from pipeline.config.paths import data_root
+
+    root = data_root()
+    if os.environ.get("MOCAP_DATA") and not (root and root.is_dir()):
+        raise RuntimeError(f"MOCAP_DATA={os.environ['MOCAP_DATA']} is not a folder")
+    return root
 
 
 @pytest.fixture(scope="session")

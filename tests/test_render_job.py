@@ -212,3 +212,22 @@ def test_data_root_resolves_data_paths(tmp_path, mocap_dir, capsys):
     assert main(["validate", str(cfg), "--data-root", str(mocap_dir)]) == 0
     assert main(["validate", str(cfg), "--data-root", str(tmp_path)]) == 2
     assert "file not found" in capsys.readouterr().err
+
+
+def test_the_dtw_reference_files_are_part_of_the_render_key(tmp_path):
+    """Changing the reference skeleton of an align_to warp must re-render, like the motion's own files."""
+    import shutil
+
+    from pipeline.config.load import load_config
+    from pipeline.jobs.plan import make_plan
+    from pipeline.mocap.demo import demo_paths
+
+    asf, amc = demo_paths()
+    ref_asf, ref_amc = tmp_path / "ref.asf", tmp_path / "ref.amc"
+    shutil.copy(asf, ref_asf)
+    shutil.copy(amc, ref_amc)
+    sets = ["warp.keys=[]", f"warp.align_to={{amc: '{ref_amc}', asf: '{ref_asf}'}}", "warp.fps=30"]
+    plan = make_plan(load_config(None, sets))
+    assert {str(ref_asf), str(ref_amc)} <= set(plan.inputs)
+    ref_asf.write_text(ref_asf.read_text() + "\n# edited\n")
+    assert make_plan(load_config(None, sets)).render_key != plan.render_key

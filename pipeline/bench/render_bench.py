@@ -36,9 +36,10 @@ def _rss_mb() -> float:
 
 
 def psnr(a: np.ndarray, b: np.ndarray) -> float:
-    """PSNR in dB of two linear images, compared as sRGB in [0, 1]."""
-    mse = float(np.mean((linear_to_srgb(a) - linear_to_srgb(b)) ** 2))
-    return float("inf") if mse == 0 else 10 * np.log10(1.0 / mse)
+    """PSNR in dB of two linear images, compared as sRGB in [0, 1] (the golden checks' metric)."""
+    from pipeline.checks.compare import compare
+
+    return compare(linear_to_srgb(a), linear_to_srgb(b)).psnr
 
 
 def _plan(sets: list[str]):

@@ -22,6 +22,8 @@ from numpy.typing import NDArray
 
 from pipeline.config.models import Thresholds
 from pipeline.errors import InputError
+from pipeline.outputs.images import image_buf
+
 
 @dataclass(frozen=True)
 class Metrics:
@@ -45,14 +47,6 @@ class Metrics:
         return d
 
 
-def _buf(img: NDArray) -> oiio.ImageBuf:
-    img = np.ascontiguousarray(img, dtype=np.float32)
-    h, w, c = img.shape
-    buf = oiio.ImageBuf(oiio.ImageSpec(w, h, c, oiio.FLOAT))
-    buf.set_pixels(oiio.ROI(0, w, 0, h, 0, 1, 0, c), img)
-    return buf
-
-
 def as_float(img: NDArray) -> NDArray[np.float32]:
     """An image as float RGB in [0, 1] (uint8 scaled; alpha dropped)."""
     a = np.asarray(img)
@@ -68,7 +62,7 @@ def compare(reference: NDArray, candidate: NDArray, thresholds: Thresholds = Thr
     if ref.shape != cand.shape:
         raise InputError(f"size mismatch for {name}: reference {ref.shape[1]}x{ref.shape[0]}, "
                          f"candidate {cand.shape[1]}x{cand.shape[0]}")
-    r = oiio.ImageBufAlgo.compare(_buf(cand), _buf(ref), thresholds.fail, thresholds.fail / 2)
+    r = oiio.ImageBufAlgo.compare(image_buf(cand), image_buf(ref), thresholds.fail, thresholds.fail / 2)
     n = ref.shape[0] * ref.shape[1]
     pct = 100.0 * r.nfail / n
     psnr = float(r.PSNR) if np.isfinite(r.PSNR) else float("inf")

@@ -15,10 +15,13 @@ CASES = ("parse", "fk", "warp", "render", "memory", "e2e", "workers")
 
 def _default_pair() -> tuple[Path, Path]:
     """walk_fwd_circle (the issue's reference clip) when the shared data is there, else the demo."""
-    data = Path(os.environ.get("MOCAP_DATA", Path(__file__).resolve().parents[2].parent / "shared" / "mocap"))
-    asf, amc = data / "nycu_ca2024_lab3" / "walker.ASF", data / "nycu_ca2024_lab3" / "walk_fwd_circle.AMC"
-    if asf.exists() and amc.exists():
-        return asf, amc
+    from pipeline.config.paths import data_root
+
+    data = data_root()
+    if data is not None:
+        asf, amc = data / "nycu_ca2024_lab3" / "walker.ASF", data / "nycu_ca2024_lab3" / "walk_fwd_circle.AMC"
+        if asf.exists() and amc.exists():
+            return asf, amc
     from pipeline.mocap.demo import demo_paths
 
     return demo_paths()

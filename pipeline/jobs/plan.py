@@ -13,7 +13,6 @@ holds its last frame.
 
 from __future__ import annotations
 
-import hashlib
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +20,6 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from pipeline import __version__
 from pipeline.config.load import LoadedConfig, config_hash, where
 from pipeline.config.paths import resolve_input
 from pipeline.config.warp_model import spec_from_config
@@ -33,6 +31,7 @@ from pipeline.mocap.amc import read_amc
 from pipeline.mocap.asf import read_asf
 from pipeline.mocap.motion import Motion
 from pipeline.mocap.skeleton import Skeleton
+from pipeline.outputs.manifest import package_versions, sha256
 from pipeline.render.camera import CameraPath, CameraSpec, camera_paths
 from pipeline.render.scene import RenderSettings
 from pipeline.render.templates import SceneTemplate, camera_presets, load_template
@@ -105,14 +104,6 @@ class Plan:
         return len(self.frames) * (w * h * self.settings.spp / rate + 0.03)
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def _to_display(poses: Poses, scale: float, up: str) -> Poses:
     """Scale lengths and turn a Z-up motion Y-up (the renderer's up)."""
     start, end, q = poses.start * scale, poses.end * scale, poses.orientation
@@ -153,15 +144,18 @@ def load_motions(loaded: LoadedConfig) -> tuple[Skeleton, Motion, dict[str, str]
     motion = read_amc(amc, skel, fps=m.fps)
     if motion.n_frames < 2:
         raise InputError(f"the motion has {motion.n_frames} frame(s); expected at least 2 to render", amc)
-    return skel, motion, {str(asf): _sha256(asf), str(amc): _sha256(amc)}
+    return skel, motion, {str(asf): sha256(asf), str(amc): sha256(amc)}
 
 
 def warp_spec(loaded: LoadedConfig, motion: Motion) -> tuple[WarpSpec, dict[str, str]]:
     cfg = loaded.config.warp
     extra = {}
     if cfg.align is not None:
-        p = resolve_input(cfg.align.amc, "amc", loaded.base, loaded.data_root, where(loaded, "warp", "align_to"))
-        extra[str(p)] = _sha256(p)
+        for kind in ("amc", "asf"):
+            value = getattr(cfg.align, kind)
+            if value:
+                p = resolve_input(value, kind, loaded.base, loaded.data_root, where(loaded, "warp", "align_to"))
+                extra[str(p)] = sha256(p)
     return spec_from_config(cfg, motion, loaded.base, loaded.data_root, loaded.doc, ("warp",)), extra
 
 
@@ -246,6 +240,6 @@ def _reach(poses: Poses, rig: CapsuleRig) -> float:
 
 
 def _versions() -> dict[str, str]:
-    from importlib.metadata import version
-
-    return {"pipeline": __version__, "mitsuba": version("mitsuba"), "drjit": version("drjit")}
+    """The versions that decide the pixels (part of the render key)."""
+    v = package_versions()
+    return {"pipeline": v.get("mocap-pipeline", "?"), "mitsuba": v["mitsuba"], "drjit": v["drjit"]}

@@ -39,7 +39,8 @@ def linear_to_srgb8(linear: NDArray) -> NDArray[np.uint8]:
     return _SRGB8_LUT[idx.astype(np.uint16)]
 
 
-def _buf(img: NDArray) -> oiio.ImageBuf:
+def image_buf(img: NDArray) -> oiio.ImageBuf:
+    """An OpenImageIO buffer holding a copy of ``(H, W, C)`` pixels (uint8 stays 8-bit, the rest float)."""
     img = np.ascontiguousarray(img)
     h, w, c = img.shape
     fmt = oiio.UINT8 if img.dtype == np.uint8 else oiio.FLOAT
@@ -122,7 +123,7 @@ def hstack(panels: list[NDArray]) -> NDArray:
 
 def resize(img: NDArray, width: int, height: int) -> NDArray[np.float32]:
     """Filtered resize (OpenImageIO's default filter for the direction of scaling)."""
-    out = oiio.ImageBufAlgo.resize(_buf(img), roi=oiio.ROI(0, width, 0, height, 0, 1, 0, img.shape[2]))
+    out = oiio.ImageBufAlgo.resize(image_buf(img), roi=oiio.ROI(0, width, 0, height, 0, 1, 0, img.shape[2]))
     return _array(out)
 
 
@@ -159,7 +160,7 @@ _PNG_FILTER_NONE = 8  # libpng's PNG_FILTER_NONE, as OpenImageIO's "png:filter" 
 
 def write_exr(path: str | Path, linear: NDArray[np.float32], metadata: dict[str, str] | None = None) -> Path:
     """A half-float linear EXR, written atomically."""
-    buf = _buf(np.asarray(linear, dtype=np.float32))
+    buf = image_buf(np.asarray(linear, dtype=np.float32))
     for k, v in (metadata or {}).items():
         buf.specmod().attribute(k, str(v))
     path = Path(path)
