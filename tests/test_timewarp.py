@@ -353,3 +353,26 @@ def test_dtw_is_not_biased_towards_the_diagonal():
     found = np.interp(np.arange(m), path[:, 0], path[:, 1]) / m
     assert np.abs(found - true).max() * m < 3.0  # frames
     assert np.abs(found - t).max() * m > 10.0  # clearly not the identity
+
+
+def test_align_command_writes_the_map_and_the_aligned_motion(tmp_path, capsys):
+    """`mocap align` on the demo against a retimed copy of itself: the map recovers the known
+    warp, and --amc plays the motion in step with the reference."""
+    from pipeline.mocap import demo_paths
+
+    asf, amc_path = demo_paths()
+    ref = tmp_path / "ref.amc"
+    assert main(["warp", str(asf), str(amc_path), "--warp", "110:80", "--curve", "smooth", "-o", str(ref)]) == 0
+    out_csv, out_amc = tmp_path / "map.csv", tmp_path / "aligned.amc"
+    assert main(["align", str(asf), str(amc_path), str(ref), "-o", str(out_csv), "--amc", str(out_amc)]) == 0
+    table = np.loadtxt(out_csv, delimiter=",", skiprows=1)
+    skel, motion = load_demo()
+    reference = read_amc(ref, skel)
+    truth = from_keys([(110, 80)], motion.n_frames, curve="smooth").times
+    err = np.abs(table[:, 1] - truth)
+    assert np.median(err) < 1.0 and err[70:91].max() < 1.5  # frames (the path is on whole frames); at the punch too
+    # (the demo holds its guard still near the end, where any timing matches: no bound there)
+    aligned = read_amc(out_amc, skel)
+    assert aligned.n_frames == reference.n_frames
+    gap = np.linalg.norm(forward_kinematics(aligned).end - forward_kinematics(reference).end, axis=-1)
+    assert np.median(gap) < 0.01  # metres: pose for pose in step

@@ -17,7 +17,8 @@ from pipeline.mocap.asf import read_asf
 from pipeline.mocap.motion import DEFAULT_FPS, Motion
 from pipeline.outputs.joints import UNITS, write_joints
 from pipeline.timewarp.dtw import align as dtw_align
-from pipeline.timewarp.spec import WarpSpec, retime, warp_motion
+from pipeline.timewarp.resample import resample
+from pipeline.timewarp.spec import WarpSpec, warp_motion
 from pipeline.timewarp.timemap import TimeMap
 
 _file = click.Path(path_type=Path, dir_okay=False)
@@ -170,10 +171,9 @@ def align(skeleton, motion, reference, reference_skeleton, output, amc_out, fps,
     write_timemap(result.timemap, output)
     click.echo(f"wrote {output}: {_describe(result.timemap)}, mean pose distance {result.cost:.4g} m")
     if amc_out:
-        warped, _ = warp_motion(mot, WarpSpec(align_to=ref, band=band, max_slope=max_slope, weights=w,
-                                              heading_invariant=heading_invariant))
+        warped = resample(mot, result.timemap)  # the alignment just found, not a second DTW run
         write_amc(warped, amc_out, comment=f"{motion.name} aligned to {reference.name} by DTW")
         click.echo(f"wrote {amc_out}")
 
 
-__all__ = ["align", "export", "retime", "warp", "write_timemap"]
+__all__ = ["align", "export", "warp", "write_timemap"]

@@ -165,7 +165,7 @@ def _plots(plan: Plan, fig_dir: Path) -> list[Path]:
         # the warped motion at the input's rate, so the speed curve is as smooth as the original's
         fine = plan.warped
         if plan.timemap.fps_out < plan.original.fps:
-            spec = dataclasses.replace(plan.warp_spec, fps=None, speed=plan.warp_spec.speed)
+            spec = dataclasses.replace(plan.warp_spec, fps=None)
             fine = resample(plan.original, build_timemap(spec, plan.original) if spec.align_to is None
                             else _fine_dtw(plan), spec.interpolation)
         po, pw = forward_kinematics(plan.original), forward_kinematics(fine)

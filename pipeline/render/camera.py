@@ -18,7 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import gaussian_filter1d
 
 from pipeline.errors import InputError
@@ -77,10 +77,12 @@ class CameraPath:
         return self.origin[frame], self.target[frame]
 
 
-def view_direction(azimuth: float, elevation: float) -> NDArray[np.float64]:
-    """Unit vector from the target towards the camera."""
-    az, el = np.deg2rad(azimuth), np.deg2rad(elevation)
-    return np.array([np.sin(az) * np.cos(el), np.sin(el), np.cos(az) * np.cos(el)])
+def view_direction(azimuth: ArrayLike, elevation: ArrayLike) -> NDArray[np.float64]:
+    """Unit vectors ``(..., 3)`` at ``azimuth`` degrees around the up (Y) axis from +Z towards +X
+    and ``elevation`` degrees above the horizon (from the target towards the camera, or towards
+    a light)."""
+    az, el = np.deg2rad(np.asarray(azimuth, dtype=np.float64)), np.deg2rad(np.asarray(elevation, dtype=np.float64))
+    return np.stack(np.broadcast_arrays(np.sin(az) * np.cos(el), np.sin(el), np.cos(az) * np.cos(el)), axis=-1)
 
 
 def _fit_distance(radius: float, spec: CameraSpec, aspect: float) -> float:
@@ -131,12 +133,8 @@ def camera_paths(
                 centre[1] = spec.target_height
             radius = float(np.linalg.norm(hi - lo) / 2)
             dist = spec.distance or _fit_distance(radius, spec, aspect)
-            if spec.mode == "fixed":
-                az = np.full(n, spec.azimuth)
-            else:
-                az = spec.azimuth + spec.orbit * np.arange(n) / max(n - 1, 1)
-            dirs = np.stack([view_direction(a, spec.elevation) for a in az]) if spec.mode == "orbit" \
-                else np.tile(view_direction(spec.azimuth, spec.elevation), (n, 1))
+            turn = spec.orbit if spec.mode == "orbit" else 0.0
+            dirs = view_direction(spec.azimuth + turn * np.arange(n) / max(n - 1, 1), spec.elevation)  # (n, 3)
             target = np.tile(centre, (n, 1))
             paths.append(CameraPath(target + dist * dirs, target, up, spec.fov, spec.margin * radius, spec.projection == "orthographic"))
         return paths

@@ -15,21 +15,16 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from pipeline.render.camera import view_direction
 from pipeline.render.templates import Environment
 
 _LUMA = np.array([0.2126, 0.7152, 0.0722])
 
 
-def direction(azimuth_deg: float, elevation_deg: float) -> NDArray[np.float64]:
-    """Unit vector at ``azimuth`` (from +Z towards +X) and ``elevation`` (above the XZ plane)."""
-    az, el = np.deg2rad(azimuth_deg), np.deg2rad(elevation_deg)
-    return np.array([np.sin(az) * np.cos(el), np.sin(el), np.cos(az) * np.cos(el)])
-
-
 def sun_directions(azimuth: float, elevation: float, lights: int, spread: float) -> NDArray[np.float64]:
     """``(lights, 3)`` unit directions towards the sun: the centre, then a ring at 70 % of the
     spread's radius."""
-    c = direction(azimuth, elevation)
+    c = view_direction(azimuth, elevation)
     if lights <= 1 or spread <= 0:
         return c[None]
     u = np.cross(c, [0.0, 1.0, 0.0])

@@ -27,12 +27,17 @@ from pipeline.render.scene import MeshSpec, RenderSettings
 
 @dataclass(frozen=True)
 class Frame:
-    """One output frame: ``linear`` (H, W, 3) float32 as rendered, ``image`` (H, W, 3) uint8 sRGB
-    with labels, and how long the Mitsuba render calls took (seconds)."""  # noqa: D400
+    """One output frame: ``panels`` (each (H, w, 3) float32 linear, as rendered), ``image``
+    (H, W, 3) uint8 sRGB with labels, and how long the Mitsuba render calls took (seconds)."""
 
-    linear: NDArray[np.float32]
+    panels: list[NDArray[np.float32]]
     image: NDArray[np.uint8]
     render_seconds: float
+
+    @property
+    def linear(self) -> NDArray[np.float32]:
+        """The linear panels side by side, ``(H, W, 3)`` (joined only when asked for: EXR output)."""
+        return self.panels[0] if len(self.panels) == 1 else hstack(self.panels)
 
 
 class FrameRenderer:
@@ -83,8 +88,7 @@ class FrameRenderer:
             if labels:
                 srgb = self._label(srgb, scene, j)
             images.append(srgb)
-        linear = panels[0] if len(panels) == 1 else hstack(panels)
-        return Frame(linear, images[0] if len(images) == 1 else hstack(images), spent)
+        return Frame(panels, images[0] if len(images) == 1 else hstack(images), spent)
 
     def _label(self, srgb: NDArray[np.uint8], scene: list[Panel], j: int) -> NDArray[np.uint8]:
         plan = self.plan
