@@ -14,10 +14,8 @@ _path = click.Path(path_type=Path)
 def _thresholds(fail, failpercent, psnr):
     from pipeline.config.models import Thresholds
 
-    defaults = Thresholds()
-    return Thresholds(fail=defaults.fail if fail is None else fail,
-                      failpercent=defaults.failpercent if failpercent is None else failpercent,
-                      psnr=defaults.psnr if psnr is None else psnr)
+    given = {"fail": fail, "failpercent": failpercent, "psnr": psnr}
+    return Thresholds(**{k: v for k, v in given.items() if v is not None})
 
 
 def _print(summary, limit: int = 20) -> None:

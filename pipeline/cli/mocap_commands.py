@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 from pathlib import Path
 
 import click
@@ -25,27 +24,28 @@ _file = click.Path(path_type=Path, dir_okay=False)
 _positive = click.FloatRange(min=0, min_open=True)
 
 
+_WARP_OPTIONS = (
+    click.option("--warp", "keys", multiple=True, metavar="OLD:NEW",
+                 help="Show input frame OLD at output frame NEW (0-based rows); repeatable."),
+    click.option("--frames", type=click.IntRange(min=2), help="Output length in frames (at the input rate)."),
+    click.option("--curve", type=click.Choice(["linear", "smooth"]), default="linear", show_default=True,
+                 help="Time curve between keys: piecewise linear or monotone cubic."),
+    click.option("--speed", type=_positive, default=1.0, show_default=True, help="Global playback speed."),
+    click.option("--fps-out", type=_positive, help="Output frame rate (default: the input's)."),
+    click.option("--no-pin-ends", is_flag=True, help="Do not pin first->first and last->last."),
+    click.option("--interpolation", type=click.Choice(["linear", "cubic"]), default="linear", show_default=True,
+                 help="slerp + lerp, or squad + Catmull-Rom."),
+    click.option("--spec", type=_file, help="A YAML warp spec (a 'warp:' section or its contents) instead of the flags."),
+    click.option("--data-root", type=click.Path(path_type=Path, file_okay=False),
+                 help="Where 'data:' paths in a spec point (default: $MOCAP_DATA or ../shared/mocap)."),
+)
+
+
 def _warp_options(fn):
-    """The flags that describe a warp (shared by ``export`` and ``warp``)."""
-
-    @click.option("--warp", "keys", multiple=True, metavar="OLD:NEW",
-                  help="Show input frame OLD at output frame NEW (0-based rows); repeatable.")
-    @click.option("--frames", type=click.IntRange(min=2), help="Output length in frames (at the input rate).")
-    @click.option("--curve", type=click.Choice(["linear", "smooth"]), default="linear", show_default=True,
-                  help="Time curve between keys: piecewise linear or monotone cubic.")
-    @click.option("--speed", type=_positive, default=1.0, show_default=True, help="Global playback speed.")
-    @click.option("--fps-out", type=_positive, help="Output frame rate (default: the input's).")
-    @click.option("--no-pin-ends", is_flag=True, help="Do not pin first->first and last->last.")
-    @click.option("--interpolation", type=click.Choice(["linear", "cubic"]), default="linear", show_default=True,
-                  help="slerp + lerp, or squad + Catmull-Rom.")
-    @click.option("--spec", type=_file, help="A YAML warp spec (a 'warp:' section or its contents) instead of the flags.")
-    @click.option("--data-root", type=click.Path(path_type=Path, file_okay=False),
-                  help="Where 'data:' paths in a spec point (default: $MOCAP_DATA or ../shared/mocap).")
-    @functools.wraps(fn)
-    def wrapped(*args, **kwargs):
-        return fn(*args, **kwargs)
-
-    return wrapped
+    """The flags that describe a warp (shared by ``export`` and ``warp``), in help order."""
+    for option in reversed(_WARP_OPTIONS):
+        fn = option(fn)
+    return fn
 
 
 def _load(skeleton: Path, motion: Path, fps: float) -> Motion:

@@ -107,30 +107,21 @@ def compose_groups(
     return np.concatenate(parts, axis=1)
 
 
-def _rotations_about(skeleton: Skeleton, channels_t: NDArray[np.float64], axes: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``(4, J, F)`` every bone's rotation channels as turns about its ``axes``; identity without."""
-    q = np.zeros((4, skeleton.n_bones, channels_t.shape[1]))
+def _every_bone(skeleton: Skeleton, grouped: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``(4, J, F)``: ``grouped`` ``(4, R, F)`` (the bones of ``skeleton.rotation_groups``, in
+    order) put at their bones, the identity at bones without rotation channels."""
+    q = np.zeros((4, skeleton.n_bones, grouped.shape[2]))
     q[3] = 1.0
-    groups = skeleton.rotation_groups
-    if groups:
-        q[:, np.concatenate([b for _, b, _ in groups])] = compose_groups(groups, channels_t, axes)
+    if skeleton.rotation_groups:
+        q[:, np.concatenate([b for _, b, _ in skeleton.rotation_groups])] = grouped
     return q
 
 
-def motion_quats_components(skeleton: Skeleton, channels_t: NDArray[np.float64], groups=None) -> NDArray[np.float64]:
-    """Component-major motion rotations M from channels-first ``(C, F)`` data.
-
-    With ``groups`` (a subset of ``skeleton.rotation_groups``) returns ``(4, R, F)`` for their
-    bones in that order; without, ``(4, J, F)`` for all bones (identity where none).
-    """
-    if groups is not None:
-        parts = [euler_to_quat_components(channels_t[chans.T], seq) for seq, _, chans in groups]
-        return np.concatenate(parts, axis=1) if parts else np.zeros((4, 0, channels_t.shape[1]))
-    q = np.zeros((4, skeleton.n_bones, channels_t.shape[1]))
-    q[3] = 1.0
-    for seq, bones, chans in skeleton.rotation_groups:
-        q[:, bones] = euler_to_quat_components(channels_t[chans.T], seq)
-    return q
+def motion_quats_components(skeleton: Skeleton, channels_t: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``(4, J, F)`` component-major motion rotations M from channels-first ``(C, F)`` data
+    (identity where a bone has no rotation channels)."""
+    parts = [euler_to_quat_components(channels_t[chans.T], seq) for seq, _, chans in skeleton.rotation_groups]
+    return _every_bone(skeleton, np.concatenate(parts, axis=1) if parts else np.zeros((4, 0, channels_t.shape[1])))
 
 
 def motion_quats(motion: Motion) -> NDArray[np.float64]:
@@ -159,7 +150,7 @@ def forward_kinematics(motion: Motion) -> Poses:
     # local rotations: C M C^-1 = turns about the columns of C; the root's M about world axes
     axes = quat_to_matrix(skel.axis_quats)
     axes[0] = np.eye(3)
-    loc = _rotations_about(skel, ch_t, axes)
+    loc = _every_bone(skel, compose_groups(skel.rotation_groups, ch_t, axes))
     loc[:, 0] = np.stack(quat_multiply_components(skel.axis_quats[0][:, None], loc[:, 0]))
 
     # bone vectors, with an ``l`` dof stretching them

@@ -20,16 +20,6 @@ from pipeline.timewarp.timemap import TimeMap
 BLUE, ORANGE, GREY = "#3a73cc", "#e5852a", "#888888"
 
 
-def _save(fig: Figure, path_stem: Path, formats: list[str]) -> list[Path]:
-    out = []
-    for fmt in formats:
-        path = path_stem.with_suffix(f".{fmt}")
-        with atomic.atomic_path(path) as tmp:
-            fig.savefig(tmp, format=fmt, dpi=150, bbox_inches="tight")
-        out.append(path)
-    return out
-
-
 def key_output_times(tm: TimeMap) -> list[tuple[int, float, float]]:
     """``(old, input time s, output time s)`` of each interior key of a keyed map."""
     keys = tm.keys[1:-1] if len(tm.keys) > 2 else np.zeros((0, 2), dtype=np.int64)
@@ -115,5 +105,11 @@ def joint_speed_figure(original: Poses, warped: Poses, bone: str, tm: TimeMap, l
 
 
 def write_figure(fig: Figure, path_stem: str | Path, formats: list[str]) -> list[Path]:
-    """Save ``fig`` as ``path_stem.<fmt>`` for each format; returns the paths."""
-    return _save(fig, Path(path_stem), formats)
+    """Save ``fig`` as ``path_stem.<fmt>`` for each format, atomically; returns the paths."""
+    out = []
+    for fmt in formats:
+        path = Path(path_stem).with_suffix(f".{fmt}")
+        with atomic.atomic_path(path) as tmp:
+            fig.savefig(tmp, format=fmt, dpi=150, bbox_inches="tight")
+        out.append(path)
+    return out

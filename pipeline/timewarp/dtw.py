@@ -92,6 +92,19 @@ def pose_features(
     return rel.reshape(len(rel), -1)
 
 
+def default_band(m: int, n: int, max_slope: int) -> int:
+    """The starting Sakoe-Chiba radius: 10 % of the longer motion, plus the slope limit."""
+    return int(np.ceil(0.1 * max(m, n))) + int(max_slope)
+
+
+def band_window(rows: NDArray[np.int64], m: int, n: int, band: int) -> tuple[NDArray[np.int64], int]:
+    """First motion frame ``lo`` (per reference row in ``rows``) and ``width`` of the band: the
+    ``2 band + 1`` frames around the diagonal, shifted to stay inside the motion."""
+    width = min(2 * band + 1, n)
+    centre = np.round(np.asarray(rows) * (n - 1) / (m - 1)).astype(np.int64)
+    return np.clip(centre - band, 0, n - width), width
+
+
 def _band_costs(ref: NDArray, mot: NDArray, lo: NDArray[np.int64], width: int, block: int = 256) -> NDArray:
     """``(M, width)`` Euclidean distances between ``ref[i]`` and ``mot[lo[i] + w]``."""
     m = len(ref)
@@ -123,12 +136,10 @@ def dtw_path(ref: NDArray, mot: NDArray, band: int | None = None, max_slope: int
     if not (n - 1 <= s * (m - 1) and m - 1 <= s * (n - 1)):
         raise InputError(f"cannot align {n} frames to {m} with a slope limit of {s}: the lengths differ "
                          f"more than {s} times; raise align.max_slope")
-    band = int(np.ceil(0.1 * max(m, n))) + s if band is None else int(band)
+    band = default_band(m, n, s) if band is None else int(band)
     if band < 1:
         raise InputError(f"expected a DTW band of at least 1 frame, got {band}")
-    width = min(2 * band + 1, n)
-    centre = np.round(np.arange(m) * (n - 1) / (m - 1)).astype(np.int64)
-    lo = np.clip(centre - band, 0, n - width)
+    lo, width = band_window(np.arange(m), m, n, band)
     cost = _band_costs(ref, mot, lo, width)
 
     inf = np.inf
@@ -191,11 +202,9 @@ def dtw_path(ref: NDArray, mot: NDArray, band: int | None = None, max_slope: int
 
 def touches_band(path: NDArray[np.int64], m: int, n: int, band: int) -> bool:
     """Whether the path runs along the edge of its band (a wider band might find a better one)."""
-    width = min(2 * band + 1, n)
+    lo, width = band_window(path[:, 0], m, n, band)
     if width >= n:
         return False
-    centre = np.round(path[:, 0] * (n - 1) / (m - 1)).astype(np.int64)
-    lo = np.clip(centre - band, 0, n - width)
     return bool(np.any((path[:, 1] == lo) & (lo > 0)) or np.any((path[:, 1] == lo + width - 1) & (lo + width < n)))
 
 
@@ -241,7 +250,7 @@ def align(
             log.warning("the DTW path runs along the edge of its %d-frame band; a wider band may align better", band)
     else:
         # automatic band: start at 10 % and double while the path presses against its edge
-        band = int(np.ceil(0.1 * max(m, n))) + max_slope
+        band = default_band(m, n, max_slope)
         while True:
             path, mean_cost = dtw_path(f_ref, f_mot, band, max_slope)
             if not touches_band(path, m, n, band) or 2 * band + 1 >= n:

@@ -99,7 +99,6 @@ def resample(motion: Motion, timemap: TimeMap, interpolation: str = "linear") ->
     # exact copies where a == 0; every other frame is written below
     out = np.empty((len(a), skel.n_channels)) if every else ch[i0]
     j0, j1, w = i0[between], i1[between], a[between]
-    wc = w[:, None]
 
     def put(columns, values):
         if every:
@@ -107,9 +106,17 @@ def resample(motion: Motion, timemap: TimeMap, interpolation: str = "linear") ->
         else:
             out[np.ix_(between, columns)] = values
 
-    if not len(between):
-        first = int(motion.frame_ids[0]) if n else 1
-        return Motion(skel, out, first + np.arange(len(a)), timemap.fps_out, f"{motion.source} (warped)")
+    if len(between):
+        _interpolate(skel, ch, j0, j1, w, interpolation, put)
+    first = int(motion.frame_ids[0]) if n else 1
+    return Motion(skel, out, first + np.arange(len(a)), timemap.fps_out, f"{motion.source} (warped)")
+
+
+def _interpolate(skel, ch: NDArray[np.float64], j0, j1, w, interpolation: str, put) -> None:
+    """Every channel between input frames ``j0`` and ``j1`` at weights ``w`` (M',), handed to
+    ``put(columns, (M', k) values)``."""
+    n = len(ch)
+    wc = w[:, None]
     rows0, rows1 = ch[j0], ch[j1]  # (M', C) the input frames on either side
 
     lin = np.flatnonzero(~skel.is_angle_channel)
@@ -145,6 +152,3 @@ def resample(motion: Motion, timemap: TimeMap, interpolation: str = "linear") ->
             ang = quat_to_euler_components(qi[:, :, bone_at : bone_at + nb], seq, reference=ref)
             put(chans.ravel(), np.moveaxis(ang, 0, -1).reshape(-1, nb * k))
             bone_at += nb
-
-    first = int(motion.frame_ids[0]) if n else 1
-    return Motion(skel, out, first + np.arange(len(a)), timemap.fps_out, f"{motion.source} (warped)")

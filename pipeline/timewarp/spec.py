@@ -15,7 +15,7 @@ from pipeline.errors import InputError
 from pipeline.mocap.motion import Motion
 from pipeline.timewarp.dtw import align
 from pipeline.timewarp.resample import INTERPOLATIONS, resample
-from pipeline.timewarp.timemap import CURVES, TimeMap, from_keys, parse_key
+from pipeline.timewarp.timemap import CURVES, TimeMap, from_keys, parse_key, uniform_steps
 
 
 @dataclass(frozen=True)
@@ -88,11 +88,7 @@ def retime(tm: TimeMap, speed: float = 1.0, fps_out: float | None = None) -> Tim
         return tm
     if not (np.isfinite(speed) and speed > 0 and np.isfinite(fps_out) and fps_out > 0):
         raise InputError(f"expected a positive speed and frame rate, got {speed} and {fps_out}")
-    step = speed * tm.fps_out / fps_out
-    m = int(np.floor((tm.n_output - 1) / step + 1e-9)) + 1
-    if m < 2:
-        raise InputError(f"the warp leaves {m} output frame(s); expected at least 2")
-    u = np.arange(m) * step
+    u = uniform_steps(tm.n_output, speed * tm.fps_out / fps_out, f"speed {speed:g}, {tm.fps_out:g} -> {fps_out:g} fps")
     times = np.interp(u, np.arange(tm.n_output), tm.times)
     return TimeMap(times, tm.n_input, tm.fps_in, fps_out, tm.keys, tm.curve)
 

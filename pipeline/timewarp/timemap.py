@@ -225,11 +225,7 @@ def from_keys(
     fn, knots = key_curve(keys, n_input, n_output, curve, pin_ends)
     n_keyed = n_input if n_output is None else int(n_output)
     step = speed * fps_in / fps_out  # keyed-timeline frames per output frame
-    m = int(np.floor((n_keyed - 1) / step + _EPS)) + 1
-    if m < 2:
-        raise InputError(f"the warp leaves {m} output frame(s) (speed {speed:g}, {fps_in:g} -> {fps_out:g} fps); "
-                         "expected at least 2")
-    u = np.arange(m) * step
+    u = uniform_steps(n_keyed, step, f"speed {speed:g}, {fps_in:g} -> {fps_out:g} fps")
     t = fn(u)
     bad = (t < -_EPS) | (t > n_input - 1 + _EPS)
     if np.any(bad):
@@ -243,6 +239,16 @@ def from_keys(
     else:
         label = "identity" if n_keyed == n_input and step == 1 else "uniform"
     return TimeMap(t, n_input, fps_in, fps_out, knots, label)
+
+
+def uniform_steps(length: int, step: float, what: str) -> NDArray[np.float64]:
+    """``0, step, 2 step, ...`` up to ``length - 1`` (the last sample lands on or before it):
+    where the output frames fall on a timeline of ``length`` frames. Fewer than two is an
+    error; ``what`` says which speed and rate caused it."""
+    m = int(np.floor((length - 1) / step + _EPS)) + 1
+    if m < 2:
+        raise InputError(f"the warp leaves {m} output frame(s) ({what}); expected at least 2")
+    return np.arange(m) * step
 
 
 def identity(n_input: int, fps: float = 120.0) -> TimeMap:
