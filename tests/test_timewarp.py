@@ -376,3 +376,24 @@ def test_align_command_writes_the_map_and_the_aligned_motion(tmp_path, capsys):
     assert aligned.n_frames == reference.n_frames
     gap = np.linalg.norm(forward_kinematics(aligned).end - forward_kinematics(reference).end, axis=-1)
     assert np.median(gap) < 0.01  # metres: pose for pose in step
+
+
+def test_key_frames_follow_speed_and_rate():
+    """Where each key lands in the output, after speed and frame-rate changes (the figures, the
+    onion skin and render-frame's default frame all ask this)."""
+    plain = from_keys([(110, 80)], 300)
+    assert plain.key_frames() == [(110, 80.0)]
+    assert from_keys([(110, 80)], 300, fps_out=30).key_frames() == [(110, 20.0)]
+    fast = from_keys([(110, 80)], 300, speed=2.0, fps_out=30)
+    (old, j), = fast.key_frames()
+    assert old == 110 and j == pytest.approx(10.0)
+    assert fast.times[10] == pytest.approx(110.0)
+    assert from_keys([], 300).key_frames() == []
+
+
+@pytest.mark.render
+def test_render_frame_defaults_to_the_key_frame(tmp_path, capsys):
+    out = tmp_path / "f.png"
+    sets = ["--set", "render.resolution=[64,32]", "--set", "render.spp=1", "--set", "warp.speed=2"]
+    assert main(["render-frame", *sets, "-o", str(out)]) == 0
+    assert "frame 10/" in capsys.readouterr().out  # 110:80 at 30 fps and twice the speed

@@ -55,8 +55,8 @@ def render_frame(config, sets, data_root, skeleton_file, motion_file, warp_keys,
     loaded = load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys)
     plan = make_plan(loaded)
     if frame_index is None:
-        keys = [new for _, new in plan.timemap.keys[1:-1]] if len(plan.timemap.keys) > 2 else []
-        frame_index = int(round(keys[0] * plan.fps / plan.original.fps)) if keys else plan.n_output // 2
+        keys = plan.timemap.key_frames()
+        frame_index = int(round(keys[0][1])) if keys else plan.n_output // 2
     if frame_index >= plan.n_output:
         raise InputError(f"--frame {frame_index} is past the last output frame ({plan.n_output - 1})")
     choice = select_variant(loaded.config.render.variant)

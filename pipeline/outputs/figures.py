@@ -22,13 +22,7 @@ BLUE, ORANGE, GREY = "#3a73cc", "#e5852a", "#888888"
 
 def key_output_times(tm: TimeMap) -> list[tuple[int, float, float]]:
     """``(old, input time s, output time s)`` of each interior key of a keyed map."""
-    keys = tm.keys[1:-1] if len(tm.keys) > 2 else np.zeros((0, 2), dtype=np.int64)
-    j = np.arange(tm.n_output)
-    out = []
-    for old, _ in keys:
-        if tm.times[0] <= old <= tm.times[-1]:
-            out.append((int(old), old / tm.fps_in, float(np.interp(old, tm.times, j)) / tm.fps_out))
-    return out
+    return [(old, old / tm.fps_in, j / tm.fps_out) for old, j in tm.key_frames()]
 
 
 def warp_curve_figure(tm: TimeMap, title: str = "") -> Figure:

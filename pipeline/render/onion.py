@@ -44,9 +44,8 @@ def onion_frames(plan: Plan, n_poses: int) -> NDArray[np.int64]:
     onto each warp key's output frame (so the key pose, e.g. the punch, is in the figure)."""
     lo, hi = int(plan.frames[0]), int(plan.frames[-1])
     frames = np.linspace(lo, hi, n_poses).round().astype(np.int64)
-    tm = plan.timemap
-    for old, _ in tm.keys[1:-1] if len(tm.keys) > 2 else []:
-        j = int(np.argmin(np.abs(tm.times - old)))  # the output frame showing the key's input frame
+    for _, at in plan.timemap.key_frames():
+        j = int(round(at))  # the output frame showing the key's input frame
         if lo < j < hi:
             frames[np.argmin(np.abs(frames - j))] = j
     return np.unique(frames)

@@ -92,6 +92,14 @@ class TimeMap:
             return np.ones(self.n_output)
         return np.gradient(self.times) * (self.fps_out / self.fps_in)
 
+    def key_frames(self) -> list[tuple[int, float]]:
+        """``(old, j)`` for each interior key: the (fractional) output frame ``j`` that shows input
+        frame ``old``, after any speed and frame-rate change. Keys the map never reaches are left out."""
+        inner = self.keys[1:-1] if len(self.keys) > 2 else self.keys[:0]
+        j = np.arange(self.n_output, dtype=np.float64)
+        return [(int(old), float(np.interp(old, self.times, j))) for old, _ in inner
+                if self.times[0] <= old <= self.times[-1]]
+
     def to_table(self) -> NDArray[np.float64]:
         """``(M, 5)`` columns: output_frame, input_frame, output_time_s, input_time_s, speed."""
         j = np.arange(self.n_output)
