@@ -71,3 +71,21 @@ def test_shipped_configs_validate(cfg, request, capsys):
         args += ["--data-root", str(request.getfixturevalue("mocap_dir"))]
     assert main(args) == 0, capsys.readouterr().err
     assert load_config(cfg).config.name == cfg.stem
+
+
+def test_python_api_example_runs(tmp_path, monkeypatch):
+    """The README's Python API block, run as written (in a scratch folder), with the shapes it claims."""
+    section = README[README.index("## Python API"):README.index("## Design")]
+    code = section[section.index("```python\n") + 10: section.index("```", section.index("```python\n") + 10)]
+    monkeypatch.chdir(tmp_path)
+    ns: dict = {}
+    exec(compile(code, "README.md (Python API)", "exec"), ns)
+    m, j = ns["timemap"].n_output, ns["skel"].n_bones
+    assert ns["poses"].orientation.shape == (ns["motion"].n_frames, j, 4)
+    assert ns["vertices"].shape == (m, ns["rig"].n_vertices, 3) and ns["vertices"].dtype.name == "float32"
+    assert (tmp_path / "warped.amc").is_file()
+    import numpy as np
+
+    rest = ns["mp"].forward_kinematics(ns["mp"].Motion.rest(ns["skel"]))
+    w_last = rest.orientation[0, 1:, 3]  # bones under the root at rest: scalar part last, as the README says
+    assert np.all(np.abs(w_last) > 0.5)

@@ -3,7 +3,8 @@
 MP4: H.264 (libx264, which PyAV's wheels carry; they have no openh264) in yuv420p, which every
 player and browser plays, at the run's frame rate; yuv420p needs an even width and height.
 GIF: Pillow, one palette for the whole clip (computed from frames spread over it, so colours do
-not flicker), Floyd-Steinberg dithering, reduced size and rate for slides.
+not flicker), Floyd-Steinberg dithering, pixels that barely changed left as they were (see
+:func:`write_gif`), reduced size and rate for slides.
 """
 
 from __future__ import annotations
