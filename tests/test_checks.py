@@ -99,9 +99,31 @@ def test_two_files(tmp_path):
     assert main(["-q", "diff", str(a), str(a), "--report", str(tmp_path / "r")]) == 0
 
 
-def test_pytest_plugin_is_registered(pytestconfig):
-    assert pytestconfig.pluginmanager.hasplugin("mocap_goldens")
-    assert pytestconfig.getoption("--update-goldens") in (True, False)
+def test_pytest_plugin_works_in_a_users_own_suite(tmp_path):
+    """A fresh project with one test using the ``golden`` fixture (found through the package's
+    pytest11 entry point): --update-goldens writes the golden, a re-run passes, a changed image
+    fails with the report's path."""
+    import subprocess
+    import sys
+
+    test = tmp_path / "test_user.py"
+    body = ("import numpy as np\n"
+            "def test_still(golden):\n"
+            "    img = np.zeros((32, 48, 3), np.uint8); img[:, :24] = {v}\n"
+            "    golden.check('still', img)\n")
+    test.write_text(body.format(v=200))
+
+    def pytest(*args):
+        return subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(test), *args],
+                              cwd=tmp_path, capture_output=True, text=True)
+
+    assert pytest("--update-goldens").returncode == 0
+    assert (tmp_path / "goldens" / "still.png").is_file()
+    assert pytest().returncode == 0
+    test.write_text(body.format(v=20))
+    r = pytest()
+    assert r.returncode == 1
+    assert "still differs from its golden" in r.stdout and "index.html" in r.stdout
 
 
 def test_golden_fixture_check_and_update(golden, tmp_path, monkeypatch):
