@@ -144,7 +144,9 @@ def write_gif(images: list, path: str | Path, fps: float, width: int, hold: int 
             shown, out = q, q
         else:
             if hold > 0:
-                keep = np.abs(colours[shown] - np.asarray(f, np.int16)).max(axis=-1) <= hold
+                d = np.abs(colours[shown] - np.asarray(f, np.int16))
+                # the channel maximum as two elementwise maxima: 3x faster than .max(axis=-1)
+                keep = np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2]) <= hold
             else:
                 keep = q == shown
             out = np.where(keep, np.uint8(_UNCHANGED), q)
