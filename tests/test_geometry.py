@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from asf_text import amc, asf, bone
-from pipeline.geometry.capsules import build_rig, capsule_template, mesh_bounds, rig_mesh
+from pipeline.geometry.capsules import build_rig, capsule_template, inradius, mesh_bounds, rig_mesh
 from pipeline.geometry.radii import bone_radii, standing_height
 from pipeline.kinematics.fk import forward_kinematics
 from pipeline.mocap import load_demo
@@ -34,16 +34,15 @@ def demo_mesh():
 
 def test_every_vertex_is_on_its_capsule_or_sphere_and_normals_point_out(demo_mesh):
     rig, poses, pos, nrm = demo_mesh
-    nc = rig.capsule.n_vertices
-    n_caps = len(rig.bones) * nc
-    caps = pos[:, :n_caps].reshape(3, len(rig.bones), nc, 3)
-    cn = nrm[:, :n_caps].reshape(3, len(rig.bones), nc, 3)
-    a = poses.start[:, rig.bones][:, :, None]
-    b = poses.end[:, rig.bones][:, :, None]
+    owner = rig.vertex_capsule  # index into rig.bones of each capsule vertex
+    n_caps = rig.n_capsule_vertices
+    caps, cn = pos[:, :n_caps], nrm[:, :n_caps]
+    a = poses.start[:, rig.bones[owner]]
+    b = poses.end[:, rig.bones[owner]]
     dist, closest = _segment_distance(caps, a, b)
-    np.testing.assert_allclose(dist, np.broadcast_to(rig.radii[None, :, None], dist.shape), atol=2e-6)
+    np.testing.assert_allclose(dist, np.broadcast_to(rig.radii[owner][None], dist.shape), atol=2e-6)
     np.testing.assert_allclose(np.linalg.norm(cn, axis=-1), 1.0, atol=1e-6)
-    outward = (caps - closest) / rig.radii[None, :, None, None]
+    outward = (caps - closest) / rig.radii[owner][None, :, None]
     np.testing.assert_allclose(cn, outward, atol=5e-6)
 
     ns = rig.sphere.n_vertices
@@ -51,6 +50,52 @@ def test_every_vertex_is_on_its_capsule_or_sphere_and_normals_point_out(demo_mes
     centres = poses.end[:, rig.joints][:, :, None]
     r = np.linalg.norm(spheres - centres, axis=-1)
     np.testing.assert_allclose(r, np.broadcast_to(rig.joint_radii[None, :, None], r.shape), atol=2e-6)
+
+
+def test_open_capsule_ends_are_buried_inside_a_joint_sphere_mesh(demo_mesh):
+    """An opaque rig leaves a capsule end open only where the joint sphere's mesh (not only the
+    ideal sphere) holds the end's whole rim, in every frame; tips stay closed."""
+    rig, poses, pos, _ = demo_mesh
+    assert not rig.see_through and (~rig.caps).sum() > len(rig.bones)  # most ends are open
+    inner = inradius(rig.sphere)
+    assert 0.95 < inner < 1.0
+    owner = rig.vertex_capsule
+    centres = poses.end[:, rig.joints]  # (F, S, 3)
+    checked = 0
+    for c, bone in enumerate(rig.bones):
+        for which, point in ((0, poses.start[:, bone]), (1, poses.end[:, bone])):
+            if rig.caps[c, which]:
+                continue
+            s = np.flatnonzero(np.linalg.norm(centres - point[:, None], axis=-1).max(axis=0) < 1e-9)
+            assert len(s) >= 1, f"open end of bone {bone} has no sphere"
+            rim = pos[:, :rig.n_capsule_vertices][:, owner == c]
+            rim = rim[:, np.linalg.norm(rim - point[:, None], axis=-1).max(axis=0) < rig.radii[c] * 1.0001]
+            assert rim.shape[1] == rig.segments  # the open end is one ring
+            depth = np.linalg.norm(rim - centres[:, s[:1]], axis=-1)
+            assert depth.max() < inner * rig.joint_radii[s[0]], f"bone {bone}'s rim sticks out of its joint"
+            checked += 1
+    assert checked == (~rig.caps).sum()
+    tips = [c for c, b in enumerate(rig.bones) if b not in set(rig.joints.tolist())]
+    assert tips and all(rig.caps[c, 1] for c in tips)  # nothing to hide a tip's end
+
+
+def test_see_through_rig_is_closed_everywhere():
+    skel, _ = load_demo()
+    radii = bone_radii(skel)
+    opaque, clear = build_rig(skel, radii), build_rig(skel, radii, see_through=True)
+    assert clear.see_through and clear.caps.all() and not opaque.see_through
+    closed = opaque.closed()
+    assert closed.see_through and len(closed.faces) == len(clear.faces) > 1.5 * len(opaque.faces)
+    assert sorted(closed.bones.tolist()) == sorted(opaque.bones.tolist())
+    # a sphere whose mesh cannot hide the end stays beside a closed end: here every bone as thick
+    # as every other, the spheres 1 % larger (their mesh reaches only 97 % of the radius)
+    same = np.full(skel.n_bones, 0.03)
+    assert build_rig(skel, same, joint_scale=1.01).caps.all()
+    buried = build_rig(skel, same, joint_scale=1.05)
+    tips = ~np.isin(buried.bones, buried.joints)
+    assert not buried.caps[:, 0].any() and (buried.caps[:, 1] == tips).all()  # only the tips' ends closed
+
+    assert build_rig(skel, radii, joint_scale=0).caps.all()
 
 
 def test_topology_is_fixed_and_faces_wind_outward(demo_mesh):
@@ -68,13 +113,31 @@ def test_topology_is_fixed_and_faces_wind_outward(demo_mesh):
 def test_templates_are_closed_surfaces(cylinder):
     t = capsule_template(16, 6, cylinder)
     assert t.n_vertices == 2 + (2 * 6 if cylinder else 2 * 6 - 1) * 16
+    edges = _edge_uses(t)
+    assert set(edges.values()) == {2}  # every edge shared by exactly two triangles: watertight
+    euler = t.n_vertices - len(edges) + len(t.faces)
+    assert euler == 2  # a sphere's topology, no holes
+
+
+@pytest.mark.parametrize("caps", [(False, True), (True, False), (False, False)])
+def test_open_ended_templates_have_one_rim_per_open_end(caps):
+    t = capsule_template(16, 6, caps=caps)
+    edges = _edge_uses(t)
+    rim = [e for e, n in edges.items() if n == 1]
+    assert len(rim) == 16 * caps.count(False) and set(edges.values()) <= {1, 2}
+    rim_vertices = np.unique(np.array(rim))
+    np.testing.assert_allclose(t.normal[rim_vertices, 2], 0.0, atol=1e-12)  # on the end's circle
+    assert set(t.end[rim_vertices]) == {float(k) for k, closed in enumerate(caps) if not closed}
+    full = capsule_template(16, 6)
+    assert t.n_vertices == full.n_vertices - (16 * 6 - 16 + 1) * caps.count(False)
+
+
+def _edge_uses(t) -> Counter:
     edges = Counter()
     for a, b, c in t.faces:
         for e in ((a, b), (b, c), (c, a)):
             edges[tuple(sorted(e))] += 1
-    assert set(edges.values()) == {2}  # every edge shared by exactly two triangles: watertight
-    euler = t.n_vertices - len(edges) + len(t.faces)
-    assert euler == 2  # a sphere's topology, no holes
+    return edges
 
 
 def test_joints_are_covered_by_spheres_at_least_as_thick_as_their_bones():
@@ -99,9 +162,9 @@ def test_bones_straight_up_and_down_have_valid_frames():
     assert skel.index["zero"] not in rig.bones  # zero-length bones add no capsule
     pos, nrm = rig_mesh(rig, poses)
     assert np.all(np.isfinite(pos)) and np.all(np.isfinite(nrm))
-    nc = rig.capsule.n_vertices
-    caps = pos[:, : len(rig.bones) * nc].reshape(2, len(rig.bones), nc, 3).astype(np.float64)
-    d, _ = _segment_distance(caps, poses.start[:, rig.bones][:, :, None], poses.end[:, rig.bones][:, :, None])
+    owner = rig.bones[rig.vertex_capsule]
+    caps = pos[:, : rig.n_capsule_vertices].astype(np.float64)
+    d, _ = _segment_distance(caps, poses.start[:, owner], poses.end[:, owner])
     np.testing.assert_allclose(d, 0.01, atol=1e-6)
 
 

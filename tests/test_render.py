@@ -42,6 +42,21 @@ def test_the_same_frame_renders_identically(renderer_of):
     assert a.image.dtype == np.uint8 and a.image.shape == (90, 320, 3)
 
 
+def test_open_capsule_ends_render_as_closed_ones(renderer_of):
+    """An opaque figure's buried capsule ends are left open (half the triangles); nothing shows."""
+    import dataclasses
+
+    plan = plan_of("render.resolution=[480,270]")
+    closed = dataclasses.replace(plan, rig=plan.rig.closed())
+    assert len(plan.rig.faces) < 0.6 * len(closed.rig.faces)
+    for j in (10, 45):
+        a, b = renderer_of(plan).frame(j).linear, renderer_of(closed).frame(j).linear
+        differ = np.abs(a - b).max(axis=-1) > 1e-6
+        assert differ.sum() <= 2, f"frame {j}: {differ.sum()} pixels differ"  # a grazing ray at most
+    overlay = plan_of("view.layout=overlay")  # see-through original: every end stays closed
+    assert overlay.rig.see_through
+
+
 def test_skeleton_pixels_are_where_the_camera_projects_the_joints(renderer_of):
     plan = plan_of("view.layout=single", "view.show=original", "scene.template=white", "render.resolution=[480,270]")
     j = 40

@@ -72,7 +72,8 @@ def onion_skin(plan: Plan, n_poses: int, resolution: tuple[int, int], spp: int, 
     tint = np.ones(len(frames)) if fade == "transparent" else ramp
     shift = strobe_offsets(plan, frames, camera)
     posed = {p.key: _shifted(p.poses[frames], shift) for p in panels}
-    bounds = [mesh_bounds(plan.rig, posed[p.key]) for p in panels]
+    rig = plan.rig.closed() if fade == "transparent" else plan.rig  # see-through poses show their insides
+    bounds = [mesh_bounds(rig, posed[p.key]) for p in panels]
     spec = CameraSpec(mode="fixed", projection=camera.projection, fov=camera.fov, azimuth=camera.azimuth,
                       elevation=camera.elevation, margin=camera.margin)
     roots = [posed[p.key].root_position for p in panels]
@@ -83,12 +84,12 @@ def onion_skin(plan: Plan, n_poses: int, resolution: tuple[int, int], spp: int, 
         t0 = time.perf_counter()
         colors = [tuple(float(1.0 - t * (1.0 - c)) for c in p.color) for t in tint]  # towards white
         if r is None:  # one scene for every panel: the next one only recolours and moves the poses
-            meshes = [MeshSpec(f"pose{k}", plan.rig.faces, plan.rig.n_vertices, colors[k], float(opacity[k]))
+            meshes = [MeshSpec(f"pose{k}", rig.faces, rig.n_vertices, colors[k], float(opacity[k]))
                       for k in range(len(frames))]
             r = SceneRenderer(plan.template, meshes, settings, plan.ground, cam.fov, cam.orthographic)
         else:
             r.set_colors(colors)
-        pos, nrm = rig_mesh(plan.rig, posed[p.key])
+        pos, nrm = rig_mesh(rig, posed[p.key])
         r.update(list(zip(pos, nrm)), cam.origin[0], cam.target[0], cam.up, cam.half_height)
         t1 = time.perf_counter()
         lin = r.render(seed=plan.config.render.seed)
