@@ -1,9 +1,12 @@
 """Benchmarks of the renderer, each against a baseline measured in the same run.
 
 - ``render``: side-by-side frames at the config's size and spp, end to end (geometry, scene
-  update, render, sRGB, labels, PNG write): seconds per frame, PSNR against a 1024-spp render of
-  the same frame, the share of time outside Mitsuba's render call, and the ratio against
-  rebuilding the scene with ``mi.load_dict`` every frame (the baseline).
+  update, render, sRGB, labels, PNG write), two ways: in one process using both cores (frame
+  after frame, PNGs written in a thread, as the job does) and as the job renders by default
+  (one worker process per core, one thread each), in steady state. Seconds per frame, PSNR
+  against a 1024-spp render of the same frame, the share of the one-process time outside
+  Mitsuba's render call, and the ratio against rebuilding the scene with ``mi.load_dict`` every
+  frame (the baseline).
 - ``memory``: resident memory over 1000 small frames with the update-in-place renderer, beside
   the load_dict baseline over fewer frames.
 """
@@ -46,8 +49,12 @@ def _plan(sets: list[str]):
     return make_plan(load_config(None, sets))
 
 
-def bench_render(label: str, sets: list[str], n_frames: int = 24, baseline_frames: int = 6, reference_spp: int = 1024) -> Result:
-    """End-to-end side-by-side frames, in-place updates vs load_dict per frame."""
+def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseline_frames: int = 6,
+                 reference_spp: int = 1024, workers: int = 2) -> list[Result]:
+    """End-to-end side-by-side frames, in-place updates vs load_dict per frame; and the job's
+    ``workers`` processes in steady state on twice the frames."""
+    from concurrent.futures import ThreadPoolExecutor
+
     from pipeline.render.renderer import SceneRenderer
     from pipeline.render.views import FrameRenderer
 
@@ -56,15 +63,22 @@ def bench_render(label: str, sets: list[str], n_frames: int = 24, baseline_frame
     fr = FrameRenderer(plan)
     fr.frame(int(frames[0]))  # JIT compile outside the timing (a one-off per run)
     tmp = Path(tempfile.mkdtemp(prefix="mocap-bench-"))
-    inside = total = 0.0
-    for j in frames:
-        t0 = time.perf_counter()
-        f = fr.frame(int(j))
-        write_png(tmp / f"{j:05d}.png", f.image, fast=True)
-        total += time.perf_counter() - t0
-        inside += f.render_seconds
+    inside = 0.0
+    t0 = time.perf_counter()
+    with ThreadPoolExecutor(1) as writes:  # as the job's writer thread: the PNG overlaps the next frame
+        pending = []
+        for j in frames:
+            f = fr.frame(int(j))
+            inside += f.render_seconds
+            pending.append(writes.submit(write_png, tmp / f"{j:05d}.png", f.image, None, True))
+            if len(pending) > 2:
+                pending.pop(0).result()
+        for w in pending:
+            w.result()
+    total = time.perf_counter() - t0
     per_frame = total / len(frames)
     outside = 1.0 - inside / total
+    job_per_frame = _steady_state(plan, choice, np.linspace(0, plan.n_output - 1, 2 * n_frames).astype(int), workers, tmp)
 
     # quality: a 1024-spp reference of one frame (same seed-independent scene, same camera)
     j = int(frames[len(frames) // 2])
@@ -85,16 +99,40 @@ def bench_render(label: str, sets: list[str], n_frames: int = 24, baseline_frame
     del SceneRenderer
 
     w, h = plan.resolution
-    fps = 1.0 / per_frame
+    fps, job_fps = 1.0 / per_frame, 1.0 / job_per_frame
     panel_s = per_frame / len(plan.scenes)
-    note = (f"{fps:.2f} frames/s ({1000 * per_frame:.0f} ms: {100 * outside:.0f}% outside mi.render), "
-            f"PSNR {quality:.1f} dB vs {reference_spp} spp; load_dict every frame {1000 * base_per_frame:.0f} ms "
-            f"({base_per_frame / per_frame:.2f}x slower); Cycles needs ~{CYCLES_PANEL_S:.2f} s/panel for 42 dB "
-            f"(notes) vs {panel_s:.3f} s here ({CYCLES_PANEL_S / panel_s:.1f}x)")
-    passed = fps >= TARGET_FPS and quality >= TARGET_PSNR
-    return Result("render", f"{label} {w}x{h} side by side, {plan.settings.spp} spp", per_frame, base_per_frame,
-                  "s/frame", f">= {TARGET_FPS:g} fps at >= {TARGET_PSNR:g} dB", passed, note,
-                  {"fps": fps, "psnr": quality, "outside_share": outside, "loaddict_ratio": base_per_frame / per_frame})
+    what = f"{label} {w}x{h} side by side, {plan.settings.spp} spp"
+    one = Result("render", f"{what}, 1 process", per_frame, base_per_frame, "s/frame", "-", None,
+                 f"{fps:.2f} frames/s on both cores ({1000 * per_frame:.0f} ms: {100 * outside:.0f}% outside mi.render); "
+                 f"load_dict every frame {1000 * base_per_frame:.0f} ms ({base_per_frame / per_frame:.2f}x slower); "
+                 f"Cycles needs ~{CYCLES_PANEL_S:.2f} s/panel for 42 dB (notes) vs {panel_s:.3f} s here "
+                 f"({CYCLES_PANEL_S / panel_s:.1f}x)",
+                 {"fps": fps, "outside_share": outside, "loaddict_ratio": base_per_frame / per_frame,
+                  "cycles_ratio": CYCLES_PANEL_S / panel_s})
+    job = Result("render", f"{what}, as the job", job_per_frame, None, "s/frame",
+                 f">= {TARGET_FPS:g} fps at >= {TARGET_PSNR:g} dB", job_fps >= TARGET_FPS and quality >= TARGET_PSNR,
+                 f"{job_fps:.2f} frames/s with the job's default {workers} worker processes x 1 thread, in steady "
+                 f"state ({2 * n_frames} frames); PSNR {quality:.1f} dB vs {reference_spp} spp",
+                 {"fps": job_fps, "psnr": quality})
+    return [one, job]
+
+
+def _steady_state(plan, choice, frames: np.ndarray, workers: int, tmp: Path) -> float:
+    """Seconds per frame of ``workers`` render processes (one thread each) with this process
+    writing the PNGs in a thread, as the job does, from the moment every worker has delivered
+    its first frame (start-up over, the e2e case measures it) to the last frame."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from pipeline.jobs.workers import RenderPool
+
+    arrived = []
+    with RenderPool(plan, choice, workers, False, [int(j) for j in frames], threads=1) as pool, \
+            ThreadPoolExecutor(1) as writes:
+        for r in pool.results():
+            writes.submit(write_png, tmp / f"job{r.task:05d}.png", r.image, None, True)
+            arrived.append(time.perf_counter())
+    n = pool.size
+    return (arrived[-1] - arrived[n - 1]) / (len(arrived) - n)
 
 
 def bench_memory(n_frames: int = 1000, baseline_frames: int = 100) -> Result:

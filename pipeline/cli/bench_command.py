@@ -86,12 +86,12 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
             choice = select_variant(variant)
             click.echo(f"variant: {choice.variant} ({choice.reason})")
         if "render" in cases:
-            results.append(render_bench.bench_render("demo", [], reference_spp=reference_spp))
+            results.extend(render_bench.bench_render("demo", [], choice, reference_spp=reference_spp))
             pk = Path(asf).parent.parent / "nycu_ca2022_hw2"
             if (pk / "punch_kick.amc").exists():
-                results.append(render_bench.bench_render("punch_kick", [
+                results.extend(render_bench.bench_render("punch_kick", [
                     f"motion.asf={pk / 'skeleton.asf'}", f"motion.amc={pk / 'punch_kick.amc'}",
-                    "warp.keys=['160:150']", "warp.fps=30"], reference_spp=reference_spp))
+                    "warp.keys=['160:150']", "warp.fps=30"], choice, reference_spp=reference_spp))
         if "memory" in cases:
             results.append(render_bench.bench_memory())
         if "e2e" in cases:
