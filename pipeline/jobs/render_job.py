@@ -149,7 +149,7 @@ class FrameSink:
         titles = [scene[0].title for scene in self.plan.scenes] if panels > 1 else []
         box = subject_box(self.plan, [j for j, _ in frames])
         img = contact_sheet(frames, panels, titles, cs.columns, cs.width, box)
-        return write_png(self.out_dir / "figures" / "contact_sheet.png", img)
+        return write_png(self.out_dir / "figures" / "contact_sheet.png", img, fast=True)
 
     def submit(self, fn, *args) -> None:
         """Run ``fn(*args)`` (which returns the path it wrote) in the sink's threads."""

@@ -121,6 +121,14 @@ def hstack(panels: list[NDArray]) -> NDArray:
     return np.concatenate(panels, axis=1)
 
 
+def resize_uint8(img: NDArray[np.uint8], width: int, height: int) -> NDArray[np.uint8]:
+    """8-bit ``(H, W, 3)`` pixels resized with a Lanczos filter (Pillow's: 1.4 ms of CPU for a
+    contact-sheet thumbnail, where OpenImageIO's lanczos3 takes 25 ms)."""
+    from PIL import Image
+
+    return np.asarray(Image.fromarray(np.ascontiguousarray(img)).resize((width, height), Image.Resampling.LANCZOS))
+
+
 def resize(img: NDArray, width: int, height: int) -> NDArray[np.float32]:
     """Filtered resize (OpenImageIO's default filter for the direction of scaling)."""
     out = oiio.ImageBufAlgo.resize(image_buf(img), roi=oiio.ROI(0, width, 0, height, 0, 1, 0, img.shape[2]))
@@ -133,8 +141,9 @@ def write_png(path: str | Path, srgb: NDArray, metadata: dict[str, str] | None =
     ``metadata`` goes into the PNG's text chunks (e.g. the render's config hash, for resuming).
     ``fast`` is for rendered frames: zlib level 1 and no row filters writes a 1280x360 frame in
     20 ms instead of 100 ms (level 6, adaptive filters) or 39 ms (level 1, adaptive), and the file
-    is even 9 % smaller than level 1's, since render noise defeats the filters' predictions. Flat
-    images (plots, sheets) keep the default.
+    is even 9 % smaller than level 1's, since render noise defeats the filters' predictions. The
+    contact sheet (rendered thumbnails) takes it too: 35 ms instead of 221, 7 % larger. Flat
+    images (plots) keep the default.
     """
     img = np.ascontiguousarray(srgb if np.asarray(srgb).dtype == np.uint8 else to_uint8(srgb))
     if img.ndim == 2:

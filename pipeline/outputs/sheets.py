@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from pipeline.outputs.images import FONT_BOLD, draw_text, label_panel, resize, text_size, to_uint8
+from pipeline.outputs.images import FONT_BOLD, draw_text, label_panel, resize_uint8, text_size
 
 Box = tuple[int, int, int, int]  # x0, x1, y0, y1 in a panel's pixels
 
@@ -42,14 +42,14 @@ def contact_sheet(
         chunk = frames[s: s + cols]
         rows = []
         for p in range(panels):
-            row = np.ones((th, title_w + tw * cols, 3), dtype=np.float32)
+            row = np.full((th, title_w + tw * cols, 3), 255, dtype=np.uint8)
             if row_titles:
                 row = draw_text(row, row_titles[p], 6, th // 2 + 6, 16, (0.15, 0.15, 0.15), FONT_BOLD, shadow=False)
             for c, (j, img) in enumerate(chunk):
-                part = img[y0:y1, p * pw + x0: p * pw + x1, :3].astype(np.float32) / 255.0
-                thumb = label_panel(resize(part, tw - 4, th - 4), None, f"{j}")
+                part = img[y0:y1, p * pw + x0: p * pw + x1, :3]
+                thumb = label_panel(resize_uint8(part, tw - 4, th - 4), None, f"{j}")
                 row[2: th - 2, title_w + c * tw + 2: title_w + (c + 1) * tw - 2] = thumb
             rows.append(row)
         strips.append(np.concatenate(rows, axis=0))
-        strips.append(np.ones((8, strips[-1].shape[1], 3), dtype=np.float32))
-    return to_uint8(np.concatenate(strips[:-1], axis=0))
+        strips.append(np.full((8, strips[-1].shape[1], 3), 255, dtype=np.uint8))
+    return np.concatenate(strips[:-1], axis=0)
