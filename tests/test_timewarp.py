@@ -67,6 +67,30 @@ def test_smooth_curve_is_monotone_and_has_no_kinks():
     assert jump(smooth, 60) < 0.05
 
 
+@pytest.mark.parametrize("n", [2, 3, 4, 7, 25])
+def test_our_pchip_is_scipys(n):
+    """The numpy PCHIP (no 0.4 s scipy.interpolate import per command) equals scipy's: random
+    knots, monotone and not, flat stretches, uneven spacing."""
+    from scipy.interpolate import PchipInterpolator
+
+    from pipeline.timewarp.pchip import pchip
+
+    rng = np.random.default_rng(n)
+    for trial in range(50):
+        x = np.sort(rng.choice(2000, n, replace=False)).astype(float)
+        y = rng.normal(size=n) * 50
+        if trial % 2:
+            y = np.sort(y)  # a time map: increasing
+        if trial % 5 == 0 and n > 2:
+            y[1] = y[0]  # a hold
+        u = np.concatenate([np.linspace(x[0], x[-1], 301), x])
+        np.testing.assert_allclose(pchip(x, y)(u), PchipInterpolator(x, y, extrapolate=False)(u),
+                                   rtol=1e-12, atol=1e-9)
+    assert np.isnan(pchip([0, 1], [0, 1])([-0.5, 1.5])).all()
+    with pytest.raises(ValueError):
+        pchip([0, 0, 1], [0, 1, 2])
+
+
 def test_output_length_speed_and_rate():
     assert from_keys([], 450, n_output=300).n_output == 300
     half = from_keys([], 450, speed=2.0)

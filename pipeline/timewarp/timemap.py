@@ -5,7 +5,7 @@ input motion at frame row ``t[j]``, a float in ``[0, N - 1]``. Every kind of ret
 
 - **keys** ``OLD:NEW``: the pose of input frame OLD appears at output frame NEW. The ends are
   pinned by default (0 -> 0 and N-1 -> M-1, M output frames); between the keys the map is
-  piecewise linear (``curve="linear"``) or a monotone cubic (``"smooth"``, scipy's PCHIP, a
+  piecewise linear (``curve="linear"``) or a monotone cubic (``"smooth"``, PCHIP as in scipy, a
   Fritsch-Carlson-type interpolant: the speed changes without kinks and never runs backwards).
 - a global **speed** factor ``s`` (2 plays twice as fast: half the frames);
 - a new frame **rate** (120 Hz to 30 Hz keeps every 4th pose).
@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from pipeline.errors import InputError
+from pipeline.timewarp.pchip import pchip
 
 CURVES = ("linear", "smooth")
 _EPS = 1e-9
@@ -181,9 +182,7 @@ def key_curve(
     elif curve == "linear":
         inner = lambda u: np.interp(u, new, old)  # noqa: E731
     else:
-        from scipy.interpolate import PchipInterpolator  # here: scipy.interpolate takes ~0.4 s to import
-
-        inner = PchipInterpolator(new, old, extrapolate=False)
+        inner = pchip(new, old)
 
     def fn(u: ArrayLike) -> NDArray[np.float64]:
         u = np.asarray(u, dtype=np.float64)
