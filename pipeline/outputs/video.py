@@ -50,6 +50,9 @@ class Mp4Writer:
             self._stream = self._container.add_stream("libx264", rate=frame_rate(self.fps))
             self._stream.width, self._stream.height, self._stream.pix_fmt = w, h, "yuv420p"
             self._stream.options = {"crf": str(self.crf), "preset": self.preset, "movflags": "+faststart"}
+            # one encoder thread: frames come while the render workers keep every core busy, where
+            # x264's own threads only add work (demo: 0.54 instead of 0.71 CPU-s, same file size)
+            self._stream.codec_context.thread_count = 1
         for packet in self._stream.encode(av.VideoFrame.from_ndarray(np.ascontiguousarray(img), format="rgb24")):
             self._container.mux(packet)
         self.frames += 1
