@@ -55,6 +55,17 @@ def test_open_capsule_ends_render_as_closed_ones(renderer_of):
         assert differ.sum() <= 2, f"frame {j}: {differ.sum()} pixels differ"  # a grazing ray at most
     overlay = plan_of("view.layout=overlay")  # see-through original: every end stays closed
     assert overlay.rig.see_through
+    seen_open = dataclasses.replace(overlay, rig=plan.rig)  # as if it had opened them
+    a, b = renderer_of(overlay).frame(45).linear, renderer_of(seen_open).frame(45).linear
+    assert (np.abs(a - b).max(axis=-1) > 1e-6).sum() > 20  # the open rims would show through (57 px)
+
+    from pipeline.jobs.plan import camera_spec
+    from pipeline.render.onion import onion_skin
+
+    def onion(p):
+        return onion_skin(p, 3, (256, 96), 4, camera_spec(p.loaded), "transparent").image
+
+    np.testing.assert_array_equal(onion(plan), onion(closed))  # a see-through onion skin closes them
 
 
 def test_skeleton_pixels_are_where_the_camera_projects_the_joints(renderer_of):
