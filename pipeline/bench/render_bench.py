@@ -159,8 +159,9 @@ def bench_memory(n_frames: int = 1000, baseline_frames: int = 100) -> Result:
     base_growth = (base[-1] - base[0]) * (n_frames - 100) / max(baseline_frames - 11, 1)
     note = (f"RSS {rss[1]:.0f} -> {rss[-1]:.0f} MB from frame 100 to {n_frames}; load_dict per frame grew "
             f"{base[-1] - base[0]:.1f} MB over {baseline_frames - 11} frames (~{base_growth:.0f} MB per {n_frames - 100})")
-    return Result("memory", f"RSS growth over {n_frames} frames (160x90, 1 spp)", growth, base_growth, "MB",
-                  "flat (< 10 MB)", growth < 10.0, note)
+    # no ratio column: both growths are near zero here, and a ratio of two noises means nothing
+    return Result("memory", f"RSS growth over {n_frames} frames (160x90, 1 spp)", growth, None, "MB",
+                  "flat (< 10 MB)", growth < 10.0, note, {"baseline_growth": base_growth})
 
 
 def bench_e2e() -> Result:
