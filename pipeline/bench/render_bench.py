@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -169,9 +170,11 @@ def bench_e2e() -> Result:
     from pipeline.jobs import render_job
 
     out = Path(tempfile.mkdtemp(prefix="mocap-e2e-"))
+    cpu0 = _cpu_seconds()
     t0 = time.perf_counter()
     res = render_job.run(load_config(None), out, force=True, show_progress=False)
     wall = time.perf_counter() - t0
+    own, workers = (b - a for a, b in zip(cpu0, _cpu_seconds()))
     t = res.timings
     strict = render_job.outside_render_share(res)
     loose = render_job.outside_render_share(res, with_updates=True)
@@ -181,9 +184,19 @@ def bench_e2e() -> Result:
     note = (f"{res.frames_total} frames in {wall:.1f} s with {res.workers} worker(s) ({t['frames_s'] / max(res.frames_rendered, 1):.3f} s/frame); "
             f"outside mi.render {100 * strict:.0f}%, outside mi.render and the scene updates {100 * loose:.0f}%; "
             f"not overlapping the frames: start (parse, FK, warp, plan) {t['startup_s']:.2f} s, finish {t['finish_s']:.2f} s "
-            f"({100 * stages:.0f}% together); worker set-up {setup:.2f} s each")
+            f"({100 * stages:.0f}% together); worker set-up {setup:.2f} s each; CPU time: this process "
+            f"{own:.1f} s (encoders, plots), workers {workers:.1f} s, of {(os.cpu_count() or 1) * wall:.1f} CPU-s")
     return Result("e2e", f"configs/demo.yaml, {res.frames_total} frames", wall, None, "s", "outside render <= 10%",
-                  strict <= 0.10, note, {"outside": strict, "outside_mitsuba": loose, "stages": stages})
+                  strict <= 0.10, note, {"outside": strict, "outside_mitsuba": loose, "stages": stages,
+                                         "own_cpu_s": own, "workers_cpu_s": workers})
+
+
+def _cpu_seconds() -> tuple[float, float]:
+    """CPU seconds (user + system) of this process (all threads) and of its ended children."""
+    import resource
+
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime, kids.ru_utime + kids.ru_stime
 
 
 def bench_workers(frames: int = 60) -> Result:
