@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from asf_text import amc, asf, bone
+from mesh_checks import assert_open_ends_buried
 from pipeline.geometry.capsules import build_rig, capsule_template, inradius, mesh_bounds, rig_mesh
 from pipeline.geometry.radii import bone_radii, standing_height
 from pipeline.kinematics.fk import forward_kinematics
@@ -57,24 +58,8 @@ def test_open_capsule_ends_are_buried_inside_a_joint_sphere_mesh(demo_mesh):
     ideal sphere) holds the end's whole rim, in every frame; tips stay closed."""
     rig, poses, pos, _ = demo_mesh
     assert not rig.see_through and (~rig.caps).sum() > len(rig.bones)  # most ends are open
-    inner = inradius(rig.sphere)
-    assert 0.95 < inner < 1.0
-    owner = rig.vertex_capsule
-    centres = poses.end[:, rig.joints]  # (F, S, 3)
-    checked = 0
-    for c, bone in enumerate(rig.bones):
-        for which, point in ((0, poses.start[:, bone]), (1, poses.end[:, bone])):
-            if rig.caps[c, which]:
-                continue
-            s = np.flatnonzero(np.linalg.norm(centres - point[:, None], axis=-1).max(axis=0) < 1e-9)
-            assert len(s) >= 1, f"open end of bone {bone} has no sphere"
-            rim = pos[:, :rig.n_capsule_vertices][:, owner == c]
-            rim = rim[:, np.linalg.norm(rim - point[:, None], axis=-1).max(axis=0) < rig.radii[c] * 1.0001]
-            assert rim.shape[1] == rig.segments  # the open end is one ring
-            depth = np.linalg.norm(rim - centres[:, s[:1]], axis=-1)
-            assert depth.max() < inner * rig.joint_radii[s[0]], f"bone {bone}'s rim sticks out of its joint"
-            checked += 1
-    assert checked == (~rig.caps).sum()
+    assert 0.95 < inradius(rig.sphere) < 1.0
+    assert assert_open_ends_buried(rig, poses, pos) == (~rig.caps).sum()
     tips = [c for c, b in enumerate(rig.bones) if b not in set(rig.joints.tolist())]
     assert tips and all(rig.caps[c, 1] for c in tips)  # nothing to hide a tip's end
 

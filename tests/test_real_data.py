@@ -134,6 +134,23 @@ def test_motion_loads_and_fk_is_consistent(mocap_dir, amc, asf, n_frames, first,
         np.testing.assert_allclose(poses.end[frames], fk_per_frame(motion, frames), atol=1e-9)
 
 
+@pytest.mark.parametrize("amc,asf", [(m, a) for m, a, n, *_ in MOTIONS if n], ids=[m for m, _, n, *_ in MOTIONS if n])
+def test_open_capsule_ends_stay_inside_their_joints(mocap_dir, amc, asf):
+    """Every skeleton here, posed by its motion: the capsule ends an opaque figure leaves open are
+    inside a joint sphere's mesh in every frame checked (odd bones included: zero-length, dof-less)."""
+    from mesh_checks import assert_open_ends_buried
+    from pipeline.geometry.capsules import build_rig, rig_mesh
+    from pipeline.geometry.radii import bone_radii
+
+    skel = read_asf(mocap_dir / asf)
+    motion = read_amc(mocap_dir / amc, skel)
+    poses = forward_kinematics(motion)
+    poses = poses[np.unique(np.linspace(0, poses.n_frames - 1, 5).astype(int))]
+    rig = build_rig(skel, bone_radii(skel))
+    pos, _ = rig_mesh(rig, poses)
+    assert assert_open_ends_buried(rig, poses, pos.astype(np.float64)) > 0
+
+
 def test_hdm05_header_is_latin1_and_reads(mocap_dir):
     raw = (mocap_dir / "hdm05/HDM_dg_06-03_03_120.amc").read_bytes()
     assert b"\xfc" in raw.split(b"\n", 1)[0]  # the premise
