@@ -295,3 +295,42 @@ def test_the_dtw_reference_files_are_part_of_the_render_key(tmp_path):
     assert {str(ref_asf), str(ref_amc)} <= set(plan.inputs)
     ref_asf.write_text(ref_asf.read_text() + "\n# edited\n")
     assert make_plan(load_config(None, sets)).render_key != plan.render_key
+
+
+def test_a_stopped_writer_keeps_every_frame_that_finished(tmp_path):
+    """Frames are saved as they arrive, not when their turn in the video comes: stopped while
+    busy (Ctrl-C, a dead worker), the writer still writes the frames queued for saving, ahead of
+    earlier ones included, and feeds the encoders nothing more."""
+    import threading
+
+    import numpy as np
+
+    from pipeline.jobs.render_job import FrameWriter
+    from pipeline.jobs.workers import RENDER_KEY_ATTR, FrameFiles
+    from pipeline.outputs.images import read_metadata
+
+    class SlowSink:  # stands in for the MP4/GIF/sheet: the first frame keeps it busy
+        def __init__(self):
+            self.fed, self.release = [], threading.Event()
+
+        def add(self, k, j, image):
+            self.fed.append(j)
+            self.release.wait(10)
+
+    files = FrameFiles(tmp_path / "frames", exr=False)
+    files.folder.mkdir()
+    sink = SlowSink()
+    writer = FrameWriter(files, "the-key", sink)
+    img = np.full((32, 48, 3), 128, np.uint8)
+    writer.save(0, img, None)
+    writer.feed(0, 0, img)  # the writer is now inside the sink
+    for j in (7, 3):  # rendered ahead of frames 1 and 2
+        writer.save(j, img, None)
+    writer.feed(1, 1, img)
+    threading.Timer(0.3, sink.release.set).start()
+    writer.abort()
+    assert not writer.thread.is_alive()
+    for j in (0, 7, 3):
+        assert read_metadata(files.png(j), RENDER_KEY_ATTR) == "the-key"
+    assert sink.fed == [0]  # nothing fed after the stop
+    assert sorted(p.name for p in files.folder.iterdir()) == ["frame_00000.png", "frame_00003.png", "frame_00007.png"]

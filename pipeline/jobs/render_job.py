@@ -3,12 +3,13 @@
 Order: plan (validates everything, writes nothing), choose the Mitsuba variant, skip frames
 already rendered with the same key, start the workers and, while they import Mitsuba, draw the
 plots; then render the rest (in ``workers`` processes, or in this one; the onion skin is one
-more task) while a writer thread here writes each finished frame and streams it, in order, into
-the MP4 encoder and the GIF and contact-sheet buffers, so encoding overlaps rendering. The
-contact sheet is composed in a thread as soon as its last frame is in; the GIF and the MP4's
-end follow the last frame, then ``manifest.json``. Every file is written atomically, so an
-interrupted run (Ctrl-C, a crash, a killed machine) leaves only complete frames, and the same
-command resumes it.
+more task) while a writer thread here writes each frame as soon as it is rendered and streams
+the frames, in order, into the MP4 encoder and the GIF and contact-sheet buffers, so encoding
+overlaps rendering. The contact sheet is composed in a thread as soon as its last frame is in;
+the GIF and the MP4's end follow the last frame, then ``manifest.json``. Every file is written
+atomically, so an interrupted run (Ctrl-C, a crash, a killed machine) leaves only complete
+frames (on Ctrl-C or a dead worker, every frame that finished rendering), and the same command
+resumes it.
 """
 
 from __future__ import annotations
@@ -214,16 +215,19 @@ def _fine_dtw(plan: Plan):
 
 
 class FrameWriter:
-    """A thread that writes frames and feeds the sink in output order, so file encoding overlaps
-    rendering. ``put`` blocks when it is a few frames behind; errors surface in ``put``/``close``."""
+    """A thread that writes each frame's files as soon as it is rendered (:meth:`save`, in any
+    order) and feeds the sink in output order (:meth:`feed`), so encoding overlaps rendering and
+    a stopped run keeps every frame that finished. The calls block when the thread is a few
+    frames behind; errors surface in them and in :meth:`close`."""
 
-    def __init__(self, files: FrameFiles, key: str, sink: FrameSink, depth: int = 4) -> None:
+    def __init__(self, files: FrameFiles, key: str, sink: FrameSink, depth: int = 8) -> None:
         import queue
         import threading
 
         self.files, self.key, self.sink = files, key, sink
         self.queue: queue.Queue = queue.Queue(maxsize=depth)
         self.error: BaseException | None = None
+        self.stopping = False  # abort(): write what is queued, feed nothing more
         self.thread = threading.Thread(target=self._run, name="frame-writer", daemon=True)
         self.thread.start()
 
@@ -237,41 +241,52 @@ class FrameWriter:
                 return
             if self.error is not None:
                 continue
-            k, j, image, linear, new = item
             try:
-                if new:
+                if item[0] == "save":
+                    _, j, image, linear = item
                     if self.files.exr and linear is not None:
                         write_exr(self.files.exr_path(j), linear, meta)
                     write_png(self.files.png(j), image, meta, fast=True)
-                elif image is None:
-                    image = to_uint8(read_image(self.files.png(j))[..., :3])
-                self.sink.add(k, j, image)
+                elif not self.stopping:
+                    _, k, j, image = item
+                    if image is None:
+                        image = to_uint8(read_image(self.files.png(j))[..., :3])
+                    self.sink.add(k, j, image)
             except BaseException as exc:  # noqa: BLE001 - handed to the main thread
                 self.error = exc
 
-    def put(self, k: int, j: int, image, linear, new: bool) -> None:
+    def _put(self, item) -> None:
         if self.error is not None:
             raise self.error
-        self.queue.put((k, j, image, linear, new))
+        self.queue.put(item)
+
+    def save(self, j: int, image, linear) -> None:
+        """Write frame ``j``'s PNG (and EXR, with ``linear``)."""
+        self._put(("save", j, image, linear))
+
+    def feed(self, k: int, j: int, image) -> None:
+        """Hand frame ``j``, the ``k``-th of the run, to the sink (``image`` None: read it back)."""
+        self._put(("feed", k, j, image))
 
     def close(self) -> None:
-        """Write what is queued, then stop; raises the thread's error, if any."""
+        """Write and feed what is queued, then stop; raises the thread's error, if any."""
         self.queue.put(None)
         self.thread.join()
         if self.error is not None:
             raise self.error
 
     def abort(self) -> None:
-        """Stop now, dropping what is queued (a frame being written is finished or deleted)."""
+        """Stop soon: the frames queued for saving are still written (a few, ~15 ms each), the
+        sink gets nothing more; a write that fails now is dropped with the rest."""
         import queue
 
-        self.error = self.error or RuntimeError("stopped")
+        self.stopping = True
         while True:
             try:
-                self.queue.get_nowait()
-            except queue.Empty:
+                self.queue.put(None, timeout=30)
                 break
-        self.queue.put(None)
+            except queue.Full:  # the thread is stuck: give up on it
+                return
         self.thread.join(timeout=30)
 
 
@@ -306,7 +321,7 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
     stats = {"mitsuba_render_s": 0.0, "mitsuba_update_s": 0.0, "worker_setup_s": 0.0, "worker_busy_s": 0.0}
     progress = Progress(len(todo), f"rendering {plan.name}", enabled=show_progress and bool(todo))
     t0 = time.perf_counter()
-    pending: dict[int, tuple] = {}
+    pending: dict[int, np.ndarray] = {}  # rendered, written, not yet fed to the sink (waiting for an earlier frame)
     k = 0
     pool = None
     try:
@@ -324,17 +339,15 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
                 if r.task == ONION:
                     sink.submit(write_png, out_dir / "figures" / "onion_skin.png", r.image)
                     continue
-                pending[r.task] = (r.image, r.linear)
+                writer.save(r.task, r.image, r.linear)  # on disk now, whatever comes before it
+                pending[r.task] = r.image
                 progress.advance()
                 while k < len(order) and (order[k] in pending or order[k] in done):
                     jj = order[k]
-                    if jj in pending:
-                        writer.put(k, jj, *pending.pop(jj), True)
-                    else:
-                        writer.put(k, jj, None, None, False)  # reused: the writer reads it back
+                    writer.feed(k, jj, pending.pop(jj, None))  # None: reused, the writer reads it back
                     k += 1
             for kk in range(k, len(order)):  # frames reused from an earlier run, after the last new one
-                writer.put(kk, order[kk], None, None, False)
+                writer.feed(kk, order[kk], None)
             writer.close()
             if not plots_first:  # this process rendered: now it is free
                 made += _plots(plan, out_dir / "figures")
