@@ -66,6 +66,16 @@ def test_tiny_render_makes_every_output_and_an_honest_manifest(tmp_path, variant
         assert sha(run / entry["path"]) == entry["sha256"], entry["path"]
     assert {"mitsuba", "drjit", "numpy", "OpenImageIO", "av"} <= set(manifest["versions"])
     assert not list(run.rglob(".partial-*"))
+    # the GIF's memory estimate (dry run, warning) is what the GIF holds
+    from PIL import Image
+
+    from pipeline.config.load import load_config
+    from pipeline.jobs.plan import make_plan
+    from pipeline.jobs.render_job import gif_frames_bytes
+
+    gif = Image.open(run / "tiny.gif")
+    n, nbytes = gif_frames_bytes(make_plan(load_config(cfg)))
+    assert (gif.n_frames, nbytes) == (n, n * gif.size[0] * gif.size[1] * 3)
 
 
 def test_a_second_run_reuses_frames_and_a_changed_config_rerenders(tmp_path, variant, capsys):
@@ -311,10 +321,11 @@ def test_a_stopped_writer_keeps_every_frame_that_finished(tmp_path):
 
     class SlowSink:  # stands in for the MP4/GIF/sheet: the first frame keeps it busy
         def __init__(self):
-            self.fed, self.release = [], threading.Event()
+            self.fed, self.entered, self.release = [], threading.Event(), threading.Event()
 
         def add(self, k, j, image):
             self.fed.append(j)
+            self.entered.set()
             self.release.wait(10)
 
     files = FrameFiles(tmp_path / "frames", exr=False)
@@ -323,7 +334,8 @@ def test_a_stopped_writer_keeps_every_frame_that_finished(tmp_path):
     writer = FrameWriter(files, "the-key", sink)
     img = np.full((32, 48, 3), 128, np.uint8)
     writer.save(0, img, None)
-    writer.feed(0, 0, img)  # the writer is now inside the sink
+    writer.feed(0, 0, img)
+    assert sink.entered.wait(10)  # the writer is now busy inside the sink
     for j in (7, 3):  # rendered ahead of frames 1 and 2
         writer.save(j, img, None)
     writer.feed(1, 1, img)
@@ -334,3 +346,13 @@ def test_a_stopped_writer_keeps_every_frame_that_finished(tmp_path):
         assert read_metadata(files.png(j), RENDER_KEY_ATTR) == "the-key"
     assert sink.fed == [0]  # nothing fed after the stop
     assert sorted(p.name for p in files.folder.iterdir()) == ["frame_00000.png", "frame_00003.png", "frame_00007.png"]
+
+
+def test_a_gif_too_large_for_memory_is_warned_about(tmp_path, variant, monkeypatch, capsys):
+    from pipeline.jobs import render_job
+
+    monkeypatch.setattr(render_job, "GIF_MEMORY_WARNING", 1000)  # bytes: the tiny GIF's 2 frames exceed it
+    cfg = write_config(tmp_path, TINY.replace("frames: {stop: 8}", "frames: {stop: 4}"))  # every 2nd in the GIF
+    assert main(["render", str(cfg), "--out-dir", str(tmp_path / "out"), "--workers", "1", "--no-progress"]) == 0
+    err = capsys.readouterr().err
+    assert "WARNING: the GIF keeps its 2 frames in memory until the end" in err and "outputs.gif: false" in err

@@ -155,6 +155,10 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
                f"{plan.settings.sampler}, {choice.variant} ({choice.reason}), {n_workers} worker(s)")
     click.echo(f"estimate:   about {est:.0f} s of rendering")
     click.echo(f"outputs:    frames, {', '.join(wanted)}, manifest")
+    n_gif, gif_bytes = render_job.gif_frames_bytes(plan)
+    if n_gif:
+        note = "  (large: see outputs.gif)" if gif_bytes > render_job.GIF_MEMORY_WARNING else ""
+        click.echo(f"memory:     the GIF holds {n_gif} frames, {gif_bytes / 1e6:.0f} MB, until it is written{note}")
 
 
 @click.command()

@@ -103,6 +103,22 @@ def subject_box(plan: Plan, frames, margin: float = 0.12) -> tuple[int, int, int
     return (x0, x1, y0, y1) if x1 - x0 > 8 and y1 - y0 > 8 else (0, w, 0, h)
 
 
+GIF_MEMORY_WARNING = 1 << 30  # bytes of GIF frames held until the end that earn a warning
+
+
+def gif_frames_bytes(plan: Plan) -> tuple[int, int]:
+    """How many frames the GIF takes and the bytes they occupy until it is written at the end
+    (Pillow's GIF writer and the shared palette need them all at once)."""
+    gif = plan.config.outputs.gif
+    if not gif.enabled:
+        return 0, 0
+    step = max(1, round(plan.video_fps / gif.fps))
+    n = math.ceil(len(plan.frames) / step)
+    w0, h0 = plan.resolution
+    w = min(gif.width, w0)
+    return n, n * w * max(2, round(h0 * w / w0)) * 3
+
+
 class FrameSink:
     """Everything made from the frames, fed in output order: the MP4 (encoded as frames come),
     the contact sheet (composed in a thread once its last frame is in, while the last frames
@@ -312,6 +328,11 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
     log.info("%s: %d frames, %d already rendered, %d to render with %d worker(s), %s", plan.name, len(order),
              len(done), len(todo), n_workers, choice.variant)
     timings = {"startup_s": time.perf_counter() - t_start}
+
+    n_gif, gif_bytes = gif_frames_bytes(plan)
+    if gif_bytes > GIF_MEMORY_WARNING:
+        log.warning("the GIF keeps its %d frames in memory until the end (%.1f GB); lower outputs.gif.fps or "
+                    "outputs.gif.width, render fewer frames, or set outputs.gif: false", n_gif, gif_bytes / 1e9)
 
     result = RunResult(out_dir, len(order), len(todo), len(done), workers=0, variant=choice.variant)
     tasks = ([ONION] if cfg.outputs.onion_skin.enabled else []) + todo
