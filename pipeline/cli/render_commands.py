@@ -153,7 +153,8 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
     click.echo(f"frames:     {len(plan.frames)} selected, {len(done)} already rendered, {todo} to render")
     click.echo(f"render:     {plan.resolution[0]}x{plan.resolution[1]}, {plan.config.view.layout}, {plan.settings.spp} spp "
                f"{plan.settings.sampler}, {choice.variant} ({choice.reason}), {n_workers} worker(s)")
-    click.echo(f"estimate:   about {est:.0f} s of rendering")
+    click.echo(f"estimate:   about {est:.0f} s of rendering" if todo else
+               "estimate:   nothing to render (every frame is there; --force renders them again)")
     click.echo(f"outputs:    frames, {', '.join(wanted)}, manifest")
     n_gif, gif_bytes = render_job.gif_frames_bytes(plan)
     if n_gif:
