@@ -384,13 +384,15 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
         _stop(pool, writer, sink)
         raise
     if pool is not None:
-        pool.close(now=False)
+        pool.close(now=False, wait=False)  # the workers exit while the finishing files are written
     timings["frames_s"] = time.perf_counter() - t0
 
     t1 = time.perf_counter()
     try:
         made = sink.finish() + made
         made += _warp_files(plan, out_dir)
+        if pool is not None:
+            pool.join()
         timings["finish_s"] = time.perf_counter() - t1
         timings.update(stats)
         timings["total_s"] = time.perf_counter() - t_start

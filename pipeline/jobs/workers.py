@@ -123,7 +123,7 @@ class RenderPool:
         blob = pickle.dumps(plan)
         threads = threads or max(1, (os.cpu_count() or 1) // n)
         self.size, self.threads, self.tasks = n, threads, list(tasks)
-        self.executor, self.futures = None, []
+        self.executor, self.futures, self._processes = None, [], {}
         if n == 1:
             init(blob, choice, threads, want_linear, ignore_sigint=False)
             return
@@ -161,13 +161,15 @@ class RenderPool:
             how = "; ".join(f"killed by signal {-c}" if c < 0 else f"exit status {c}" for c in codes) or "ended"
             raise WorkerDied(f"a render worker process stopped unexpectedly ({how}; out of memory?)") from None
 
-    def close(self, now: bool = True) -> None:
+    def close(self, now: bool = True, wait: bool = True) -> None:
         """Stop the workers: ``now`` drops the frames being rendered; otherwise they finish
-        what they were given (all of it, once :meth:`results` is exhausted) and exit."""
+        what they were given (all of it, once :meth:`results` is exhausted) and exit, and
+        ``wait=False`` returns at once, leaving :meth:`join` to wait for them (so their exit,
+        ~0.1 s, overlaps other work)."""
         if self.executor is None:
             return
         if not now:
-            self.executor.shutdown(wait=True)
+            self.executor.shutdown(wait=wait)
             self.executor = None
             return
         self.executor.shutdown(wait=False, cancel_futures=True)
@@ -177,6 +179,11 @@ class RenderPool:
         for p in self._processes.values():
             p.join(timeout=10)
         self.executor = None
+
+    def join(self, timeout: float = 30.0) -> None:
+        """Wait for the worker processes to have exited (after ``close(wait=False)``)."""
+        for p in self._processes.values() if self.executor is None else ():
+            p.join(timeout=timeout)
 
     def __enter__(self) -> RenderPool:
         return self
