@@ -36,7 +36,7 @@ def linear_to_srgb8(linear: NDArray) -> NDArray[np.uint8]:
     """Linear floats to 8-bit sRGB through a 65536-entry table (a few times faster than the
     formula; equal to ``to_uint8(linear_to_srgb(x))`` to within one level at a rounding edge)."""
     idx = np.clip(np.asarray(linear, dtype=np.float32), 0.0, 1.0) * np.float32(_LUT_SIZE - 1) + np.float32(0.5)
-    return _SRGB8_LUT[idx.astype(np.uint16)]
+    return np.take(_SRGB8_LUT, idx.astype(np.uint16))  # np.take: 1.3 ms for a 640x360 panel, indexing 2.1
 
 
 def image_buf(img: NDArray) -> oiio.ImageBuf:
