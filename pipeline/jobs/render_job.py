@@ -106,17 +106,22 @@ def subject_box(plan: Plan, frames, margin: float = 0.12) -> tuple[int, int, int
 GIF_MEMORY_WARNING = 1 << 30  # bytes of GIF frames held until the end that earn a warning
 
 
+def gif_step(plan: Plan) -> int:
+    """The GIF takes every ``gif_step``-th frame (its fps from the video's)."""
+    return max(1, round(plan.video_fps / plan.config.outputs.gif.fps))
+
+
 def gif_frames_bytes(plan: Plan) -> tuple[int, int]:
     """How many frames the GIF takes and the bytes they occupy until it is written at the end
     (Pillow's GIF writer and the shared palette need them all at once)."""
+    from pipeline.outputs.video import gif_size
+
     gif = plan.config.outputs.gif
     if not gif.enabled:
         return 0, 0
-    step = max(1, round(plan.video_fps / gif.fps))
-    n = math.ceil(len(plan.frames) / step)
-    w0, h0 = plan.resolution
-    w = min(gif.width, w0)
-    return n, n * w * max(2, round(h0 * w / w0)) * 3
+    n = math.ceil(len(plan.frames) / gif_step(plan))
+    w, h = gif_size(*plan.resolution, gif.width)
+    return n, n * w * h * 3
 
 
 class FrameSink:
@@ -133,7 +138,7 @@ class FrameSink:
         self.plan, self.out_dir = plan, out_dir
         self.mp4 = Mp4Writer(out_dir / f"{plan.name}.mp4", plan.video_fps, out.video.crf, out.video.preset) \
             if out.video.enabled else None
-        self.gif_step = max(1, round(plan.video_fps / out.gif.fps))
+        self.gif_step = gif_step(plan)
         self.gif = [] if out.gif.enabled else None
         cs = out.contact_sheet
         n = len(plan.frames)
@@ -297,12 +302,10 @@ class FrameWriter:
         import queue
 
         self.stopping = True
-        while True:
-            try:
-                self.queue.put(None, timeout=30)
-                break
-            except queue.Full:  # the thread is stuck: give up on it
-                return
+        try:
+            self.queue.put(None, timeout=30)
+        except queue.Full:  # the thread is stuck: give up on it
+            return
         self.thread.join(timeout=30)
 
 

@@ -102,6 +102,12 @@ def probe_video(path: str | Path) -> dict:
                 "fps": float(s.average_rate), "codec": s.codec_context.name, "pix_fmt": s.codec_context.pix_fmt}
 
 
+def gif_size(w0: int, h0: int, width: int) -> tuple[int, int]:
+    """A GIF frame's ``(width, height)`` for a ``w0`` x ``h0`` frame shrunk to ``width`` (never enlarged)."""
+    w = min(width, w0)
+    return w, max(2, round(h0 * w / w0))
+
+
 def gif_frame(img: NDArray[np.uint8], width: int) -> Image.Image:
     """One frame shrunk to ``width`` (aspect kept) for :func:`write_gif`.
 
@@ -110,8 +116,7 @@ def gif_frame(img: NDArray[np.uint8], width: int) -> Image.Image:
     average, which the GIF's 255 colours and dither do not keep anyway (the file is 2 % larger).
     """
     h0, w0 = img.shape[:2]
-    size = (min(width, w0), max(2, round(h0 * min(width, w0) / w0)))
-    return Image.fromarray(img).resize(size, Image.Resampling.LANCZOS, reducing_gap=1.0)
+    return Image.fromarray(img).resize(gif_size(w0, h0, width), Image.Resampling.LANCZOS, reducing_gap=1.0)
 
 
 def write_gif(images: list, path: str | Path, fps: float, width: int, hold: int = 4) -> Path:
