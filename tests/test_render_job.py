@@ -83,9 +83,19 @@ def test_a_second_run_reuses_frames_and_a_changed_config_rerenders(tmp_path, var
     out = tmp_path / "out"
     assert main(["render", str(cfg), "--out-dir", str(out), "--workers", "1", "--no-progress"]) == 0
     first = {p.name: sha(p) for p in (out / "tiny" / "frames").glob("*.png")}
+    onion = out / "tiny" / "figures" / "onion_skin.png"
+    onion_made = (onion.stat().st_mtime_ns, sha(onion))
     capsys.readouterr()
     assert main(["render", str(cfg), "--out-dir", str(out), "--workers", "1", "--no-progress"]) == 0
     assert "(0 rendered, 8 reused)" in capsys.readouterr().out
+    assert (onion.stat().st_mtime_ns, sha(onion)) == onion_made  # the onion skin is reused too, not redrawn
+    assert main(["render", str(cfg), "--out-dir", str(out), "--workers", "1", "--no-progress",
+                 "--set", "outputs.onion_skin.poses=4"]) == 0
+    assert "(0 rendered, 8 reused)" in capsys.readouterr().out and sha(onion) != onion_made[1]  # its own setting
+    four_poses = sha(onion)
+    assert main(["render", str(cfg), "--out-dir", str(out), "--workers", "1", "--no-progress",
+                 "--set", "outputs.onion_skin.poses=4", "--set", "frames.stop=6"]) == 0
+    assert "(0 rendered, 6 reused)" in capsys.readouterr().out and sha(onion) != four_poses  # the range it spans
     assert main(["render", str(cfg), "--out-dir", str(out), "--workers", "1", "--no-progress", "--set", "render.seed=5"]) == 0
     assert "(8 rendered, 0 reused)" in capsys.readouterr().out
     assert {p.name: sha(p) for p in (out / "tiny" / "frames").glob("*.png")} != first

@@ -68,6 +68,14 @@ def frame_key(plan: Plan, variant: str) -> str:
     return config_hash({"render": plan.render_key, "variant": variant})
 
 
+def onion_key(plan: Plan, frame_key_: str) -> str:
+    """What the onion-skin still must carry to be reused: the frames' key (motion, warp, view,
+    camera, scene, render settings, variant), its own settings and the frame range it spans."""
+    o = plan.config.outputs.onion_skin
+    return config_hash({"frames": frame_key_, "onion": o.model_dump(mode="json", exclude={"enabled"}),
+                        "range": [int(plan.frames[0]), int(plan.frames[-1])]})
+
+
 def default_workers() -> int:
     """One worker per CPU core, each with one render thread (the README has the measurements)."""
     return max(1, os.cpu_count() or 1)
@@ -338,10 +346,15 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
                     "outputs.gif.width, render fewer frames, or set outputs.gif: false", n_gif, gif_bytes / 1e9)
 
     result = RunResult(out_dir, len(order), len(todo), len(done), workers=0, variant=choice.variant)
-    tasks = ([ONION] if cfg.outputs.onion_skin.enabled else []) + todo
+    made: list[Path] = []
+    onion_path, onion_meta = out_dir / "figures" / "onion_skin.png", {RENDER_KEY_ATTR: onion_key(plan, key)}
+    onion = cfg.outputs.onion_skin.enabled
+    if onion and not force and onion_path.is_file() and read_metadata(onion_path, RENDER_KEY_ATTR) == onion_meta[RENDER_KEY_ATTR]:
+        onion = False  # the same still as last time
+        made.append(onion_path)
+    tasks = ([ONION] if onion else []) + todo
     sink = FrameSink(plan, out_dir)
     writer = FrameWriter(files, key, sink)
-    made: list[Path] = []
     stats = {"mitsuba_render_s": 0.0, "mitsuba_update_s": 0.0, "worker_setup_s": 0.0, "worker_busy_s": 0.0}
     progress = Progress(len(todo), f"rendering {plan.name}", enabled=show_progress and bool(todo))
     t0 = time.perf_counter()
@@ -361,7 +374,7 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
                 stats["worker_setup_s"] += r.setup_s
                 stats["worker_busy_s"] += r.busy_s
                 if r.task == ONION:
-                    sink.submit(write_png, out_dir / "figures" / "onion_skin.png", r.image)
+                    sink.submit(write_png, onion_path, r.image, onion_meta)
                     continue
                 writer.save(r.task, r.image, r.linear)  # on disk now, whatever comes before it
                 pending[r.task] = r.image
