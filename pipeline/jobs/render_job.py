@@ -28,8 +28,8 @@ from pipeline import atomic
 from pipeline.config.load import LoadedConfig, config_hash
 from pipeline.jobs.plan import Plan, make_plan
 from pipeline.jobs.progress import Progress
-from pipeline.jobs.workers import ONION, RENDER_KEY_ATTR, FrameFiles, RenderPool, WorkerDied
-from pipeline.outputs.images import read_image, read_metadata, to_uint8, write_png
+from pipeline.jobs.workers import ONION, RENDER_KEY_ATTR, FrameFiles, RenderPool, WorkerDied, carries_key
+from pipeline.outputs.images import read_image, to_uint8, write_png
 
 log = logging.getLogger(__name__)
 
@@ -83,13 +83,7 @@ def default_workers() -> int:
 
 def done_frames(plan: Plan, files: FrameFiles, key: str) -> set[int]:
     """Frames whose files exist and carry ``key`` (complete by construction: writes are atomic)."""
-    done = set()
-    for j in map(int, plan.frames):
-        p = files.png(j)
-        if p.is_file() and read_metadata(p, RENDER_KEY_ATTR) == key:
-            if not files.exr or (files.exr_path(j).is_file() and read_metadata(files.exr_path(j), RENDER_KEY_ATTR) == key):
-                done.add(j)
-    return done
+    return {j for j in map(int, plan.frames) if files.done(j, key)}
 
 
 def subject_box(plan: Plan, frames, margin: float = 0.12) -> tuple[int, int, int, int]:
@@ -349,7 +343,7 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
     made: list[Path] = []
     onion_path, onion_meta = out_dir / "figures" / "onion_skin.png", {RENDER_KEY_ATTR: onion_key(plan, key)}
     onion = cfg.outputs.onion_skin.enabled
-    if onion and not force and onion_path.is_file() and read_metadata(onion_path, RENDER_KEY_ATTR) == onion_meta[RENDER_KEY_ATTR]:
+    if onion and not force and carries_key(onion_path, onion_meta[RENDER_KEY_ATTR]):
         onion = False  # the same still as last time
         made.append(onion_path)
     tasks = ([ONION] if onion else []) + todo

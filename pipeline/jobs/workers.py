@@ -26,6 +26,14 @@ RENDER_KEY_ATTR = "mocap:render_key"
 ONION = -1  # the task number of the onion-skin still
 
 
+def carries_key(path: Path, key: str) -> bool:
+    """Whether the image file at ``path`` exists and was written with render key ``key`` (so it
+    can be reused: writes are atomic, a file under its final name is complete)."""
+    from pipeline.outputs.images import read_metadata
+
+    return path.is_file() and read_metadata(path, RENDER_KEY_ATTR) == key
+
+
 @dataclass(frozen=True)
 class FrameFiles:
     """Where frame ``j`` goes."""
@@ -38,6 +46,10 @@ class FrameFiles:
 
     def exr_path(self, j: int) -> Path:
         return self.folder / f"frame_{j:05d}.exr"
+
+    def done(self, j: int, key: str) -> bool:
+        """Frame ``j``'s files (PNG, and EXR when wanted) are there with ``key``."""
+        return carries_key(self.png(j), key) and (not self.exr or carries_key(self.exr_path(j), key))
 
 
 _worker: dict = {}  # this worker process's plan, renderer and targets (set once by init)
