@@ -61,6 +61,9 @@ def test_png_round_trips_pixels_and_metadata_fast_or_not(tmp_path):
         path = write_png(tmp_path / f"f{fast}.png", img, {"mocap:render_key": "abc123"}, fast=fast)
         back = np.rint(read_image(path) * 255).astype(np.uint8)
         np.testing.assert_array_equal(back, img)
+        as_stored = read_image(path, np.uint8)  # how a reused frame is read back
+        assert as_stored.dtype == np.uint8
+        np.testing.assert_array_equal(as_stored, img)
         assert read_metadata(path, "mocap:render_key") == "abc123"
     gray = write_png(tmp_path / "gray.png", img[..., 0])
     assert read_image(gray).shape[:2] == (36, 64)

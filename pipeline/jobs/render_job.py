@@ -29,7 +29,7 @@ from pipeline.config.load import LoadedConfig, config_hash
 from pipeline.jobs.plan import Plan, make_plan
 from pipeline.jobs.progress import Progress
 from pipeline.jobs.workers import ONION, RENDER_KEY_ATTR, FrameFiles, RenderPool, WorkerDied, carries_key
-from pipeline.outputs.images import read_image, to_uint8, write_png
+from pipeline.outputs.images import read_image, write_png
 
 log = logging.getLogger(__name__)
 
@@ -273,7 +273,7 @@ class FrameWriter:
                 elif not self.stopping:
                     _, k, j, image = item
                     if image is None:
-                        image = to_uint8(read_image(self.files.png(j))[..., :3])
+                        image = read_image(self.files.png(j), np.uint8)[..., :3]
                     self.sink.add(k, j, image)
             except BaseException as exc:  # noqa: BLE001 - handed to the main thread
                 self.error = exc
