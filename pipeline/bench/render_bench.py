@@ -24,7 +24,6 @@ from pipeline.bench.timing import Result, parallel_ceiling
 from pipeline.config.load import load_config
 from pipeline.jobs.plan import make_plan
 from pipeline.colors import linear_to_srgb
-from pipeline.outputs.images import write_png
 
 CYCLES_PANEL_S = 0.27  # Blender Cycles on the same scene, 2 threads, ~42 dB (docs/rendering-notes)
 TARGET_FPS = 4.0
@@ -54,9 +53,6 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
                  reference_spp: int = 1024, workers: int = 2) -> list[Result]:
     """End-to-end side-by-side frames, in-place updates vs load_dict per frame; and the job's
     ``workers`` processes in steady state on twice the frames."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    from pipeline.render.renderer import SceneRenderer
     from pipeline.render.views import FrameRenderer
 
     plan = _plan(sets)
@@ -64,19 +60,7 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
     fr = FrameRenderer(plan)
     fr.frame(int(frames[0]))  # JIT compile outside the timing (a one-off per run)
     tmp = Path(tempfile.mkdtemp(prefix="mocap-bench-"))
-    inside = 0.0
-    t0 = time.perf_counter()
-    with ThreadPoolExecutor(1) as writes:  # as the job's writer thread: the PNG overlaps the next frame
-        pending = []
-        for j in frames:
-            f = fr.frame(int(j))
-            inside += f.render_seconds
-            pending.append(writes.submit(write_png, tmp / f"{j:05d}.png", f.image, None, True))
-            if len(pending) > 2:
-                pending.pop(0).result()
-        for w in pending:
-            w.result()
-    total = time.perf_counter() - t0
+    total, inside = _timed_frames(fr.frame, frames, tmp / "one")
     per_frame = total / len(frames)
     outside = 1.0 - inside / total
     job_per_frame = _steady_state(plan, choice, np.linspace(0, plan.n_output - 1, 2 * n_frames).astype(int), workers, tmp)
@@ -88,16 +72,8 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
     quality = psnr(test, ref)
 
     # baseline: a fresh scene (load_dict) for every frame, same work otherwise
-    base_total = 0.0
-    for j in frames[:baseline_frames]:
-        t0 = time.perf_counter()
-        fresh = FrameRenderer(plan)
-        f = fresh.frame(int(j))
-        write_png(tmp / f"base{j:05d}.png", f.image, fast=True)
-        base_total += time.perf_counter() - t0
-        del fresh
-    base_per_frame = base_total / min(baseline_frames, len(frames))
-    del SceneRenderer
+    base = frames[:baseline_frames]
+    base_per_frame = _timed_frames(lambda j: FrameRenderer(plan).frame(j), base, tmp / "base")[0] / len(base)
 
     w, h = plan.resolution
     fps, job_fps = 1.0 / per_frame, 1.0 / job_per_frame
@@ -118,20 +94,40 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
     return [one, job]
 
 
+def _writer(folder: Path):
+    """The job's frame writer (a thread writing each frame's PNG while the next renders) into ``folder``."""
+    from pipeline.jobs.render_job import FrameWriter
+    from pipeline.jobs.workers import FrameFiles
+
+    folder.mkdir(parents=True, exist_ok=True)
+    return FrameWriter(FrameFiles(folder, exr=False), "bench", sink=None)
+
+
+def _timed_frames(render, frames: np.ndarray, folder: Path) -> tuple[float, float]:
+    """Wall seconds to make ``render(j)`` (a :class:`~pipeline.render.views.Frame`) of every
+    frame with its PNG written by the job's writer, and the seconds inside mi.render."""
+    writer, inside = _writer(folder), 0.0
+    t0 = time.perf_counter()
+    for j in frames:
+        f = render(int(j))
+        inside += f.render_seconds
+        writer.save(int(j), f.image, None)
+    writer.close()
+    return time.perf_counter() - t0, inside
+
+
 def _steady_state(plan, choice, frames: np.ndarray, workers: int, tmp: Path) -> float:
     """Seconds per frame of ``workers`` render processes (one thread each) with this process
-    writing the PNGs in a thread, as the job does, from the moment every worker has delivered
-    its first frame (start-up over, the e2e case measures it) to the last frame."""
-    from concurrent.futures import ThreadPoolExecutor
-
+    writing the PNGs, as the job does, from the moment every worker has delivered its first
+    frame (start-up over, the e2e case measures it) to the last frame."""
     from pipeline.jobs.workers import RenderPool
 
-    arrived = []
-    with RenderPool(plan, choice, workers, False, [int(j) for j in frames], threads=1) as pool, \
-            ThreadPoolExecutor(1) as writes:
+    arrived, writer = [], _writer(tmp / "job")
+    with RenderPool(plan, choice, workers, False, [int(j) for j in frames], threads=1) as pool:
         for r in pool.results():
-            writes.submit(write_png, tmp / f"job{r.task:05d}.png", r.image, None, True)
+            writer.save(r.task, r.image, None)
             arrived.append(time.perf_counter())
+    writer.close()
     n = pool.size
     return (arrived[-1] - arrived[n - 1]) / (len(arrived) - n)
 

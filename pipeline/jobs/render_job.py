@@ -241,9 +241,10 @@ class FrameWriter:
     """A thread that writes each frame's files as soon as it is rendered (:meth:`save`, in any
     order) and feeds the sink in output order (:meth:`feed`), so encoding overlaps rendering and
     a stopped run keeps every frame that finished. The calls block when the thread is a few
-    frames behind; errors surface in them and in :meth:`close`."""
+    frames behind; errors surface in them and in :meth:`close`. Without a ``sink`` only
+    :meth:`save` is for use (the benchmarks time frames with it)."""
 
-    def __init__(self, files: FrameFiles, key: str, sink: FrameSink, depth: int = 8) -> None:
+    def __init__(self, files: FrameFiles, key: str, sink: FrameSink | None, depth: int = 8) -> None:
         import queue
         import threading
 
