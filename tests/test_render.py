@@ -55,6 +55,7 @@ def test_open_capsule_ends_render_as_closed_ones(renderer_of):
         assert differ.sum() <= 2, f"frame {j}: {differ.sum()} pixels differ"  # a grazing ray at most
     overlay = plan_of("view.layout=overlay")  # see-through original: every end stays closed
     assert overlay.rig.see_through
+    assert not plan_of("view.layout=overlay", "view.overlay_opacity=1").rig.see_through  # both opaque
     seen_open = dataclasses.replace(overlay, rig=plan.rig)  # as if it had opened them
     a, b = renderer_of(overlay).frame(45).linear, renderer_of(seen_open).frame(45).linear
     assert (np.abs(a - b).max(axis=-1) > 1e-6).sum() > 20  # the open rims would show through (57 px)

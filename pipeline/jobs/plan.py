@@ -186,8 +186,6 @@ def make_plan(loaded: LoadedConfig) -> Plan:
     scale = 1.0 if cfg.motion.units == "auto" else float(cfg.motion.units) / skel.unit_m
     up_axis = 1
     radii = bone_radii(skel, cfg.view.radii, cfg.view.radius_scale, up_axis=2 if cfg.motion.up == "z" else 1) * scale
-    see_through = cfg.view.layout == "overlay" and cfg.view.overlay_opacity < 1.0
-    rig = build_rig(skel, radii, cfg.view.joint_scale, see_through=see_through)
     poses = {
         "original": _hold(_to_display(forward_kinematics(shown), scale, cfg.motion.up), n_output),
         "warped": _hold(_to_display(forward_kinematics(warped), scale, cfg.motion.up), n_output),
@@ -203,6 +201,8 @@ def make_plan(loaded: LoadedConfig) -> Plan:
         scenes = [[panel("original", v.overlay_opacity), panel("warped")]]
     else:
         scenes = [[panel(v.show)]]
+    # capsule ends buried in joints are left open unless a figure is drawn see-through
+    rig = build_rig(skel, radii, v.joint_scale, see_through=any(p.opacity < 1.0 for sc in scenes for p in sc))
 
     w, h = cfg.render.resolution
     panel_w = w // len(scenes)
