@@ -13,7 +13,7 @@ from pipeline.jobs.plan import make_plan
 from pipeline.colors import linear_to_srgb
 from pipeline.outputs.images import read_image
 from pipeline.render.camera import project
-from pipeline.render.scene import effective_spp
+from pipeline.render.settings import effective_spp
 
 pytestmark = pytest.mark.render
 

@@ -33,7 +33,7 @@ from pipeline.mocap.motion import Motion
 from pipeline.mocap.skeleton import Skeleton
 from pipeline.outputs.manifest import package_versions, sha256
 from pipeline.render.camera import CameraPath, CameraSpec, camera_paths
-from pipeline.render.scene import RenderSettings
+from pipeline.render.settings import RenderSettings
 from pipeline.render.templates import SceneTemplate, camera_presets, load_template
 from pipeline.timewarp.resample import resample
 from pipeline.timewarp.spec import WarpSpec, warp_motion

@@ -16,7 +16,8 @@ from pipeline.jobs.plan import Plan
 from pipeline.outputs.images import hstack, label_panel, linear_to_srgb8
 from pipeline.render.camera import CameraSpec, camera_paths
 from pipeline.render.renderer import SceneRenderer
-from pipeline.render.scene import MeshSpec, RenderSettings
+from pipeline.render.scene import MeshSpec
+from pipeline.render.settings import RenderSettings
 from pipeline.render.views import Frame
 
 

@@ -17,12 +17,11 @@ from pipeline.render.scene import (
     PARAM_POSITIONS,
     PARAM_SENSOR,
     MeshSpec,
-    RenderSettings,
-    effective_spp,
     make_mesh,
     scene_dict,
     sensor_transform,
 )
+from pipeline.render.settings import RenderSettings, effective_spp
 from pipeline.render.templates import SceneTemplate
 
 

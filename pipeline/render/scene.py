@@ -6,7 +6,6 @@ renames scene parameters touches one module. Requires a variant to be set (see `
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import mitsuba as mi
@@ -14,12 +13,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.render.lights import emitters
+from pipeline.render.settings import SAMPLERS, RenderSettings
 from pipeline.render.templates import Ground, Material, SceneTemplate
 
 RGB = tuple[float, float, float]
-SAMPLERS = ("multijitter", "ldsampler", "stratified", "independent")
-INTEGRATORS = ("path", "direct")
-
 PARAM_POSITIONS = "{mesh}.vertex_positions"
 PARAM_NORMALS = "{mesh}.vertex_normals"
 PARAM_FACES = "faces"
@@ -35,49 +32,6 @@ class MeshSpec:
     n_vertices: int
     color: RGB
     opacity: float = 1.0
-
-
-def effective_spp(sampler: str, spp: int) -> int:
-    """The sample count a Mitsuba sampler really takes for a requested ``spp``.
-
-    multijitter uses ``x * ceil(spp / x)`` with ``x = floor(sqrt(spp))`` (32 -> 35), stratified
-    the next square, ldsampler the next power of 4; independent takes any count.
-    """
-    spp = max(1, int(spp))
-    if sampler == "multijitter":
-        x = math.isqrt(spp)
-        return x * -(-spp // x)
-    if sampler == "stratified":
-        r = math.isqrt(spp)
-        return (r if r * r == spp else r + 1) ** 2
-    if sampler == "ldsampler":
-        p = 4
-        while p < spp:
-            p *= 4
-        return p
-    return spp
-
-
-@dataclass(frozen=True)
-class RenderSettings:
-    """Image size and how it is sampled.
-
-    ``sampler`` defaults to ``multijitter``: at the same cost per sample it is about 15 dB less
-    noisy than Mitsuba's default ``independent`` (see the README's measurements). The film uses
-    the ``box`` reconstruction filter: faster than the default gaussian, and renders are then
-    bit-identical across runs and thread counts.
-    """
-
-    width: int
-    height: int
-    spp: int = 16
-    integrator: str = "path"
-    max_depth: int = 4
-    sampler: str = "multijitter"
-
-    def __post_init__(self) -> None:
-        # the count the sampler really takes, so what is recorded is what ran
-        object.__setattr__(self, "spp", effective_spp(self.sampler, self.spp))
 
 
 def _rgb(c) -> dict:

@@ -23,7 +23,8 @@ from pipeline.jobs.plan import Panel, Plan
 from pipeline.colors import linear_to_srgb
 from pipeline.outputs.images import FONT_BOLD, draw_text, hstack, label_panel, linear_to_srgb8, text_size
 from pipeline.render.renderer import SceneRenderer
-from pipeline.render.scene import MeshSpec, RenderSettings
+from pipeline.render.scene import MeshSpec
+from pipeline.render.settings import RenderSettings
 
 
 @dataclass(frozen=True)
