@@ -114,9 +114,40 @@ def test_two_workers_render_the_same_bytes(tmp_path, variant):
     m = json.loads((b / "tiny" / "manifest.json").read_text())
     t = m["timings_s"]
     assert m["workers"] == 2
+    # a CLI process has not loaded Mitsuba when its workers start: on Linux they are forked
+    assert m["worker_start"] == ("fork" if sys.platform.startswith("linux") else "spawn")
+    assert json.loads((a / "tiny" / "manifest.json").read_text())["worker_start"] == "none"
     assert 0 < t["mitsuba_render_s"] and 0 < t["mitsuba_update_s"] and 0 < t["worker_setup_s"]
     assert t["mitsuba_render_s"] + t["mitsuba_update_s"] <= t["worker_busy_s"] + 1e-3
     assert 0 <= m["outside_mitsuba_share"] <= m["outside_render_share"] <= 1
+
+
+def test_workers_spawned_from_a_process_with_mitsuba_loaded_render_the_same_bytes(tmp_path, variant):
+    """This test process has Dr.Jit running, which a fork would not carry: its workers are spawned
+    (and get the plan pickled), and must make the frames a forked or in-process run makes."""
+    from pipeline.config.load import load_config
+    from pipeline.jobs import render_job
+
+    cfg = write_config(tmp_path, TINY.replace("frames: {stop: 8}", "frames: {stop: 4}"))
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert cli("-q", "render", cfg, "--out-dir", a, "--workers", "2", "--no-progress").returncode == 0
+    res = render_job.run(load_config(cfg), b, n_workers=2, show_progress=False)
+    assert (res.workers, res.worker_start) == (2, "spawn")
+    fa = {p.name: sha(p) for p in (a / "tiny" / "frames").glob("*.png")}
+    fb = {p.name: sha(p) for p in (b / "tiny" / "frames").glob("*.png")}
+    assert len(fa) == 4 and fa == fb
+
+
+def test_the_start_method_follows_what_this_process_has_loaded(monkeypatch):
+    from pipeline.jobs.workers import start_method
+
+    monkeypatch.setitem(sys.modules, "drjit", sys)  # any module: Dr.Jit is loaded
+    assert start_method() == "spawn"
+    monkeypatch.delitem(sys.modules, "drjit")
+    monkeypatch.setattr(sys, "platform", "linux")
+    assert start_method() == "fork"
+    monkeypatch.setattr(sys, "platform", "darwin")
+    assert start_method() == "spawn"
 
 
 @contextlib.contextmanager
@@ -171,11 +202,12 @@ def test_killed_render_resumes_to_identical_frames(tmp_path, variant, workers):
 
 
 def _render_workers(pid: int) -> list[int]:
-    """The render worker processes of the run ``pid`` (its spawned children, not the resource tracker)."""
+    """The render worker processes of the run ``pid``: its children (forked, or spawned), not a
+    resource tracker."""
     kids = []
     for task in Path(f"/proc/{pid}/task").iterdir():
         kids += [int(c) for c in (task / "children").read_text().split()]
-    return [k for k in kids if b"spawn_main" in Path(f"/proc/{k}/cmdline").read_bytes()]
+    return [k for k in kids if b"resource_tracker" not in Path(f"/proc/{k}/cmdline").read_bytes()]
 
 
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs /proc to find the worker processes")

@@ -44,6 +44,7 @@ class RunResult:
     outputs: list[Path] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
     variant: str = ""
+    worker_start: str = "none"  # how worker processes started: fork, spawn, or none (this process rendered)
 
 
 class Interrupted(Exception):
@@ -317,7 +318,7 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
     """Render ``loaded`` into ``out_root/<name>/``; see the module docstring."""
     from pipeline.render.variant import choose_variant
 
-    t_start = time.perf_counter()
+    t_start, cpu_start = time.perf_counter(), _cpu_seconds()
     plan = make_plan(loaded)
     choice = choose_variant(loaded.config.render.variant)
     cfg = loaded.config
@@ -348,17 +349,19 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
         onion = False  # the same still as last time
         made.append(onion_path)
     tasks = ([ONION] if onion else []) + todo
-    sink = FrameSink(plan, out_dir)
-    writer = FrameWriter(files, key, sink)
     stats = {"mitsuba_render_s": 0.0, "mitsuba_update_s": 0.0, "worker_setup_s": 0.0, "worker_busy_s": 0.0}
     progress = Progress(len(todo), f"rendering {plan.name}", enabled=show_progress and bool(todo))
     t0 = time.perf_counter()
     pending: dict[int, np.ndarray] = {}  # rendered, written, not yet fed to the sink (waiting for an earlier frame)
     k = 0
-    pool = None
+    pool = sink = writer = None
     try:
+        # the workers first: forked, they must not inherit the threads the writer and sink start
         pool = RenderPool(plan, choice, n_workers, cfg.outputs.frames.exr, tasks, threads) if tasks else None
         result.workers = pool.size if pool else 0  # processes that rendered (fewer than asked for a few frames)
+        result.worker_start = pool.start_method if pool else "none"
+        sink = FrameSink(plan, out_dir)
+        writer = FrameWriter(files, key, sink)
         plots_first = pool is None or not pool.in_process  # while the workers start up
         with progress:
             if plots_first:
@@ -406,6 +409,8 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
             pool.join()
         timings["finish_s"] = time.perf_counter() - t1
         timings.update(stats)
+        own, kids = (b - a for a, b in zip(cpu_start, _cpu_seconds()))
+        timings.update(cpu_this_process_s=own, cpu_workers_s=kids)
         timings["total_s"] = time.perf_counter() - t_start
         result.outputs = made
         result.timings = timings
@@ -417,6 +422,15 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
     return result
 
 
+def _cpu_seconds() -> tuple[float, float]:
+    """CPU seconds (user + system) of this process, all its threads, and of its ended child
+    processes (the render workers, once joined)."""
+    import resource
+
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime, kids.ru_utime + kids.ru_stime
+
+
 def _why(exc: BaseException) -> str:
     """One line for the user, ``file: what went wrong`` (the final name, not a temporary one)."""
     if isinstance(exc, OSError) and exc.strerror:
@@ -425,12 +439,14 @@ def _why(exc: BaseException) -> str:
     return str(exc)
 
 
-def _stop(pool: RenderPool | None, writer: FrameWriter, sink: FrameSink) -> None:
+def _stop(pool: RenderPool | None, writer: FrameWriter | None, sink: FrameSink | None) -> None:
     """Stop the workers, the writer thread and the MP4, dropping what is not written."""
     if pool is not None:
         pool.close()
-    writer.abort()
-    sink.abort()
+    if writer is not None:
+        writer.abort()
+    if sink is not None:
+        sink.abort()
 
 
 def _warp_files(plan: Plan, out_dir: Path) -> list[Path]:
@@ -466,6 +482,7 @@ def _manifest(plan: Plan, out_dir: Path, choice, key: str, result: RunResult) ->
         "versions": package_versions(),
         "variant": choice.as_dict(),
         "workers": result.workers,
+        "worker_start": result.worker_start,
         "frames": {"count": len(plan.frames), "rendered": result.frames_rendered, "reused": result.frames_skipped,
                    "output_length": plan.n_output, "fps": plan.fps, "video_fps": plan.video_fps,
                    "resolution": list(plan.resolution), "spp": plan.settings.spp,

@@ -1,11 +1,15 @@
 """Rendering frames in worker processes, each building its Mitsuba scene once.
 
-Workers start with "spawn" (Mitsuba and Dr.Jit state is not fork-safe), ignore Ctrl-C (the
-parent handles it and stops them), set the variant the parent chose, and render the frames they
-are handed, sending the pixels back; the parent writes every file. One task may be the
-onion-skin still instead of a frame. With one worker, the parent itself is the worker. The
-processes are a ``concurrent.futures`` pool, so a worker that dies (killed, out of memory) ends
-the run with :class:`WorkerDied` rather than leaving it waiting for a frame that never comes.
+Workers are forked where that is safe (Linux, and Mitsuba not loaded in this process: the CLI's
+case), so they start with the plan, numpy and the rest already in memory and reach their first
+frame in ~0.3 s; otherwise they are spawned (Dr.Jit's thread pool and LLVM state do not survive
+a fork, and macOS's system libraries are not fork-safe), import everything afresh (~1 s) and
+get the plan through a queue. Either way they ignore Ctrl-C (the parent handles it and stops
+them), set the variant the parent chose, and render the frames they are handed, sending the
+pixels back; the parent writes every file. One task may be the onion-skin still instead of a
+frame. With one worker, the parent itself is the worker. The processes are a
+``concurrent.futures`` pool, so a worker that dies (killed, out of memory) ends the run with
+:class:`WorkerDied` rather than leaving it waiting for a frame that never comes.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ import multiprocessing
 import os
 import pickle
 import signal
+import sys
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -55,11 +60,21 @@ class FrameFiles:
 _worker: dict = {}  # this worker process's plan, renderer and targets (set once by init)
 
 
-def init(plan_blob: bytes, choice, threads: int, want_linear: bool, ignore_sigint: bool = True) -> None:
+def start_method() -> str:
+    """How worker processes start here: ``"fork"`` on Linux when this process has not loaded
+    Dr.Jit (a fork then copies nothing that needs its threads), ``"spawn"`` otherwise."""
+    if sys.platform.startswith("linux") and "drjit" not in sys.modules \
+            and "fork" in multiprocessing.get_all_start_methods():
+        return "fork"
+    return "spawn"
+
+
+def init(plan, choice, threads: int, want_linear: bool, ignore_sigint: bool = True) -> None:
     """Set up a worker (or the parent, for one worker): variant, threads, the plan."""
     t0 = time.perf_counter()
     if ignore_sigint:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked by the parent while it started us
     from pipeline.render.variant import apply_variant
 
     apply_variant(choice)
@@ -67,13 +82,14 @@ def init(plan_blob: bytes, choice, threads: int, want_linear: bool, ignore_sigin
 
     if threads:
         dr.set_thread_count(int(threads))
-    _worker.update(plan=pickle.loads(plan_blob), renderer=None, want_linear=want_linear)
+    _worker.update(plan=plan, renderer=None, want_linear=want_linear)
     _worker["init_s"] = time.perf_counter() - t0
 
 
 def _init_from_queue(plans, choice, threads: int, want_linear: bool) -> None:
-    """:func:`init` with the plan taken from ``plans`` (a queue holding one copy per worker)."""
-    init(plans.get(), choice, threads, want_linear)
+    """:func:`init` with the plan taken from ``plans`` (a queue holding one pickled copy per
+    worker; spawned workers only)."""
+    init(pickle.loads(plans.get()), choice, threads, want_linear)
 
 
 @dataclass
@@ -120,8 +136,8 @@ class WorkerDied(RuntimeError):
 
 class RenderPool:
     """``tasks`` of ``plan`` (frame numbers, or :data:`ONION`) rendered by ``n_workers``
-    processes, which start when the pool is made: they import Mitsuba and unpickle the plan
-    while the caller does other work. With one worker (or one task) this process renders, lazily,
+    processes, which start when the pool is made (forked or spawned: :func:`start_method`) and
+    set up while the caller does other work. With one worker (or one task) this process renders, lazily,
     as :meth:`results` is read. ``threads`` per worker defaults to the CPU cores shared out.
     A worker that dies ends :meth:`results` with :class:`WorkerDied` instead of a hang.
     :meth:`close` (or leaving a ``with`` block) stops the workers.
@@ -132,23 +148,38 @@ class RenderPool:
         from concurrent.futures import ProcessPoolExecutor
 
         n = max(1, min(n_workers, len(tasks)))
-        blob = pickle.dumps(plan)
         threads = threads or max(1, (os.cpu_count() or 1) // n)
         self.size, self.threads, self.tasks = n, threads, list(tasks)
         self.executor, self.futures, self._processes = None, [], {}
+        self.start_method = "none"  # this process renders
         if n == 1:
-            init(blob, choice, threads, want_linear, ignore_sigint=False)
+            init(plan, choice, threads, want_linear, ignore_sigint=False)
             return
-        # the plan goes through a queue, not the initializer's arguments: spawn writes those into
-        # a pipe that a child reads only once it has imported, so each start would block this
-        # process for ~0.5 s
-        ctx = multiprocessing.get_context("spawn")
-        plans = ctx.Queue()
-        for _ in range(n):
-            plans.put(blob)
-        self.executor = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_init_from_queue,
-                                            initargs=(plans, choice, threads, want_linear))
-        self.futures = [self.executor.submit(work, t) for t in self.tasks]  # starts the processes
+        self.start_method = start_method()
+        ctx = multiprocessing.get_context(self.start_method)
+        if self.start_method == "fork":
+            # a child inherits the plan as it is in memory, and would write out again whatever
+            # this process had buffered for its terminal
+            sys.stdout.flush()
+            sys.stderr.flush()
+            initializer, initargs = init, (plan, choice, threads, want_linear)
+        else:
+            # the plan goes through a queue, not the initializer's arguments: spawn writes those
+            # into a pipe that a child reads only once it has imported, so each start would block
+            # this process for ~0.5 s
+            plans = ctx.Queue()
+            blob = pickle.dumps(plan)
+            for _ in range(n):
+                plans.put(blob)
+            initializer, initargs = _init_from_queue, (plans, choice, threads, want_linear)
+        # Ctrl-C stays blocked while the workers start, until each has set itself to ignore it
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            self.executor = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=initializer,
+                                                initargs=initargs)
+            self.futures = [self.executor.submit(work, t) for t in self.tasks]  # starts the processes
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         self._processes = dict(getattr(self.executor, "_processes", {}) or {})
 
     @property
@@ -170,6 +201,9 @@ class RenderPool:
             for p in self._processes.values():  # the executor terminates the others (SIGTERM)
                 p.join(timeout=10)
             codes = [p.exitcode for p in self._processes.values() if p.exitcode not in (None, 0, -signal.SIGTERM)]
+            # a worker killed by a signal is the cause; another one's exit status may be the
+            # consequence (the pool's pipes broke under it)
+            codes = [c for c in codes if c < 0] or codes
             how = "; ".join(f"killed by signal {-c}" if c < 0 else f"exit status {c}" for c in codes) or "ended"
             raise WorkerDied(f"a render worker process stopped unexpectedly ({how}; out of memory?)") from None
 
