@@ -9,11 +9,14 @@
   frame (the baseline).
 - ``memory``: resident memory over 1000 small frames with the update-in-place renderer, beside
   the load_dict baseline over fewer frames.
+- ``e2e`` and ``workers``: ``mocap render`` of the demo run as a user runs it (a process of its
+  own, which starts its workers as it does for a user), timed and read back from its manifest.
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -161,54 +164,64 @@ def bench_memory(n_frames: int = 1000, baseline_frames: int = 100) -> Result:
                   "flat (< 10 MB)", growth < 10.0, note, {"baseline_growth": base_growth})
 
 
-def bench_e2e() -> Result:
-    """``configs/demo.yaml`` at its defaults, from scratch: wall time and the time outside rendering."""
-    from pipeline.jobs import render_job
+def _cli_render(out: Path, variant: str, *args: str) -> tuple[float, dict]:
+    """``mocap render`` (the demo, ``args`` added) as a user runs it, in a process of its own
+    (which has not loaded Mitsuba, so its workers start as they do for a user): its wall
+    seconds and its manifest."""
+    import json
+    import subprocess
+    import sys
 
-    out = Path(tempfile.mkdtemp(prefix="mocap-e2e-"))
-    cpu0 = _cpu_seconds()
+    cmd = [sys.executable, "-m", "pipeline", "-q", "render", "--out-dir", str(out), "--force", "--no-progress",
+           "--set", f"render.variant={variant}", *args]
     t0 = time.perf_counter()
-    res = render_job.run(load_config(None), out, force=True, show_progress=False)
+    done = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
-    own, workers = (b - a for a, b in zip(cpu0, _cpu_seconds()))
-    t = res.timings
-    strict = render_job.outside_render_share(res)
-    loose = render_job.outside_render_share(res, with_updates=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed: {done.stderr.strip()}")
+    return wall, json.loads((out / "demo" / "manifest.json").read_text())
+
+
+def bench_e2e(variant: str) -> Result:
+    """``configs/demo.yaml`` at its defaults, from scratch, as ``mocap render``: wall time and the
+    time outside rendering."""
+    out = Path(tempfile.mkdtemp(prefix="mocap-e2e-"))
+    try:
+        wall, m = _cli_render(out, variant)
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+    t, n = m["timings_s"], m["workers"]
+    strict, loose = m["outside_render_share"], m["outside_mitsuba_share"]
     # stages that do not overlap the frames: parse/FK/warp/plan, the finishing files, plots after the frames
     stages = (t["startup_s"] + t["finish_s"]) / t["total_s"]
-    setup = t.get("worker_setup_s", 0.0) / max(res.workers, 1)
-    note = (f"{res.frames_total} frames in {wall:.1f} s with {res.workers} worker(s) ({t['frames_s'] / max(res.frames_rendered, 1):.3f} s/frame); "
+    setup = t.get("worker_setup_s", 0.0) / max(n, 1)
+    cpu_s = (os.cpu_count() or 1) * t["total_s"]
+    note = (f"{m['frames']['count']} frames in {t['total_s']:.1f} s with {n} {m['worker_start']}ed worker(s) "
+            f"({t['frames_s'] / max(m['frames']['rendered'], 1):.3f} s/frame); the command took {wall:.1f} s "
+            f"(Python start, imports and exit {wall - t['total_s']:.2f} s); "
             f"outside mi.render {100 * strict:.0f}%, outside mi.render and the scene updates {100 * loose:.0f}%; "
             f"not overlapping the frames: start (parse, FK, warp, plan) {t['startup_s']:.2f} s, finish {t['finish_s']:.2f} s "
-            f"({100 * stages:.0f}% together); worker set-up {setup:.2f} s each; CPU time: this process "
-            f"{own:.1f} s (encoders, plots), workers {workers:.1f} s, of {(os.cpu_count() or 1) * wall:.1f} CPU-s")
-    return Result("e2e", f"configs/demo.yaml, {res.frames_total} frames", wall, None, "s", "outside render <= 10%",
-                  strict <= 0.10, note, {"outside": strict, "outside_mitsuba": loose, "stages": stages,
-                                         "own_cpu_s": own, "workers_cpu_s": workers})
+            f"({100 * stages:.0f}% together); worker set-up {setup:.2f} s each; CPU time: the job's process "
+            f"{t['cpu_this_process_s']:.1f} s (encoders, plots), workers {t['cpu_workers_s']:.1f} s, of {cpu_s:.1f} CPU-s")
+    return Result("e2e", f"configs/demo.yaml, {m['frames']['count']} frames", t["total_s"], None, "s",
+                  "outside render <= 10%", strict <= 0.10, note,
+                  {"outside": strict, "outside_mitsuba": loose, "stages": stages, "command_s": wall,
+                   "own_cpu_s": t["cpu_this_process_s"], "workers_cpu_s": t["cpu_workers_s"]})
 
 
-def _cpu_seconds() -> tuple[float, float]:
-    """CPU seconds (user + system) of this process (all threads) and of its ended children."""
-    import resource
-
-    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return me.ru_utime + me.ru_stime, kids.ru_utime + kids.ru_stime
-
-
-def bench_workers(frames: int = 60) -> Result:
-    """Frames only (no video or figures), 1 vs 2 workers on the same frames."""
-    from pipeline.jobs import render_job
-
+def bench_workers(variant: str, frames: int = 60) -> Result:
+    """Frames only (no video or figures), 1 vs 2 workers on the same frames, as ``mocap render``."""
     sets = ["outputs.video=false", "outputs.gif=false", "outputs.contact_sheet=false", "outputs.onion_skin=false",
             "outputs.warp_curve=false", "outputs.joint_speed=false", f"frames.stop={frames}"]
-    loaded = load_config(None, sets)
+    args = [a for s in sets for a in ("--set", s)]
     out = Path(tempfile.mkdtemp(prefix="mocap-workers-"))
     runs = {}
     before = parallel_ceiling(2)
-    for label, w, th in (("1 worker x 1 thread", 1, 1), ("1 worker x 2 threads", 1, None), ("2 workers x 1 thread", 2, None)):
-        t0 = time.perf_counter()
-        render_job.run(loaded, out, n_workers=w, force=True, show_progress=False, threads=th)
-        runs[label] = time.perf_counter() - t0
+    try:
+        for label, w, th in (("1 worker x 1 thread", 1, 1), ("1 worker x 2 threads", 1, 2), ("2 workers x 1 thread", 2, 1)):
+            runs[label] = _cli_render(out, variant, "--workers", str(w), "--threads", str(th), *args)[1]["timings_s"]["total_s"]
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
     two = runs["2 workers x 1 thread"]
     one1, one2 = runs["1 worker x 1 thread"], runs["1 worker x 2 threads"]
     ceiling = (before + parallel_ceiling(2)) / 2  # before and after the runs: the host's load varies

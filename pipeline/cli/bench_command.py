@@ -95,9 +95,9 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
         if "memory" in cases:
             results.append(render_bench.bench_memory())
         if "e2e" in cases:
-            results.append(render_bench.bench_e2e())
+            results.append(render_bench.bench_e2e(choice.variant))
         if "workers" in cases:
-            results.append(render_bench.bench_workers())
+            results.append(render_bench.bench_workers(choice.variant))
     print_results(results)
     if load.other is not None:
         click.echo(f"other processes used {100 * load.other:.0f}% of the CPU during the run")
