@@ -87,6 +87,18 @@ def test_colours_hex_is_srgb_numbers_are_linear():
             parse_color(bad)
 
 
+def test_the_srgb_table_matches_the_formula_and_clamps():
+    from pipeline.colors import linear_to_srgb
+    from pipeline.outputs.images import linear_to_srgb8, to_uint8
+
+    x = np.concatenate([np.linspace(-0.5, 1.5, 200_001, dtype=np.float32), [0.0, 1.0, 1e-7, 3.0, -1e9, 1e9]])
+    got = linear_to_srgb8(x.reshape(-1, 1, 1)).ravel()
+    want = to_uint8(linear_to_srgb(np.clip(x, 0.0, 1.0)))
+    assert got.dtype == np.uint8
+    assert np.abs(got.astype(int) - want).max() <= 1 and np.mean(got != want) < 1e-3
+    assert (got[x <= 0] == 0).all() and (got[x >= 1] == 255).all()
+
+
 def test_scene_templates_take_hex_colours_too():
     from pipeline.render.templates import load_template
 
