@@ -41,6 +41,27 @@ def test_gif_hold_shrinks_noisy_clips_with_bounded_error(tmp_path):
             assert np.abs(frame[20:28] - src[20:28].astype(int)).max() <= 40
 
 
+def test_a_gif_written_as_frames_come_indexes_them_once_its_palette_is_made(tmp_path):
+    """The job's GIF: palette from the first frames, every later frame indexed on arrival (so
+    nothing waits for the end in full colour), the same quality as a palette from all frames."""
+    from pipeline.outputs.video import GifWriter
+
+    clip = _noisy_clip()
+    gif = GifWriter(tmp_path / "streamed.gif", fps=10, width=96, hold=4, palette_frames=9)
+    for k, img in enumerate(clip):
+        gif.add(img)
+        assert (gif.palette is None) == (k < 8)
+        assert len(gif.waiting) == (k + 1 if k < 8 else 0) and len(gif.indexed) == (0 if k < 8 else k + 1)
+    assert not (tmp_path / "streamed.gif").exists()  # written by close, atomically
+    streamed = _decode(gif.close())
+    whole = _decode(write_gif(clip, tmp_path / "whole.gif", fps=10, width=96, hold=4))
+    assert len(streamed) == len(whole) == len(clip)
+    for a, b, src in zip(streamed, whole, clip):
+        err_a, err_b = (np.abs(f - src.astype(int)).max(axis=-1).mean() for f in (a, b))
+        assert err_a < 4 and err_a < err_b + 0.5
+        assert np.abs(a[20:28] - src[20:28].astype(int)).max() <= 40  # the square is where it is
+
+
 def test_gif_first_frame_has_no_transparent_holes(tmp_path):
     black_and_white = np.zeros((32, 64, 3), np.uint8)
     black_and_white[:, 32:] = 255

@@ -71,11 +71,13 @@ def test_tiny_render_makes_every_output_and_an_honest_manifest(tmp_path, variant
 
     from pipeline.config.load import load_config
     from pipeline.jobs.plan import make_plan
-    from pipeline.jobs.render_job import gif_frames_bytes
+    from pipeline.jobs.render_job import gif_frames_bytes, gif_palette_frames
 
     gif = Image.open(run / "tiny.gif")
-    n, nbytes = gif_frames_bytes(make_plan(load_config(cfg)))
-    assert (gif.n_frames, nbytes) == (n, n * gif.size[0] * gif.size[1] * 3)
+    plan = make_plan(load_config(cfg))
+    n, nbytes = gif_frames_bytes(plan)
+    assert (gif.n_frames, nbytes) == (n, gif.size[0] * gif.size[1] * (n + 3 * gif_palette_frames(plan)))
+    assert 1 <= gif_palette_frames(plan) < n
 
 
 def test_a_second_run_reuses_frames_and_a_changed_config_rerenders(tmp_path, variant, capsys):
@@ -311,7 +313,7 @@ def test_dry_run_prints_the_plan_and_writes_nothing(tmp_path, capsys, variant):
     text = capsys.readouterr().out
     assert "# resolved config" in text and "spp: 8" in text
     assert "frames:     75 selected, 0 already rendered, 75 to render" in text
-    assert "estimate:   about " in text and "memory:     the GIF holds 38 frames, 13 MB" in text
+    assert "estimate:   about " in text and "memory:     the GIF holds 38 frames, 14 MB" in text
     assert not out.exists()
 
 

@@ -114,35 +114,53 @@ def gif_step(plan: Plan) -> int:
     return max(1, round(plan.video_fps / plan.config.outputs.gif.fps))
 
 
+GIF_PALETTE_SHARE = 0.75  # the GIF's palette comes from frames spread over this share of it ...
+GIF_PALETTE_MAX = 240  # ... or over its first 240 frames (16 s at 15 fps), whichever is fewer
+
+
+def gif_frame_count(plan: Plan) -> int:
+    """How many frames the GIF takes (0 without a GIF)."""
+    return math.ceil(len(plan.frames) / gif_step(plan)) if plan.config.outputs.gif.enabled else 0
+
+
+def gif_palette_frames(plan: Plan) -> int:
+    """How many of the GIF's first frames its palette is made from: enough of the clip for its
+    colours, early enough that the frames after it are indexed while the rest render."""
+    n = gif_frame_count(plan)
+    return max(1, min(GIF_PALETTE_MAX, math.ceil(GIF_PALETTE_SHARE * n)))
+
+
 def gif_frames_bytes(plan: Plan) -> tuple[int, int]:
-    """How many frames the GIF takes and the bytes they occupy until it is written at the end
-    (Pillow's GIF writer and the shared palette need them all at once)."""
+    """How many frames the GIF takes and, at most, the bytes they occupy until it is written at
+    the end (Pillow's GIF writer needs them all at once): every frame's palette indices (one byte
+    a pixel) and the full-colour frames that wait for the palette (three)."""
     from pipeline.outputs.video import gif_size
 
-    gif = plan.config.outputs.gif
-    if not gif.enabled:
+    n = gif_frame_count(plan)
+    if not n:
         return 0, 0
-    n = math.ceil(len(plan.frames) / gif_step(plan))
-    w, h = gif_size(*plan.resolution, gif.width)
-    return n, n * w * h * 3
+    w, h = gif_size(*plan.resolution, plan.config.outputs.gif.width)
+    return n, w * h * (n + 3 * gif_palette_frames(plan))
 
 
 class FrameSink:
     """Everything made from the frames, fed in output order: the MP4 (encoded as frames come),
     the contact sheet (composed in a thread once its last frame is in, while the last frames
-    render) and the GIF (at :meth:`finish`, beside the sheet if that is still going)."""
+    render) and the GIF (indexed as frames come once its palette is made, written at
+    :meth:`finish` beside the MP4's end)."""
 
     def __init__(self, plan: Plan, out_dir: Path) -> None:
         from concurrent.futures import ThreadPoolExecutor
 
-        from pipeline.outputs.video import Mp4Writer
+        from pipeline.outputs.video import GifWriter, Mp4Writer
 
         out = plan.config.outputs
         self.plan, self.out_dir = plan, out_dir
         self.mp4 = Mp4Writer(out_dir / f"{plan.name}.mp4", plan.video_fps, out.video.crf, out.video.preset) \
             if out.video.enabled else None
         self.gif_step = gif_step(plan)
-        self.gif = [] if out.gif.enabled else None
+        self.gif = GifWriter(out_dir / f"{plan.name}.gif", plan.video_fps / self.gif_step, out.gif.width, out.gif.hold,
+                             gif_palette_frames(plan)) if out.gif.enabled else None
         cs = out.contact_sheet
         n = len(plan.frames)
         self.every = cs.every or max(1, math.ceil(n / cs.columns))
@@ -153,12 +171,10 @@ class FrameSink:
 
     def add(self, k: int, j: int, image: np.ndarray) -> None:
         """Frame ``j``, the ``k``-th of the run."""
-        from pipeline.outputs.video import gif_frame
-
         if self.mp4 is not None:
             self.mp4.add(image)
         if self.gif is not None and k % self.gif_step == 0:
-            self.gif.append(gif_frame(image, self.plan.config.outputs.gif.width))
+            self.gif.add(image)
         if self.sheet is not None and k % self.every == 0:
             self.sheet.append((j, image))
             if k == self.last_sheet_frame:
@@ -182,15 +198,12 @@ class FrameSink:
 
     def finish(self) -> list[Path]:
         """Close the MP4, write the GIF, wait for the sheet; the paths made."""
-        from pipeline.outputs.video import write_gif
-
         if self.mp4 is not None:
             self.made.insert(0, self.jobs.submit(self.mp4.close))
             self.mp4 = None
-        if self.gif:
-            gif = self.plan.config.outputs.gif
-            self.made.append(self.jobs.submit(write_gif, self.gif, self.out_dir / f"{self.plan.name}.gif",
-                                              self.plan.video_fps / self.gif_step, gif.width, gif.hold))
+        if self.gif is not None:
+            self.made.append(self.jobs.submit(self.gif.close))
+            self.gif = None
         try:
             return [f.result() for f in self.made]
         finally:
@@ -338,7 +351,7 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
 
     n_gif, gif_bytes = gif_frames_bytes(plan)
     if gif_bytes > GIF_MEMORY_WARNING:
-        log.warning("the GIF keeps its %d frames in memory until the end (%.1f GB); lower outputs.gif.fps or "
+        log.warning("the GIF keeps its %d frames in memory until the end (up to %.1f GB); lower outputs.gif.fps or "
                     "outputs.gif.width, render fewer frames, or set outputs.gif: false", n_gif, gif_bytes / 1e9)
 
     result = RunResult(out_dir, len(order), len(todo), len(done), workers=0, variant=choice.variant)

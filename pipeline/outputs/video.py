@@ -2,9 +2,10 @@
 
 MP4: H.264 (libx264, which PyAV's wheels carry; they have no openh264) in yuv420p, which every
 player and browser plays, at the run's frame rate; yuv420p needs an even width and height.
-GIF: Pillow, one palette for the whole clip (computed from frames spread over it, so colours do
-not flicker), Floyd-Steinberg dithering, pixels that barely changed left as they were (see
-:func:`write_gif`), reduced size and rate for slides.
+GIF: Pillow, one palette for the whole clip (computed from frames spread over it, or over its
+first part when it is written as the frames come, so colours do not flicker), Floyd-Steinberg
+dithering, pixels that barely changed left as they were (see :class:`GifWriter`), reduced size
+and rate for slides.
 """
 
 from __future__ import annotations
@@ -109,7 +110,7 @@ def gif_size(w0: int, h0: int, width: int) -> tuple[int, int]:
 
 
 def gif_frame(img: NDArray[np.uint8], width: int) -> Image.Image:
-    """One frame shrunk to ``width`` (aspect kept) for :func:`write_gif`.
+    """One frame shrunk to ``width`` (aspect kept) for :class:`GifWriter`.
 
     Whole factors of the shrink are box-averaged first (``reducing_gap=1``), the rest Lanczos: a
     1280-wide frame halves in 0.7 ms instead of 5.6, within 0.74 levels of a full Lanczos on
@@ -119,59 +120,103 @@ def gif_frame(img: NDArray[np.uint8], width: int) -> Image.Image:
     return Image.fromarray(img).resize(gif_size(w0, h0, width), Image.Resampling.LANCZOS, reducing_gap=1.0)
 
 
-def write_gif(images: list, path: str | Path, fps: float, width: int, hold: int = 4) -> Path:
-    """A looping GIF of ``(H, W, 3)`` uint8 frames (or frames from :func:`gif_frame`) at ``fps``
-    (GIF delays are in 1/100 s).
+class GifWriter:
+    """A looping GIF made as its frames come (``(H, W, 3)`` uint8, or from :func:`gif_frame`),
+    at ``fps`` (GIF delays are in 1/100 s), written atomically by :meth:`close`.
 
-    One palette serves every frame. A pixel whose colour moved by at most ``hold`` 8-bit levels
-    (any channel) from what the GIF already shows there keeps it, written as the transparent
-    index: render noise then no longer rewrites every pixel of every frame, which makes the file
-    several times smaller (6x for the demo at ``hold=4``) for an error bounded by ``hold``.
-    ``hold=0`` keeps only pixels whose palette index is unchanged.
+    One palette serves every frame: median cut over a mosaic of up to 16 frames spread over the
+    first ``palette_frames`` (all of them when None: the palette then waits for :meth:`close`).
+    Until the palette is made the frames wait in full colour; after it, each frame is reduced to
+    its palette indices as it comes, so the work overlaps whatever makes the frames and a frame
+    is held in one byte a pixel instead of three.
+
+    A pixel whose colour moved by at most ``hold`` 8-bit levels (any channel) from what the GIF
+    already shows there keeps it, written as the transparent index: render noise then no longer
+    rewrites every pixel of every frame, which makes the file several times smaller (6x for the
+    demo at ``hold=4``) for an error bounded by ``hold``. ``hold=0`` keeps only pixels whose
+    palette index is unchanged.
     """
-    path = Path(path)
+
+    def __init__(self, path: str | Path, fps: float, width: int, hold: int = 4,
+                 palette_frames: int | None = None) -> None:
+        self.path, self.fps, self.width, self.hold = Path(path), fps, width, hold
+        self.palette_frames = palette_frames
+        self.waiting: list[Image.Image] = []  # full colour, before the palette
+        self.indexed: list[Image.Image] = []
+        self.palette: Image.Image | None = None
+        self._shown = None  # palette indices the GIF shows after the last indexed frame
+
+    def add(self, image) -> None:
+        frame = image if isinstance(image, Image.Image) else gif_frame(image, self.width)
+        if self.palette is not None:
+            self._index(frame)
+            return
+        self.waiting.append(frame)
+        if self.palette_frames is not None and len(self.waiting) >= self.palette_frames:
+            self._make_palette()
+
+    def _make_palette(self) -> None:
+        frames, self.waiting = self.waiting, []
+        size = frames[0].size
+        # a mosaic of frames spread over those seen, at half size (median cut costs by the
+        # pixel; the colours are the same); index 255 is left free to mean "unchanged"
+        pick = np.linspace(0, len(frames) - 1, min(16, len(frames))).astype(int)
+        half = [frames[i].reduce(2) if min(size) >= 64 else frames[i] for i in pick]
+        tile = half[0].size
+        mosaic = Image.new("RGB", (tile[0], tile[1] * len(pick)))
+        for k, im in enumerate(half):
+            mosaic.paste(im, (0, k * tile[1]))
+        palette = mosaic.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+        entries = np.asarray(palette.getpalette(), np.int16).reshape(-1, 3)[:_UNCHANGED]
+        self.entries = len(entries)
+        colours = np.zeros((256, 3), np.int16)
+        colours[: len(entries)] = entries
+        colours[len(entries):] = entries[0]  # padding copies entry 0, so a pixel mapped there maps to 0
+        palette.putpalette(colours.astype(np.uint8).ravel().tolist())
+        self.palette, self.colours = palette, colours
+        self._palette_bytes = colours.astype(np.uint8).ravel().tolist()
+        for f in frames:
+            self._index(f)
+
+    def _index(self, frame: Image.Image) -> None:
+        q = np.asarray(frame.quantize(palette=self.palette, dither=Image.Dither.FLOYDSTEINBERG))
+        q = np.where(q >= self.entries, np.uint8(0), q)
+        if self._shown is None:
+            self._shown, out = q, q
+        else:
+            if self.hold > 0:
+                d = np.abs(self.colours[self._shown] - np.asarray(frame, np.int16))
+                # the channel maximum as two elementwise maxima: 3x faster than .max(axis=-1)
+                keep = np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2]) <= self.hold
+            else:
+                keep = q == self._shown
+            out = np.where(keep, np.uint8(_UNCHANGED), q)
+            self._shown = np.where(keep, self._shown, q)
+        im = Image.fromarray(out.astype(np.uint8), "P")
+        im.putpalette(self._palette_bytes)
+        self.indexed.append(im)
+
+    def close(self) -> Path:
+        """Index what still waits, write the file; returns its path."""
+        if self.palette is None:
+            if not self.waiting:
+                raise ValueError("no frames for the GIF")
+            self._make_palette()
+        delay = max(2, round(100.0 / self.fps)) * 10  # ms, in GIF's 10 ms steps
+        with atomic.atomic_path(self.path) as tmp:
+            self.indexed[0].save(tmp, format="GIF", save_all=True, append_images=self.indexed[1:], duration=delay,
+                                 loop=0, optimize=False, disposal=1, transparency=_UNCHANGED)
+        return self.path
+
+
+def write_gif(images: list, path: str | Path, fps: float, width: int, hold: int = 4) -> Path:
+    """A :class:`GifWriter` GIF of ``images`` with its palette from all of them."""
     if not images:
         raise ValueError("no frames for the GIF")
-    frames = [im if isinstance(im, Image.Image) else gif_frame(im, width) for im in images]
-    size = frames[0].size
-    # one palette for every frame, from a mosaic of frames spread over the clip, at half size
-    # (median cut costs by the pixel; the colours are the same); index 255 is left free to
-    # mean "unchanged"
-    pick = np.linspace(0, len(frames) - 1, min(16, len(frames))).astype(int)
-    half = [frames[i].reduce(2) if min(size) >= 64 else frames[i] for i in pick]
-    tile = half[0].size
-    mosaic = Image.new("RGB", (tile[0], tile[1] * len(pick)))
-    for k, im in enumerate(half):
-        mosaic.paste(im, (0, k * tile[1]))
-    palette = mosaic.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
-    entries = np.asarray(palette.getpalette(), np.int16).reshape(-1, 3)[:_UNCHANGED]
-    colours = np.zeros((256, 3), np.int16)
-    colours[: len(entries)] = entries
-    colours[len(entries):] = entries[0]  # padding copies entry 0, so a pixel mapped there maps to 0
-    palette.putpalette(colours.astype(np.uint8).ravel().tolist())
-    indexed, shown = [], None
-    for f in frames:
-        q = np.asarray(f.quantize(palette=palette, dither=Image.Dither.FLOYDSTEINBERG))
-        q = np.where(q >= len(entries), np.uint8(0), q)
-        if shown is None:
-            shown, out = q, q
-        else:
-            if hold > 0:
-                d = np.abs(colours[shown] - np.asarray(f, np.int16))
-                # the channel maximum as two elementwise maxima: 3x faster than .max(axis=-1)
-                keep = np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2]) <= hold
-            else:
-                keep = q == shown
-            out = np.where(keep, np.uint8(_UNCHANGED), q)
-            shown = np.where(keep, shown, q)
-        im = Image.fromarray(out.astype(np.uint8), "P")
-        im.putpalette(colours.astype(np.uint8).ravel().tolist())
-        indexed.append(im)
-    delay = max(2, round(100.0 / fps)) * 10  # ms, in GIF's 10 ms steps
-    with atomic.atomic_path(path) as tmp:
-        indexed[0].save(tmp, format="GIF", save_all=True, append_images=indexed[1:], duration=delay, loop=0,
-                        optimize=False, disposal=1, transparency=_UNCHANGED)
-    return path
+    gif = GifWriter(path, fps, width, hold)
+    for im in images:
+        gif.add(im)
+    return gif.close()
 
 
 _UNCHANGED = 255  # palette index of "keep what the previous frame showed"
