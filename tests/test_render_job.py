@@ -122,6 +122,9 @@ def test_two_workers_render_the_same_bytes(tmp_path, variant):
     assert 0 < t["mitsuba_render_s"] and 0 < t["mitsuba_update_s"] and 0 < t["worker_setup_s"]
     assert t["mitsuba_render_s"] + t["mitsuba_update_s"] <= t["worker_busy_s"] + 1e-3
     assert 0 <= m["outside_mitsuba_share"] <= m["outside_render_share"] <= 1
+    # the render calls' CPU time: measured in the workers, counted against every core of the run
+    assert 0 < t["mitsuba_render_cpu_s"] and 0 <= m["outside_render_cpu_share"] <= 1
+    assert t["cpu_workers_s"] >= t["mitsuba_render_cpu_s"] and t["cpu_this_process_s"] > 0
 
 
 def test_workers_spawned_from_a_process_with_mitsuba_loaded_render_the_same_bytes(tmp_path, variant):

@@ -191,7 +191,7 @@ def bench_e2e(variant: str) -> Result:
     finally:
         shutil.rmtree(out, ignore_errors=True)
     t, n = m["timings_s"], m["workers"]
-    strict, loose = m["outside_render_share"], m["outside_mitsuba_share"]
+    strict, loose, cpu_share = m["outside_render_share"], m["outside_mitsuba_share"], m["outside_render_cpu_share"]
     # stages that do not overlap the frames: parse/FK/warp/plan, the finishing files, plots after the frames
     stages = (t["startup_s"] + t["finish_s"]) / t["total_s"]
     setup = t.get("worker_setup_s", 0.0) / max(n, 1)
@@ -199,13 +199,15 @@ def bench_e2e(variant: str) -> Result:
     note = (f"{m['frames']['count']} frames in {t['total_s']:.1f} s with {n} {m['worker_start']}ed worker(s) "
             f"({t['frames_s'] / max(m['frames']['rendered'], 1):.3f} s/frame); the command took {wall:.1f} s "
             f"(Python start, imports and exit {wall - t['total_s']:.2f} s); "
-            f"outside mi.render {100 * strict:.0f}%, outside mi.render and the scene updates {100 * loose:.0f}%; "
+            f"outside mi.render {100 * strict:.0f}%, outside mi.render and the scene updates {100 * loose:.0f}% "
+            f"(of each worker's wall time); the render calls used {t['mitsuba_render_cpu_s']:.1f} CPU-s, so "
+            f"{100 * cpu_share:.0f}% of the machine's CPU time went elsewhere; "
             f"not overlapping the frames: start (parse, FK, warp, plan) {t['startup_s']:.2f} s, finish {t['finish_s']:.2f} s "
             f"({100 * stages:.0f}% together); worker set-up {setup:.2f} s each; CPU time: the job's process "
             f"{t['cpu_this_process_s']:.1f} s (encoders, plots), workers {t['cpu_workers_s']:.1f} s, of {cpu_s:.1f} CPU-s")
     return Result("e2e", f"configs/demo.yaml, {m['frames']['count']} frames", t["total_s"], None, "s",
                   "outside render <= 10%", strict <= 0.10, note,
-                  {"outside": strict, "outside_mitsuba": loose, "stages": stages, "command_s": wall,
+                  {"outside": strict, "outside_mitsuba": loose, "outside_cpu": cpu_share, "stages": stages, "command_s": wall,
                    "own_cpu_s": t["cpu_this_process_s"], "workers_cpu_s": t["cpu_workers_s"]})
 
 

@@ -362,7 +362,8 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
         onion = False  # the same still as last time
         made.append(onion_path)
     tasks = ([ONION] if onion else []) + todo
-    stats = {"mitsuba_render_s": 0.0, "mitsuba_update_s": 0.0, "worker_setup_s": 0.0, "worker_busy_s": 0.0}
+    stats = {"mitsuba_render_s": 0.0, "mitsuba_update_s": 0.0, "worker_setup_s": 0.0, "worker_busy_s": 0.0,
+             "mitsuba_render_cpu_s": 0.0}
     progress = Progress(len(todo), f"rendering {plan.name}", enabled=show_progress and bool(todo))
     t0 = time.perf_counter()
     pending: dict[int, np.ndarray] = {}  # rendered, written, not yet fed to the sink (waiting for an earlier frame)
@@ -384,6 +385,7 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
                 stats["mitsuba_update_s"] += r.update_s
                 stats["worker_setup_s"] += r.setup_s
                 stats["worker_busy_s"] += r.busy_s
+                stats["mitsuba_render_cpu_s"] += r.render_cpu_s
                 if r.task == ONION:
                     sink.submit(write_png, onion_path, r.image, onion_meta)
                     continue
@@ -481,6 +483,15 @@ def outside_render_share(result: RunResult, with_updates: bool = False) -> float
     return max(0.0, 1.0 - inside / t["total_s"]) if t.get("total_s") else float("nan")
 
 
+def outside_render_cpu_share(result: RunResult) -> float:
+    """Share of the machine's CPU time during the run (all its cores, the whole wall time) not
+    spent in Mitsuba's render calls: the encoders, plots and writes of this process count here
+    even while they overlap the renders (they take the renders' cores)."""
+    t = result.timings
+    capacity = (os.cpu_count() or 1) * t.get("total_s", 0.0)
+    return max(0.0, 1.0 - t.get("mitsuba_render_cpu_s", 0.0) / capacity) if capacity else float("nan")
+
+
 def _manifest(plan: Plan, out_dir: Path, choice, key: str, result: RunResult) -> Path:
     from pipeline.outputs.manifest import file_entry, package_versions, write_manifest
 
@@ -506,6 +517,7 @@ def _manifest(plan: Plan, out_dir: Path, choice, key: str, result: RunResult) ->
         "seconds_per_frame": round(t["frames_s"] / result.frames_rendered, 4) if result.frames_rendered else None,
         "outside_render_share": round(outside_render_share(result), 4),
         "outside_mitsuba_share": round(outside_render_share(result, with_updates=True), 4),
+        "outside_render_cpu_share": round(outside_render_cpu_share(result), 4),
         "outputs": [file_entry(p, out_dir) for p in result.outputs],
     }
     return write_manifest(out_dir / "manifest.json", data)

@@ -105,6 +105,7 @@ class Rendered:
     update_s: float  # in params.update()
     busy_s: float  # all of the task
     setup_s: float = 0.0
+    render_cpu_s: float = 0.0  # CPU time of this process in mi.render
 
 
 def work(j: int) -> Rendered:
@@ -117,7 +118,8 @@ def work(j: int) -> Rendered:
 
         o = plan.config.outputs.onion_skin
         still = onion_skin(plan, o.poses, tuple(o.resolution), o.spp, camera_spec(plan.loaded), o.fade)
-        return Rendered(ONION, still.image, None, still.render_seconds, still.update_seconds, time.perf_counter() - t0)
+        return Rendered(ONION, still.image, None, still.render_seconds, still.update_seconds, time.perf_counter() - t0,
+                        render_cpu_s=still.render_cpu_seconds)
     from pipeline.render.views import FrameRenderer
 
     setup = 0.0
@@ -127,7 +129,7 @@ def work(j: int) -> Rendered:
     frame = _worker["renderer"].frame(int(j))
     linear = frame.linear if _worker["want_linear"] else None
     return Rendered(int(j), frame.image, linear, frame.render_seconds, frame.update_seconds,
-                    time.perf_counter() - t0, setup)
+                    time.perf_counter() - t0, setup, frame.render_cpu_seconds)
 
 
 class WorkerDied(RuntimeError):

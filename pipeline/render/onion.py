@@ -80,7 +80,7 @@ def onion_skin(plan: Plan, n_poses: int, resolution: tuple[int, int], spp: int, 
     roots = [posed[p.key].root_position for p in panels]
     cams = camera_paths(spec, roots, bounds, 1.0, plan.fps, pw / h, shared=True)
     images, linear, r = [], [], None
-    render_s = scene_s = 0.0
+    render_s = scene_s = render_cpu = 0.0
     for p, cam in zip(panels, cams):
         t0 = time.perf_counter()
         colors = [tuple(float(1.0 - t * (1.0 - c)) for c in p.color) for t in tint]  # towards white
@@ -92,9 +92,10 @@ def onion_skin(plan: Plan, n_poses: int, resolution: tuple[int, int], spp: int, 
             r.set_colors(colors)
         pos, nrm = rig_mesh(rig, posed[p.key])
         r.update(list(zip(pos, nrm)), cam.origin[0], cam.target[0], cam.up, cam.half_height)
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         lin = r.render(seed=plan.config.render.seed)
         render_s += time.perf_counter() - t1
+        render_cpu += time.process_time() - c1
         if plan.config.render.denoise:  # as the frames are (see-through poses need it most)
             from pipeline.render.denoise import denoise
 
@@ -103,4 +104,4 @@ def onion_skin(plan: Plan, n_poses: int, resolution: tuple[int, int], spp: int, 
         linear.append(lin)
         span = f"frames {frames[0]}-{frames[-1]} ({frames[0] / plan.fps:.2f}-{frames[-1] / plan.fps:.2f} s), {len(frames)} poses"
         images.append(label_panel(linear_to_srgb8(lin), p.title, span))
-    return Frame(linear, hstack(images), render_s, scene_s)
+    return Frame(linear, hstack(images), render_s, scene_s, render_cpu)

@@ -32,12 +32,15 @@ class Frame:
     """One output frame: ``panels`` (each (H, w, 3) float32 linear, as rendered), ``image``
     (H, W, 3) uint8 sRGB with labels, and the seconds spent in Mitsuba's render calls and in its
     scene updates (``params.update()``: new vertices, the acceleration structure rebuilt; for a
-    still that builds its own scene, the build too)."""
+    still that builds its own scene, the build too). ``render_cpu_seconds`` is the CPU time this
+    process used in the render calls: less than ``render_seconds`` when other processes took
+    its cores meanwhile."""
 
     panels: list[NDArray[np.float32]]
     image: NDArray[np.uint8]
     render_seconds: float
     update_seconds: float = 0.0
+    render_cpu_seconds: float = 0.0
 
     @property
     def linear(self) -> NDArray[np.float32]:
@@ -61,10 +64,10 @@ class FrameRenderer:
         self._denoiser = None
         self.build_seconds = time.perf_counter() - t0  # the scenes' mi.load_dict
 
-    def render_panels(self, j: int, seed: int) -> tuple[list[NDArray[np.float32]], float, float]:
-        """Linear ``(H, w, 3)`` of each scene at output frame ``j``, the render seconds and the
-        scene-update seconds."""
-        out, spent, updating = [], 0.0, 0.0
+    def render_panels(self, j: int, seed: int) -> tuple[list[NDArray[np.float32]], float, float, float]:
+        """Linear ``(H, w, 3)`` of each scene at output frame ``j``, the render seconds, the
+        scene-update seconds and the render calls' CPU seconds."""
+        out, spent, updating, cpu = [], 0.0, 0.0, 0.0
         for renderer, scene, cam in zip(self.scenes, self.plan.scenes, self.plan.cameras):
             verts = []
             for p in scene:
@@ -72,14 +75,15 @@ class FrameRenderer:
                 verts.append((pos[0], nrm[0]))
             t0 = time.perf_counter()
             renderer.update(verts, cam.origin[j], cam.target[j], cam.up, cam.half_height)
-            t1 = time.perf_counter()
+            t1, c1 = time.perf_counter(), time.process_time()
             img = renderer.render(seed)
             spent += time.perf_counter() - t1
+            cpu += time.process_time() - c1
             updating += t1 - t0
             if self.denoise:
                 img = self._denoise(img)
             out.append(img)
-        return out, spent, updating
+        return out, spent, updating, cpu
 
     def _denoise(self, img: NDArray[np.float32]) -> NDArray[np.float32]:
         from pipeline.render.denoise import denoise
@@ -89,14 +93,14 @@ class FrameRenderer:
     def frame(self, j: int, labels: bool = True) -> Frame:
         """Output frame ``j`` rendered, sRGB-encoded and labelled."""
         seed = self.plan.config.render.seed + int(j)
-        panels, spent, updating = self.render_panels(j, seed)
+        panels, spent, updating, cpu = self.render_panels(j, seed)
         images = []
         for lin, scene in zip(panels, self.plan.scenes):
             srgb = linear_to_srgb8(lin)
             if labels:
                 srgb = self._label(srgb, scene, j)
             images.append(srgb)
-        return Frame(panels, images[0] if len(images) == 1 else hstack(images), spent, updating)
+        return Frame(panels, images[0] if len(images) == 1 else hstack(images), spent, updating, cpu)
 
     def _label(self, srgb: NDArray[np.uint8], scene: list[Panel], j: int) -> NDArray[np.uint8]:
         plan = self.plan
