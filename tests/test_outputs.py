@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from PIL import Image, ImageSequence
 
 from pipeline.outputs.video import write_gif
@@ -89,6 +90,29 @@ def test_png_round_trips_pixels_and_metadata_fast_or_not(tmp_path):
     gray = write_png(tmp_path / "gray.png", img[..., 0])
     assert read_image(gray).shape[:2] == (36, 64)
     assert not list(tmp_path.glob(".partial-*"))
+
+
+def test_the_fast_png_encoder_writes_valid_srgb_pngs_of_any_channel_count(tmp_path):
+    """Frames are written by our own PNG encoder: Pillow (which checks every chunk's CRC) and
+    OpenImageIO read back the pixels, the sRGB tag and the text chunks. Images with alpha go to
+    libpng, whose associated-alpha convention OpenImageIO reads back."""
+    from pipeline.outputs.images import png_bytes, read_image, read_metadata, write_png
+
+    rng = np.random.default_rng(2)
+    for c in (1, 2, 3, 4):
+        img = rng.integers(0, 256, (5, 7, c), dtype=np.uint8)
+        img[..., -1] = 255 if c in (2, 4) else img[..., -1]  # opaque: both alpha conventions agree
+        path = write_png(tmp_path / f"c{c}.png", img, {"mocap:render_key": "k", "note": "café"}, fast=True)
+        with Image.open(path) as im:
+            im.load()
+            assert im.mode == {1: "L", 2: "LA", 3: "RGB", 4: "RGBA"}[c]
+            assert "srgb" in im.info and im.info["mocap:render_key"] == "k"
+            np.testing.assert_array_equal(np.asarray(im).reshape(5, 7, c), img)
+        np.testing.assert_array_equal(read_image(path, np.uint8).reshape(5, 7, c), img)
+        assert read_metadata(path, "mocap:render_key") == "k"
+    assert Image.open(tmp_path / "c3.png").info["note"] == "café"  # Latin-1 text
+    with pytest.raises(ValueError, match="grey or RGB"):
+        png_bytes(np.zeros((2, 2, 4), np.uint8))
 
 
 def test_colours_hex_is_srgb_numbers_are_linear():

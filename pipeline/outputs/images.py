@@ -144,23 +144,25 @@ def write_png(path: str | Path, srgb: NDArray, metadata: dict[str, str] | None =
     """An 8-bit sRGB PNG (input sRGB float in [0, 1], or uint8), written atomically.
 
     ``metadata`` goes into the PNG's text chunks (e.g. the render's config hash, for resuming).
-    ``fast`` is for rendered frames: zlib level 1 and no row filters writes a 1280x360 frame in
-    20 ms instead of 100 ms (level 6, adaptive filters) or 39 ms (level 1, adaptive), and the file
-    is even 9 % smaller than level 1's, since render noise defeats the filters' predictions. The
-    contact sheet (rendered thumbnails) takes it too: 35 ms instead of 221, 7 % larger. Flat
-    images (plots) keep the default.
+    ``fast`` is for rendered frames (:func:`png_bytes`: no row filters, ISA-L's deflate at level
+    1): a 1280x360 frame in 3 ms instead of 12 (libpng, zlib level 1, no filters), 100 (libpng's
+    defaults) or 39 (level 1, adaptive filters), and the file is even smaller than libpng's at
+    level 1 with filters, since render noise defeats the filters' predictions. The contact sheet
+    (rendered thumbnails) takes it too. Flat images (plots) keep libpng's defaults.
     """
     img = np.ascontiguousarray(srgb if np.asarray(srgb).dtype == np.uint8 else to_uint8(srgb))
     if img.ndim == 2:
         img = img[..., None]
+    path = Path(path)
+    if fast and img.shape[2] in (1, 3):
+        data = png_bytes(img, metadata)
+        with atomic.atomic_path(path) as tmp:
+            tmp.write_bytes(data)
+        return path
     h, w, c = img.shape
     spec = oiio.ImageSpec(w, h, c, oiio.UINT8)
     for k, v in (metadata or {}).items():
         spec.attribute(k, str(v))
-    if fast:
-        spec.attribute("png:compressionLevel", 1)
-        spec.attribute("png:filter", _PNG_FILTER_NONE)
-    path = Path(path)
     with atomic.atomic_path(path) as tmp:
         # straight to an ImageOutput: no ImageBuf copy of the pixels
         out = oiio.ImageOutput.create(str(tmp), "png")
@@ -169,7 +171,37 @@ def write_png(path: str | Path, srgb: NDArray, metadata: dict[str, str] | None =
     return path
 
 
-_PNG_FILTER_NONE = 8  # libpng's PNG_FILTER_NONE, as OpenImageIO's "png:filter" takes it
+_PNG_COLOR_TYPE = {1: 0, 3: 2}  # channels -> grey, RGB
+# sRGB with the gAMA and cHRM values the PNG spec pairs with it (as libpng writes for OpenImageIO)
+_PNG_SRGB = (b"sRGB", b"\x00"), (b"gAMA", (45455).to_bytes(4, "big")), \
+    (b"cHRM", b"".join(v.to_bytes(4, "big") for v in (31270, 32900, 64000, 33000, 30000, 60000, 15000, 6000)))
+
+
+def png_bytes(img: NDArray[np.uint8], metadata: dict[str, str] | None = None) -> bytes:
+    """A PNG file of 8-bit ``(H, W, C)`` pixels (C 1 or 3: no alpha, whose meaning OpenImageIO
+    and PNG readers take differently), tagged sRGB, with ``metadata`` as
+    ``tEXt`` chunks (Latin-1 keys and values, as OpenImageIO reads them back), rows unfiltered,
+    compressed with ISA-L's deflate at level 1 (4-5x faster than zlib's level 1, and smaller)."""
+    import struct
+    import zlib
+
+    from isal import isal_zlib
+
+    h, w, c = img.shape
+    if c not in _PNG_COLOR_TYPE:
+        raise ValueError(f"png_bytes writes grey or RGB pixels, not {c} channels")
+    rows = np.empty((h, 1 + w * c), np.uint8)
+    rows[:, 0] = 0  # filter type None
+    rows[:, 1:] = img.reshape(h, w * c)
+
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(data, zlib.crc32(tag)))
+
+    parts = [b"\x89PNG\r\n\x1a\n", chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, _PNG_COLOR_TYPE[c], 0, 0, 0))]
+    parts += [chunk(tag, data) for tag, data in _PNG_SRGB]
+    parts += [chunk(b"tEXt", k.encode("latin-1") + b"\x00" + str(v).encode("latin-1")) for k, v in (metadata or {}).items()]
+    parts += [chunk(b"IDAT", isal_zlib.compress(rows.data, 1)), chunk(b"IEND", b"")]
+    return b"".join(parts)
 
 
 def write_exr(path: str | Path, linear: NDArray[np.float32], metadata: dict[str, str] | None = None) -> Path:
