@@ -1,10 +1,10 @@
 """Rendering frames in worker processes, each building its Mitsuba scene once.
 
 Workers are forked where that is safe (Linux, and Mitsuba not loaded in this process: the CLI's
-case), so they start with the plan, numpy and the rest already in memory and reach their first
-frame in ~0.3 s; otherwise they are spawned (Dr.Jit's thread pool and LLVM state do not survive
-a fork, and macOS's system libraries are not fork-safe), import everything afresh (~1 s) and
-get the plan through a queue. Either way they ignore Ctrl-C (the parent handles it and stops
+case), so they start with the plan, numpy and the rest already in memory and have imported
+Mitsuba and built their scenes ~0.5 s later; otherwise they are spawned (Dr.Jit's thread pool
+and LLVM state do not survive a fork, and macOS's system libraries are not fork-safe), import
+everything afresh (1.1-1.4 s before they can begin that) and get the plan through a queue. Either way they ignore Ctrl-C (the parent handles it and stops
 them), set the variant the parent chose, and render the frames they are handed, sending the
 pixels back; the parent writes every file. One task may be the onion-skin still instead of a
 frame. With one worker, the parent itself is the worker. The processes are a
