@@ -4,9 +4,10 @@ Order: plan (validates everything, writes nothing), choose the Mitsuba variant, 
 already rendered with the same key, start the workers and, while they import Mitsuba, draw the
 plots; then render the rest (in ``workers`` processes, or in this one; the onion skin is one
 more task) while a writer thread here writes each frame as soon as it is rendered and streams
-the frames, in order, into the MP4 encoder and the GIF and contact-sheet buffers, so encoding
-overlaps rendering. The contact sheet is composed in a thread as soon as its last frame is in;
-the GIF and the MP4's end follow the last frame, then ``manifest.json``. Every file is written
+the frames, in order, into the MP4 encoder, the GIF (indexed once its palette is made) and the
+contact-sheet buffer, so encoding overlaps rendering. The contact sheet is composed in a thread
+as soon as its last frame is in; the GIF's encoding and the MP4's end follow the last frame,
+then ``manifest.json``. Every file is written
 atomically, so an interrupted run (Ctrl-C, a crash, a killed machine) leaves only complete
 frames (on Ctrl-C or a dead worker, every frame that finished rendering), and the same command
 resumes it.
