@@ -1,5 +1,5 @@
 """The ``mocap`` command line (also ``python -m pipeline``)."""
 
-from pipeline.cli.app import main
+from pipeline.cli.app import main, run
 
-__all__ = ["main"]
+__all__ = ["main", "run"]

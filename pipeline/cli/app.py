@@ -54,6 +54,23 @@ def _register() -> None:
 _register()
 
 
+def run() -> None:
+    """The ``mocap`` program: :func:`main`, then exit without the interpreter's teardown.
+
+    By then every file is written, every worker joined and the output flushed here; what the
+    teardown would do is free the modules (matplotlib, pydantic, PyAV, ...), 0.3 s after a render
+    that nobody needs to wait for. An unexpected exception leaves through the normal exit, with
+    its traceback."""
+    status = main()
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except OSError:  # a closed pipe (``mocap ... | head``): nothing more can be said
+            pass
+    os._exit(int(status))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     try:
