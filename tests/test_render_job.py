@@ -143,6 +143,43 @@ def test_workers_spawned_from_a_process_with_mitsuba_loaded_render_the_same_byte
     assert len(fa) == 4 and fa == fb
 
 
+PESTERED = """
+import signal
+signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})  # a worker is born so (RenderPool), threads and all
+import os, sys, threading, time
+import numpy as np
+from pipeline.config.load import load_config
+from pipeline.jobs import workers
+from pipeline.jobs.plan import make_plan
+from pipeline.render.variant import choose_variant
+
+plan = make_plan(load_config(sys.argv[1]))
+workers.init(plan, choose_variant("auto"), 1, False)
+reference = workers.work(2).image
+done = threading.Event()
+
+def ctrl_c():  # Ctrl-C at the terminal reaches the workers too
+    while not done.is_set():
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.002)
+
+threading.Thread(target=ctrl_c).start()
+again = workers.work(2).image
+done.set()
+print("same" if np.array_equal(reference, again) else "differs")
+"""
+
+
+def test_ctrl_c_never_cuts_a_workers_render_short(tmp_path, variant):
+    """Mitsuba installs a SIGINT handler of its own while it renders, which cancels the render
+    and returns what it has: a worker must keep Ctrl-C blocked (its render threads with it), or a
+    partial frame could reach the disk as a finished one. The parent handles Ctrl-C."""
+    cfg = write_config(tmp_path, TINY.replace("[48, 32]", "[320, 180]").replace("spp: 1}", "spp: 16}", 1))
+    r = subprocess.run([sys.executable, "-c", PESTERED, str(cfg)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip().splitlines()[-1].endswith("same") and "winding down" not in r.stdout + r.stderr
+
+
 def test_the_start_method_follows_what_this_process_has_loaded(monkeypatch):
     from pipeline.jobs.workers import start_method
 

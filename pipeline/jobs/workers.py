@@ -73,8 +73,11 @@ def init(plan, choice, threads: int, want_linear: bool, ignore_sigint: bool = Tr
     """Set up a worker (or the parent, for one worker): variant, threads, the plan."""
     t0 = time.perf_counter()
     if ignore_sigint:
+        # ignored, and kept blocked as the parent started us: the render threads inherit the
+        # mask, so the handler Mitsuba installs while it renders never sees Ctrl-C either (it
+        # would wind the render down and return a partial frame)
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked by the parent while it started us
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     from pipeline.render.variant import apply_variant
 
     apply_variant(choice)
@@ -174,7 +177,7 @@ class RenderPool:
             for _ in range(n):
                 plans.put(blob)
             initializer, initargs = _init_from_queue, (plans, choice, threads, want_linear)
-        # Ctrl-C stays blocked while the workers start, until each has set itself to ignore it
+        # Ctrl-C is blocked while the workers start, and they keep it blocked (see init)
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
             self.executor = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=initializer,
