@@ -299,7 +299,7 @@ def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path, variant):
         _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130
     assert "run the same command again to resume" in err
-    assert "Traceback" not in err
+    assert "Traceback" not in err and "\ninterrupted\n" not in err  # one message, not two
     assert not list((out / "tiny").rglob(".partial-*"))
     assert not (out / "tiny" / "tiny.mp4").exists()
 

@@ -102,9 +102,11 @@ def render(config, sets, data_root, skeleton_file, motion_file, warp_keys, out_d
     try:
         result = render_job.run(loaded, out_dir, workers, force, show_progress=not no_progress, threads=threads)
     except render_job.Interrupted as exc:
+        from pipeline.cli.app import ExitStatus
+
         click.echo(f"interrupted: {exc.done} of {exc.total} frames are in {exc.out_dir}/frames; "
                    "run the same command again to resume", err=True)
-        raise KeyboardInterrupt from None
+        raise click.exceptions.Exit(ExitStatus.INTERRUPTED) from None
     except render_job.RunFailed as exc:
         from pipeline.cli.app import ExitStatus
 
