@@ -144,6 +144,9 @@ class GifWriter:
         self.waiting: list[Image.Image] = []  # full colour, before the palette
         self.indexed: list[Image.Image] = []
         self.palette: Image.Image | None = None
+        self.colours: NDArray[np.int16] | None = None  # (256, 3) the palette's colours, padded
+        self.entries = 0  # how many of them the palette made (the rest copy entry 0)
+        self._palette_bytes: list[int] = []
         self._shown = None  # palette indices the GIF shows after the last indexed frame
 
     def add(self, image) -> None:
