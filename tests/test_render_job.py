@@ -290,6 +290,21 @@ def test_a_frame_that_cannot_be_written_stops_the_run_with_its_name(tmp_path, va
     assert probe_video(out / "tiny" / "tiny.mp4")["frames"] == 8
 
 
+def test_an_output_that_cannot_be_written_is_one_clear_line_with_its_name(tmp_path):
+    """Every command: the path the user gave and why, exit status 3, no traceback, nothing left."""
+    from pipeline.mocap.demo import demo_paths
+
+    asf, amc = demo_paths()
+    blocker = tmp_path / "notes.txt"
+    blocker.write_text("a file where a folder is expected")
+    for args, target in ((["export", asf, amc, "-o"], blocker / "joints.csv"),
+                         (["warp", asf, amc, "--speed", "2", "-o"], blocker / "fast.amc")):
+        r = cli(*args, target)
+        assert r.returncode == 3, r.stderr
+        assert r.stderr.strip() == f"error: {target}: {blocker} is a file, not a folder" and "Traceback" not in r.stderr
+    assert not list(tmp_path.rglob(".partial-*"))
+
+
 def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path, variant):
     cfg = write_config(tmp_path, RESUME)
     out = tmp_path / "out"

@@ -88,4 +88,10 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyboardInterrupt, click.Abort):
         click.echo("interrupted", err=True)
         return ExitStatus.INTERRUPTED
+    except OSError as exc:  # an output that cannot be written (a missing or read-only folder, a full disk)
+        if os.environ.get("MOCAP_TRACEBACK") or exc.strerror is None:
+            raise
+        where = f"{exc.filename}: " if exc.filename else ""
+        click.echo(f"error: {where}{exc.strerror}", err=True)
+        return ExitStatus.RUN_FAILED
     return int(result) if isinstance(result, int) else ExitStatus.OK
