@@ -368,7 +368,7 @@ def test_dry_run_prints_the_plan_and_writes_nothing(tmp_path, capsys, variant):
     text = capsys.readouterr().out
     assert "# resolved config" in text and "spp: 8" in text
     assert "frames:     75 selected, 0 already rendered, 75 to render" in text
-    assert "estimate:   about " in text and "memory:     the GIF holds 38 frames, 14 MB" in text
+    assert "estimate:   about " in text and "memory:     the GIF holds 38 frames, at most 14 MB" in text
     assert not out.exists()
 
 

@@ -161,7 +161,7 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
     n_gif, gif_bytes = render_job.gif_frames_bytes(plan)
     if n_gif:
         note = "  (large: see outputs.gif)" if gif_bytes > render_job.GIF_MEMORY_WARNING else ""
-        click.echo(f"memory:     the GIF holds {n_gif} frames, {gif_bytes / 1e6:.0f} MB, until it is written{note}")
+        click.echo(f"memory:     the GIF holds {n_gif} frames, at most {gif_bytes / 1e6:.0f} MB, until it is written{note}")
 
 
 @click.command()
