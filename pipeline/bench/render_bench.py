@@ -182,14 +182,16 @@ def _cli_render(out: Path, variant: str, *args: str) -> tuple[float, dict]:
     return wall, json.loads((out / "demo" / "manifest.json").read_text())
 
 
-def bench_e2e(variant: str) -> Result:
-    """``configs/demo.yaml`` at its defaults, from scratch, as ``mocap render``: wall time and the
-    time outside rendering."""
+def bench_e2e(variant: str, runs: int = 3) -> Result:
+    """``configs/demo.yaml`` at its defaults, from scratch, as ``mocap render``, ``runs`` times:
+    wall time and the time outside rendering of the median run (by wall time), with the range
+    over the runs (the host's speed drifts by several per cent between runs)."""
     out = Path(tempfile.mkdtemp(prefix="mocap-e2e-"))
     try:
-        wall, m = _cli_render(out, variant)
+        done = sorted((_cli_render(out, variant) for _ in range(runs)), key=lambda r: r[1]["timings_s"]["total_s"])
     finally:
         shutil.rmtree(out, ignore_errors=True)
+    wall, m = done[len(done) // 2]
     t, n = m["timings_s"], m["workers"]
     strict, loose, cpu_share = m["outside_render_share"], m["outside_mitsuba_share"], m["outside_render_cpu_share"]
     # stages that do not overlap the frames: parse/FK/warp/plan, the finishing files, plots after the frames
@@ -205,6 +207,13 @@ def bench_e2e(variant: str) -> Result:
             f"not overlapping the frames: start (parse, FK, warp, plan) {t['startup_s']:.2f} s, finish {t['finish_s']:.2f} s "
             f"({100 * stages:.0f}% together); worker set-up {setup:.2f} s each; CPU time: the job's process "
             f"{t['cpu_this_process_s']:.1f} s (encoders, plots), workers {t['cpu_workers_s']:.1f} s, of {cpu_s:.1f} CPU-s")
+    if runs > 1:
+        def span(key: str, scale: float = 1.0, fmt: str = ".0f") -> str:
+            vals = sorted(scale * (r[1]["timings_s"]["total_s"] if key == "total_s" else r[1][key]) for r in done)
+            return f"{vals[0]:{fmt}}-{vals[-1]:{fmt}}"
+        note = (f"median of {runs} runs: " + note + f"; over the runs: {span('total_s', fmt='.1f')} s, outside mi.render "
+                f"{span('outside_render_share', 100)}%, and the updates {span('outside_mitsuba_share', 100)}%, "
+                f"CPU elsewhere {span('outside_render_cpu_share', 100)}%")
     return Result("e2e", f"configs/demo.yaml, {m['frames']['count']} frames", t["total_s"], None, "s",
                   "outside render <= 10%", strict <= 0.10, note,
                   {"outside": strict, "outside_mitsuba": loose, "outside_cpu": cpu_share, "stages": stages, "command_s": wall,

@@ -61,7 +61,8 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
 
     Cases: parse, fk, warp (motion stages, on walk_fwd_circle when ../shared/mocap is there),
     render (side-by-side frames of the demo and punch_kick), memory (1000 frames), e2e (the demo
-    config from scratch), workers (1 vs 2 render processes).
+    config from scratch, as `mocap render`; the median of up to 3 runs, --repeat 1 for one),
+    workers (1 vs 2 render processes).
     """
     from pipeline.bench import mocap_bench
 
@@ -95,7 +96,7 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
         if "memory" in cases:
             results.append(render_bench.bench_memory())
         if "e2e" in cases:
-            results.append(render_bench.bench_e2e(choice.variant))
+            results.append(render_bench.bench_e2e(choice.variant, runs=min(repeat, 3)))
         if "workers" in cases:
             results.append(render_bench.bench_workers(choice.variant))
     print_results(results)
