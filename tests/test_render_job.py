@@ -192,6 +192,19 @@ def test_the_start_method_follows_what_this_process_has_loaded(monkeypatch):
     assert start_method() == "spawn"
 
 
+def test_the_end_to_end_benchmark_reads_a_real_run(variant):
+    """``mocap bench --case e2e`` on a tiny override of the demo: it runs ``mocap render`` as a
+    user does (forked workers on Linux) and reads the shares back from the manifest."""
+    from pipeline.bench.render_bench import bench_e2e
+
+    r = bench_e2e(variant.variant, runs=2, sets=("render.resolution=[64,36]", "render.spp=1", "frames.stop=4",
+                                                 "outputs.onion_skin.enabled=false"))
+    assert r.case == "e2e" and r.ours > 0 and isinstance(r.passed, bool)
+    assert 0 <= r.extra["outside_mitsuba"] <= r.extra["outside"] <= 1 and 0 <= r.extra["outside_cpu"] <= 1
+    assert r.extra["command_s"] > r.ours and "median of 2 runs" in r.note
+    assert ("forked" if sys.platform.startswith("linux") else "spawned") in r.note
+
+
 @contextlib.contextmanager
 def running_render(cfg: Path, out: Path, workers: str, *flags: str):
     """``mocap [flags] render`` in a process group of its own, killed if the test leaves it running."""

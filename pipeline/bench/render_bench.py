@@ -182,13 +182,15 @@ def _cli_render(out: Path, variant: str, *args: str) -> tuple[float, dict]:
     return wall, json.loads((out / "demo" / "manifest.json").read_text())
 
 
-def bench_e2e(variant: str, runs: int = 3) -> Result:
-    """``configs/demo.yaml`` at its defaults, from scratch, as ``mocap render``, ``runs`` times:
-    wall time and the time outside rendering of the median run (by wall time), with the range
-    over the runs (the host's speed drifts by several per cent between runs)."""
+def bench_e2e(variant: str, runs: int = 3, sets: tuple[str, ...] = ()) -> Result:
+    """``configs/demo.yaml`` at its defaults (``sets`` overrides them, for a quick check of the
+    case itself), from scratch, as ``mocap render``, ``runs`` times: wall time and the time
+    outside rendering of the median run (by wall time), with the range over the runs (the host's
+    speed drifts by several per cent between runs)."""
     out = Path(tempfile.mkdtemp(prefix="mocap-e2e-"))
+    args = [a for s in sets for a in ("--set", s)]
     try:
-        done = sorted((_cli_render(out, variant) for _ in range(runs)), key=lambda r: r[1]["timings_s"]["total_s"])
+        done = sorted((_cli_render(out, variant, *args) for _ in range(runs)), key=lambda r: r[1]["timings_s"]["total_s"])
     finally:
         shutil.rmtree(out, ignore_errors=True)
     wall, m = done[len(done) // 2]
