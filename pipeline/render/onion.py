@@ -15,6 +15,7 @@ from pipeline.geometry.capsules import mesh_bounds, rig_mesh
 from pipeline.jobs.plan import Plan
 from pipeline.outputs.images import hstack, label_panel, linear_to_srgb8
 from pipeline.render.camera import CameraSpec, camera_paths
+from pipeline.render.denoise import denoise
 from pipeline.render.renderer import SceneRenderer
 from pipeline.render.scene import MeshSpec
 from pipeline.render.settings import RenderSettings
@@ -92,15 +93,12 @@ def onion_skin(plan: Plan, n_poses: int, resolution: tuple[int, int], spp: int, 
             r.set_colors(colors)
         pos, nrm = rig_mesh(rig, posed[p.key])
         r.update(list(zip(pos, nrm)), cam.origin[0], cam.target[0], cam.up, cam.half_height)
-        t1, c1 = time.perf_counter(), time.process_time()
-        lin = r.render(seed=plan.config.render.seed)
-        render_s += time.perf_counter() - t1
-        render_cpu += time.process_time() - c1
+        scene_s += time.perf_counter() - t0
+        lin, wall, busy = r.render_timed(plan.config.render.seed)
+        render_s += wall
+        render_cpu += busy
         if plan.config.render.denoise:  # as the frames are (see-through poses need it most)
-            from pipeline.render.denoise import denoise
-
             lin = denoise(lin)
-        scene_s += t1 - t0
         linear.append(lin)
         span = f"frames {frames[0]}-{frames[-1]} ({frames[0] / plan.fps:.2f}-{frames[-1] / plan.fps:.2f} s), {len(frames)} poses"
         images.append(label_panel(linear_to_srgb8(lin), p.title, span))

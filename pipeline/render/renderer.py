@@ -8,6 +8,8 @@ lazy; converting its result to numpy forces the work.
 
 from __future__ import annotations
 
+import time
+
 import mitsuba as mi
 import numpy as np
 from numpy.typing import NDArray
@@ -84,3 +86,10 @@ class SceneRenderer:
             return img[..., :3]
         # emitters are hidden from camera rays: alpha is what the scene covers; fill the rest
         return img[..., :3] + (1.0 - img[..., 3:4]) * self.background
+
+    def render_timed(self, seed: int) -> tuple[NDArray[np.float32], float, float]:
+        """:meth:`render`, with its wall seconds and the CPU seconds this process spent in it (all
+        its threads: less than the wall time when other processes took its cores meanwhile)."""
+        t0, c0 = time.perf_counter(), time.process_time()
+        img = self.render(seed)
+        return img, time.perf_counter() - t0, time.process_time() - c0

@@ -22,6 +22,7 @@ from pipeline.geometry.capsules import rig_mesh
 from pipeline.jobs.plan import Panel, Plan
 from pipeline.colors import linear_to_srgb
 from pipeline.outputs.images import FONT_BOLD, draw_text, hstack, label_panel, linear_to_srgb8, text_size
+from pipeline.render.denoise import denoise
 from pipeline.render.renderer import SceneRenderer
 from pipeline.render.scene import MeshSpec
 from pipeline.render.settings import RenderSettings
@@ -61,7 +62,6 @@ class FrameRenderer:
             meshes = [MeshSpec(f"skeleton{i}", plan.rig.faces, plan.rig.n_vertices, p.color, p.opacity)
                       for i, p in enumerate(scene)]
             self.scenes.append(SceneRenderer(plan.template, meshes, self.settings, plan.ground, cam.fov, cam.orthographic))
-        self._denoiser = None
         self.build_seconds = time.perf_counter() - t0  # the scenes' mi.load_dict
 
     def render_panels(self, j: int, seed: int) -> tuple[list[NDArray[np.float32]], float, float, float]:
@@ -75,20 +75,12 @@ class FrameRenderer:
                 verts.append((pos[0], nrm[0]))
             t0 = time.perf_counter()
             renderer.update(verts, cam.origin[j], cam.target[j], cam.up, cam.half_height)
-            t1, c1 = time.perf_counter(), time.process_time()
-            img = renderer.render(seed)
-            spent += time.perf_counter() - t1
-            cpu += time.process_time() - c1
-            updating += t1 - t0
-            if self.denoise:
-                img = self._denoise(img)
-            out.append(img)
+            updating += time.perf_counter() - t0
+            img, wall, busy = renderer.render_timed(seed)
+            spent += wall
+            cpu += busy
+            out.append(denoise(img) if self.denoise else img)
         return out, spent, updating, cpu
-
-    def _denoise(self, img: NDArray[np.float32]) -> NDArray[np.float32]:
-        from pipeline.render.denoise import denoise
-
-        return denoise(img)
 
     def frame(self, j: int, labels: bool = True) -> Frame:
         """Output frame ``j`` rendered, sRGB-encoded and labelled."""
