@@ -62,21 +62,24 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
     frames = np.linspace(0, plan.n_output - 1, n_frames).astype(int)
     fr = FrameRenderer(plan)
     fr.frame(int(frames[0]))  # JIT compile outside the timing (a one-off per run)
-    tmp = Path(tempfile.mkdtemp(prefix="mocap-bench-"))
-    total, inside = _timed_frames(fr.frame, frames, tmp / "one")
+    tmp = Path(tempfile.mkdtemp(prefix="mocap-bench-"))  # the frames' PNGs, written as the job writes them
+    try:
+        total, inside = _timed_frames(fr.frame, frames, tmp / "one")
+        job_per_frame = _steady_state(plan, choice, np.linspace(0, plan.n_output - 1, 2 * n_frames).astype(int),
+                                      workers, tmp)
+        # baseline: a fresh scene (load_dict) for every frame, same work otherwise
+        base = frames[:baseline_frames]
+        base_per_frame = _timed_frames(lambda j: FrameRenderer(plan).frame(j), base, tmp / "base")[0] / len(base)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     per_frame = total / len(frames)
     outside = 1.0 - inside / total
-    job_per_frame = _steady_state(plan, choice, np.linspace(0, plan.n_output - 1, 2 * n_frames).astype(int), workers, tmp)
 
     # quality: a 1024-spp reference of one frame (same seed-independent scene, same camera)
     j = int(frames[len(frames) // 2])
     test = np.concatenate(fr.render_panels(j, plan.config.render.seed + j)[0], axis=1)
     ref = np.concatenate([r.render(seed=987654, spp=reference_spp) for r in fr.scenes], axis=1)
     quality = psnr(test, ref)
-
-    # baseline: a fresh scene (load_dict) for every frame, same work otherwise
-    base = frames[:baseline_frames]
-    base_per_frame = _timed_frames(lambda j: FrameRenderer(plan).frame(j), base, tmp / "base")[0] / len(base)
 
     w, h = plan.resolution
     fps, job_fps = 1.0 / per_frame, 1.0 / job_per_frame
@@ -164,16 +167,16 @@ def bench_memory(n_frames: int = 1000, baseline_frames: int = 100) -> Result:
                   "flat (< 10 MB)", growth < 10.0, note, {"baseline_growth": base_growth})
 
 
-def _cli_render(out: Path, variant: str, *args: str) -> tuple[float, dict]:
-    """``mocap render`` (the demo, ``args`` added) as a user runs it, in a process of its own
-    (which has not loaded Mitsuba, so its workers start as they do for a user): its wall
-    seconds and its manifest."""
+def _cli_render(out: Path, variant: str, sets=(), *args: str) -> tuple[float, dict]:
+    """``mocap render`` (the demo with ``sets`` overrides, ``args`` added) as a user runs it, in
+    a process of its own (which has not loaded Mitsuba, so its workers start as they do for a
+    user): its wall seconds and its manifest."""
     import json
     import subprocess
     import sys
 
     cmd = [sys.executable, "-m", "pipeline", "-q", "render", "--out-dir", str(out), "--force", "--no-progress",
-           "--set", f"render.variant={variant}", *args]
+           *[a for s in (f"render.variant={variant}", *sets) for a in ("--set", s)], *args]
     t0 = time.perf_counter()
     done = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
@@ -188,9 +191,8 @@ def bench_e2e(variant: str, runs: int = 3, sets: tuple[str, ...] = ()) -> Result
     outside rendering of the median run (by wall time), with the range over the runs (the host's
     speed drifts by several per cent between runs)."""
     out = Path(tempfile.mkdtemp(prefix="mocap-e2e-"))
-    args = [a for s in sets for a in ("--set", s)]
     try:
-        done = sorted((_cli_render(out, variant, *args) for _ in range(runs)), key=lambda r: r[1]["timings_s"]["total_s"])
+        done = sorted((_cli_render(out, variant, sets) for _ in range(runs)), key=lambda r: r[1]["timings_s"]["total_s"])
     finally:
         shutil.rmtree(out, ignore_errors=True)
     wall, m = done[len(done) // 2]
@@ -226,13 +228,12 @@ def bench_workers(variant: str, frames: int = 60) -> Result:
     """Frames only (no video or figures), 1 vs 2 workers on the same frames, as ``mocap render``."""
     sets = ["outputs.video=false", "outputs.gif=false", "outputs.contact_sheet=false", "outputs.onion_skin=false",
             "outputs.warp_curve=false", "outputs.joint_speed=false", f"frames.stop={frames}"]
-    args = [a for s in sets for a in ("--set", s)]
     out = Path(tempfile.mkdtemp(prefix="mocap-workers-"))
     runs = {}
     before = parallel_ceiling(2)
     try:
         for label, w, th in (("1 worker x 1 thread", 1, 1), ("1 worker x 2 threads", 1, 2), ("2 workers x 1 thread", 2, 1)):
-            runs[label] = _cli_render(out, variant, "--workers", str(w), "--threads", str(th), *args)[1]["timings_s"]["total_s"]
+            runs[label] = _cli_render(out, variant, sets, "--workers", str(w), "--threads", str(th))[1]["timings_s"]["total_s"]
     finally:
         shutil.rmtree(out, ignore_errors=True)
     two = runs["2 workers x 1 thread"]

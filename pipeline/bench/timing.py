@@ -62,10 +62,9 @@ class CpuLoad:
     @staticmethod
     def _own() -> float:
         """CPU seconds of this process and of its finished children (render workers)."""
-        import resource
+        from pipeline.jobs.render_job import cpu_seconds
 
-        me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-        return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+        return sum(cpu_seconds())
 
     def __enter__(self) -> CpuLoad:
         self._t0 = self._read()

@@ -1,16 +1,14 @@
 """The main job: a config in, ``outputs/<name>/`` out.
 
 Order: plan (validates everything, writes nothing), choose the Mitsuba variant, skip frames
-already rendered with the same key, start the workers and, while they import Mitsuba, draw the
-plots; then render the rest (in ``workers`` processes, or in this one; the onion skin is one
+already rendered with the same key, start the workers and, while they set up, draw the plots; then render the rest (in ``workers`` processes, or in this one; the onion skin is one
 more task) while a writer thread here writes each frame as soon as it is rendered and streams
 the frames, in order, into the MP4 encoder, the GIF (indexed once its palette is made) and the
 contact-sheet buffer, so encoding overlaps rendering. The contact sheet is composed in a thread
 as soon as its last frame is in; the GIF's encoding and the MP4's end follow the last frame,
-then ``manifest.json``. Every file is written
-atomically, so an interrupted run (Ctrl-C, a crash, a killed machine) leaves only complete
-frames (on Ctrl-C or a dead worker, every frame that finished rendering), and the same command
-resumes it.
+then ``manifest.json``. Every file is written atomically, so an interrupted run (Ctrl-C, a
+crash, a killed machine) leaves only complete frames (on Ctrl-C or a dead worker, every frame
+that finished rendering), and the same command resumes it.
 """
 
 from __future__ import annotations
@@ -332,7 +330,7 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
     """Render ``loaded`` into ``out_root/<name>/``; see the module docstring."""
     from pipeline.render.variant import choose_variant
 
-    t_start, cpu_start = time.perf_counter(), _cpu_seconds()
+    t_start, cpu_start = time.perf_counter(), cpu_seconds()
     plan = make_plan(loaded)
     choice = choose_variant(loaded.config.render.variant)
     cfg = loaded.config
@@ -425,7 +423,7 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
             pool.join()
         timings["finish_s"] = time.perf_counter() - t1
         timings.update(stats)
-        own, kids = (b - a for a, b in zip(cpu_start, _cpu_seconds()))
+        own, kids = (b - a for a, b in zip(cpu_start, cpu_seconds()))
         timings.update(cpu_this_process_s=own, cpu_workers_s=kids)
         timings["total_s"] = time.perf_counter() - t_start
         result.outputs = made
@@ -438,7 +436,7 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
     return result
 
 
-def _cpu_seconds() -> tuple[float, float]:
+def cpu_seconds() -> tuple[float, float]:
     """CPU seconds (user + system) of this process, all its threads, and of its ended child
     processes (the render workers, once joined)."""
     import resource
