@@ -93,6 +93,7 @@ def render(config, sets, data_root, skeleton_file, motion_file, warp_keys, out_d
     Writes frames/, <name>.mp4, <name>.gif, figures/ and manifest.json. Frames already rendered
     for the same resolved config are reused, so an interrupted run resumes where it stopped.
     """
+    from pipeline.cli.app import ExitStatus
     from pipeline.jobs import render_job
 
     loaded = load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys)
@@ -102,14 +103,10 @@ def render(config, sets, data_root, skeleton_file, motion_file, warp_keys, out_d
     try:
         result = render_job.run(loaded, out_dir, workers, force, show_progress=not no_progress, threads=threads)
     except render_job.Interrupted as exc:
-        from pipeline.cli.app import ExitStatus
-
         click.echo(f"interrupted: {exc.done} of {exc.total} frames are in {exc.out_dir}/frames; "
                    "run the same command again to resume", err=True)
         raise click.exceptions.Exit(ExitStatus.INTERRUPTED) from None
     except render_job.RunFailed as exc:
-        from pipeline.cli.app import ExitStatus
-
         click.echo(f"error: {exc.why}. {exc.done} of {exc.total} frames are in {exc.out_dir}/frames; "
                    "run the same command again to resume", err=True)
         raise click.exceptions.Exit(ExitStatus.RUN_FAILED) from None

@@ -4,9 +4,10 @@ Workers are forked where that is safe (Linux, and Mitsuba not loaded in this pro
 case), so they start with the plan, numpy and the rest already in memory and have imported
 Mitsuba and built their scenes ~0.5 s later; otherwise they are spawned (Dr.Jit's thread pool
 and LLVM state do not survive a fork, and macOS's system libraries are not fork-safe), import
-everything afresh (1.1-1.4 s before they can begin that) and get the plan through a queue. Either way they ignore Ctrl-C (the parent handles it and stops
-them), set the variant the parent chose, and render the frames they are handed, sending the
-pixels back; the parent writes every file. One task may be the onion-skin still instead of a
+everything afresh (1.1-1.4 s before they can begin that) and get the plan through a queue.
+Either way they never take Ctrl-C (the parent handles it and stops them), set the variant the
+parent chose, and render the frames they are handed, sending the pixels back; the parent writes
+every file. One task may be the onion-skin still instead of a
 frame. With one worker, the parent itself is the worker. The processes are a
 ``concurrent.futures`` pool, so a worker that dies (killed, out of memory) ends the run with
 :class:`WorkerDied` rather than leaving it waiting for a frame that never comes.
@@ -142,8 +143,8 @@ class WorkerDied(RuntimeError):
 class RenderPool:
     """``tasks`` of ``plan`` (frame numbers, or :data:`ONION`) rendered by ``n_workers``
     processes, which start when the pool is made (forked or spawned: :func:`start_method`) and
-    set up while the caller does other work. With one worker (or one task) this process renders, lazily,
-    as :meth:`results` is read. ``threads`` per worker defaults to the CPU cores shared out.
+    set up while the caller does other work. With one worker (or one task) this process
+    renders, lazily, as :meth:`results` is read. ``threads`` per worker defaults to the CPU cores shared out.
     A worker that dies ends :meth:`results` with :class:`WorkerDied` instead of a hang.
     :meth:`close` (or leaving a ``with`` block) stops the workers.
     """

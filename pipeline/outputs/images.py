@@ -145,9 +145,9 @@ def write_png(path: str | Path, srgb: NDArray, metadata: dict[str, str] | None =
 
     ``metadata`` goes into the PNG's text chunks (e.g. the render's config hash, for resuming).
     ``fast`` is for rendered frames (:func:`png_bytes`: no row filters, ISA-L's deflate at level
-    1): a 1280x360 frame in 3 ms instead of 12 (libpng, zlib level 1, no filters), 100 (libpng's
-    defaults) or 39 (level 1, adaptive filters), and the file is even smaller than libpng's at
-    level 1 with filters, since render noise defeats the filters' predictions. The contact sheet
+    1): a 1280x360 frame in 3.9 ms instead of 12.4 (libpng, zlib level 1, no filters), 100
+    (libpng's defaults) or 39 (level 1, adaptive filters), and the file is even smaller than
+    libpng's at level 1 with filters, since render noise defeats the filters' predictions. The contact sheet
     (rendered thumbnails) takes it too. Flat images (plots) keep libpng's defaults.
     """
     img = np.ascontiguousarray(srgb if np.asarray(srgb).dtype == np.uint8 else to_uint8(srgb))

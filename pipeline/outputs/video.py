@@ -214,8 +214,6 @@ class GifWriter:
 
 def write_gif(images: list, path: str | Path, fps: float, width: int, hold: int = 4) -> Path:
     """A :class:`GifWriter` GIF of ``images`` with its palette from all of them."""
-    if not images:
-        raise ValueError("no frames for the GIF")
     gif = GifWriter(path, fps, width, hold)
     for im in images:
         gif.add(im)

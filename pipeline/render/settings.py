@@ -10,7 +10,6 @@ import math
 from dataclasses import dataclass
 
 SAMPLERS = ("multijitter", "ldsampler", "stratified", "independent")
-INTEGRATORS = ("path", "direct")
 
 
 def effective_spp(sampler: str, spp: int) -> int:
