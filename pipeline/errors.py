@@ -2,8 +2,9 @@
 
 Everything a user can get wrong (a malformed ASF/AMC file, a bad config, an impossible warp)
 raises :class:`InputError`. It carries where the problem is and what was expected, and the CLI
-prints it on one line (``file:line: message``) and exits with status 2. Any other exception is a
-bug and keeps its traceback.
+prints it on one line (``file:line: message``) and exits with status 2. An ``OSError`` (an output
+that cannot be written) is printed as :func:`os_error_line` with status 3. Any other exception is
+a bug and keeps its traceback.
 """
 
 from __future__ import annotations
@@ -46,3 +47,11 @@ class InputError(Exception):
         if self.key:
             where = f"{where}: {self.key}" if where else self.key
         return f"{where}: {self.message}" if where else self.message
+
+
+def os_error_line(exc: OSError) -> str:
+    """``exc`` on one line for the user: ``file: what went wrong`` (``pipeline.atomic`` puts the
+    final name there, not a temporary one)."""
+    name = exc.filename2 or exc.filename
+    why = exc.strerror or str(exc)
+    return f"{name}: {why}" if name else why

@@ -219,14 +219,20 @@ def running_render(cfg: Path, out: Path, workers: str, *flags: str):
             proc.wait()
 
 
-def _wait_for_frames(folder: Path, n: int, proc: subprocess.Popen, timeout: float = 120.0) -> None:
+def _stop_after_frames(folder: Path, n: int, proc: subprocess.Popen, total: int, timeout: float = 120.0) -> int:
+    """Wait until the run ``proc`` has written ``n`` frames, then stop its whole process group
+    (SIGSTOP: the parent and its workers) so it cannot finish before the test acts (the tiny
+    runs take about a second); returns the frames on disk. SIGCONT the group to go on."""
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
         if len(list(folder.glob("frame_*.png"))) >= n:
-            return
+            os.killpg(proc.pid, signal.SIGSTOP)
+            done = len(list(folder.glob("frame_*.png")))
+            assert done < total, "the run finished before the test could stop it"
+            return done
         if proc.poll() is not None:
             raise AssertionError(f"render ended early: {proc.stderr.read()}")
-        time.sleep(0.05)
+        time.sleep(0.02)
     raise AssertionError("no frames appeared")
 
 
@@ -240,7 +246,7 @@ def test_killed_render_resumes_to_identical_frames(tmp_path, variant, workers):
     r = cli("-q", "render", cfg, "--out-dir", ref, "--workers", "1", "--no-progress")
     assert r.returncode == 0, r.stderr
     with running_render(cfg, out, workers, "-q") as proc:
-        _wait_for_frames(out / "tiny" / "frames", 5, proc)
+        _stop_after_frames(out / "tiny" / "frames", 5, proc, 40)
         os.killpg(proc.pid, signal.SIGKILL)  # the machine dies: workers included
         proc.wait()
     partial = len(list((out / "tiny" / "frames").glob("frame_*.png")))  # renamed into place: complete
@@ -271,10 +277,11 @@ def test_a_killed_worker_ends_the_run_with_a_clear_error_not_a_hang(tmp_path, va
     cfg = write_config(tmp_path, RESUME)
     out = tmp_path / "out"
     with running_render(cfg, out, "2") as proc:
-        _wait_for_frames(out / "tiny" / "frames", 3, proc)
+        _stop_after_frames(out / "tiny" / "frames", 3, proc, 40)
         workers = _render_workers(proc.pid)
         assert len(workers) == 2
         os.kill(workers[0], signal.SIGKILL)
+        os.killpg(proc.pid, signal.SIGCONT)
         _, err = proc.communicate(timeout=60)  # a hang fails here
     assert proc.returncode == 3, err
     assert "render worker process stopped unexpectedly (killed by signal 9" in err
@@ -322,8 +329,9 @@ def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path, variant):
     cfg = write_config(tmp_path, RESUME)
     out = tmp_path / "out"
     with running_render(cfg, out, "2") as proc:
-        _wait_for_frames(out / "tiny" / "frames", 3, proc)
-        os.killpg(proc.pid, signal.SIGINT)
+        _stop_after_frames(out / "tiny" / "frames", 3, proc, 40)
+        os.killpg(proc.pid, signal.SIGINT)  # delivered when the group goes on
+        os.killpg(proc.pid, signal.SIGCONT)
         _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130
     assert "run the same command again to resume" in err

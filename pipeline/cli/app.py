@@ -15,7 +15,7 @@ import sys
 import click
 
 from pipeline import __version__
-from pipeline.errors import InputError
+from pipeline.errors import InputError, os_error_line
 
 
 class ExitStatus(enum.IntEnum):
@@ -91,7 +91,6 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # an output that cannot be written (a missing or read-only folder, a full disk)
         if os.environ.get("MOCAP_TRACEBACK") or exc.strerror is None:
             raise
-        where = f"{exc.filename}: " if exc.filename else ""
-        click.echo(f"error: {where}{exc.strerror}", err=True)
+        click.echo(f"error: {os_error_line(exc)}", err=True)
         return ExitStatus.RUN_FAILED
     return int(result) if isinstance(result, int) else ExitStatus.OK

@@ -25,6 +25,7 @@ import numpy as np
 
 from pipeline import atomic
 from pipeline.config.load import LoadedConfig, config_hash
+from pipeline.errors import os_error_line
 from pipeline.jobs.plan import Plan, make_plan
 from pipeline.jobs.progress import Progress
 from pipeline.jobs.workers import ONION, RENDER_KEY_ATTR, FrameFiles, RenderPool, WorkerDied, carries_key
@@ -446,11 +447,8 @@ def cpu_seconds() -> tuple[float, float]:
 
 
 def _why(exc: BaseException) -> str:
-    """One line for the user, ``file: what went wrong`` (the final name, not a temporary one)."""
-    if isinstance(exc, OSError) and exc.strerror:
-        name = exc.filename2 or exc.filename
-        return f"{name}: {exc.strerror}" if name else exc.strerror
-    return str(exc)
+    """One line for the user: ``file: what went wrong`` for a file, the message otherwise."""
+    return os_error_line(exc) if isinstance(exc, OSError) and exc.strerror else str(exc)
 
 
 def _stop(pool: RenderPool | None, writer: FrameWriter | None, sink: FrameSink | None) -> None:

@@ -193,7 +193,9 @@ class RenderPool:
         return self.executor is None
 
     def results(self) -> Iterator[Rendered]:
-        """What :func:`work` returns for each task, in the order they finish."""
+        """What :func:`work` returns for each task, in the order they finish. A dead worker ends
+        it with :class:`WorkerDied` at the next result (the pool itself notices only once no
+        result is waiting, which with a busy second worker can be dozens of frames later)."""
         from concurrent.futures import as_completed
         from concurrent.futures.process import BrokenProcessPool
 
@@ -202,9 +204,14 @@ class RenderPool:
             return
         try:
             for f in as_completed(self.futures):
-                yield f.result()
+                r = f.result()
+                if any(p.exitcode is not None for p in self._processes.values()):
+                    raise BrokenProcessPool
+                yield r
         except BrokenProcessPool:
             for p in self._processes.values():  # the executor terminates the others (SIGTERM)
+                if p.exitcode is None:
+                    p.terminate()
                 p.join(timeout=10)
             codes = [p.exitcode for p in self._processes.values() if p.exitcode not in (None, 0, -signal.SIGTERM)]
             # a worker killed by a signal is the cause; another one's exit status may be the
