@@ -42,6 +42,17 @@ def test_the_same_frame_renders_identically(renderer_of):
     assert a.image.dtype == np.uint8 and a.image.shape == (90, 320, 3)
 
 
+def test_the_background_fills_what_the_scene_leaves_uncovered(renderer_of):
+    r = renderer_of(plan_of()).scenes[0]
+    assert r.background is not None  # the demo's studio has a flat backdrop
+    rgba = np.random.default_rng(1).random((9, 16, 4), dtype=np.float32)
+    rgba[0, 0, 3], rgba[0, 1, 3] = 1.0, 0.0
+    out = r.fill_background(rgba)
+    np.testing.assert_array_equal(out, rgba[..., :3] + (1.0 - rgba[..., 3:4]) * r.background)
+    np.testing.assert_array_equal(out[0, 0], rgba[0, 0, :3])  # covered: the render's own colour
+    np.testing.assert_allclose(out[0, 1], rgba[0, 1, :3] + r.background, rtol=1e-6)
+
+
 def test_open_capsule_ends_render_as_closed_ones(renderer_of):
     """An opaque figure's buried capsule ends are left open (half the triangles); nothing shows."""
     import dataclasses

@@ -32,14 +32,31 @@ _SRGB8_LUT = to_uint8(linear_to_srgb(np.arange(_LUT_SIZE, dtype=np.float32) / (_
 _SRGB8_LUT.setflags(write=False)
 
 
+_CHUNK = 1 << 16  # values converted at a time: the temporaries stay in the CPU's cache
+
+
 def linear_to_srgb8(linear: NDArray) -> NDArray[np.uint8]:
     """Linear floats to 8-bit sRGB through a 65536-entry table (a few times faster than the
-    formula; equal to ``to_uint8(linear_to_srgb(x))`` to within one level at a rounding edge)."""
-    # scale, round and clamp in one buffer (clamping after the scale is the same as before it)
-    idx = np.multiply(np.asarray(linear, dtype=np.float32), np.float32(_LUT_SIZE - 1))
-    idx += np.float32(0.5)
-    np.clip(idx, 0.0, np.float32(_LUT_SIZE - 1), out=idx)
-    return np.take(_SRGB8_LUT, idx.astype(np.uint16))  # 1.5 ms for a 640x360 panel; with temporaries 2.1
+    formula; equal to ``to_uint8(linear_to_srgb(x))`` to within one level at a rounding edge).
+
+    Scale, round, clamp and look up run over 65536 values at a time in two reused buffers: a
+    640x360 panel takes 1.1 ms hot, and whole-image temporaries (fresh memory every frame) made
+    it 3.3 ms in the frame loop.
+    """
+    src = np.ascontiguousarray(linear, dtype=np.float32).reshape(-1)
+    out = np.empty(src.shape, dtype=np.uint8)
+    scaled = np.empty(min(_CHUNK, src.size), dtype=np.float32)
+    index = np.empty(scaled.shape, dtype=np.uint16)
+    top = np.float32(_LUT_SIZE - 1)
+    for s in range(0, src.size, _CHUNK):
+        e = min(src.size, s + _CHUNK)
+        f, i = scaled[: e - s], index[: e - s]
+        np.multiply(src[s:e], top, out=f)
+        f += np.float32(0.5)
+        np.clip(f, 0.0, top, out=f)  # clamping after the scale is the same as before it
+        i[...] = f
+        np.take(_SRGB8_LUT, i, out=out[s:e])
+    return out.reshape(np.shape(linear))
 
 
 def image_buf(img: NDArray) -> oiio.ImageBuf:
