@@ -150,3 +150,22 @@ def test_scene_templates_take_hex_colours_too():
     t = load_template("studio", {"ground": {"colors": ["#ffffff", 0.25]}, "background": "#000000"})
     assert t.ground.colors == [(1.0, 1.0, 1.0), (0.25, 0.25, 0.25)]
     assert t.background_color() == (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("font", ["DroidSans", "DroidSans-Bold"])
+def test_text_from_cached_glyphs_is_what_openimageio_draws(font):
+    """Frame counters change every frame, so their masks are put together from cached glyphs;
+    they must equal OpenImageIO's own rendering of the whole string, pixel for pixel (kerning
+    pairs, overlapping glyph boxes, leading and trailing spaces, every printable character)."""
+    from pipeline.outputs.images import _render_mask, text_mask, text_size
+
+    texts = ["frame 12/74   0.48 s   input frame 11.0", "frame 0/74   0.00 s   input frames 0.0 | 0.0",
+             "AVA Tyre fjord ffi", "  lead", "trail  ", "".join(map(chr, range(32, 127))), "x"]
+    for text in texts:
+        for size in (9, 16, 22, 31):
+            mask, dx, dy = text_mask.__wrapped__(text, size, font)
+            ref = _render_mask(text, size, font, text_size(text, size, font)[0] + size, 2 * size, dx, dy)
+            assert mask.shape == ref.shape and np.array_equal(mask, ref), (text, size)
+    # anything else is drawn by OpenImageIO itself
+    mask, dx, dy = text_mask.__wrapped__("café → 2", 16, font)
+    assert mask.max() > 0.9

@@ -81,20 +81,75 @@ def text_size(text: str, size: int, font: str = FONT) -> tuple[int, int]:
     return roi.width, roi.height
 
 
+def _render_mask(text: str, size: int, font: str, w: int, h: int, dx: int, dy: int) -> NDArray[np.float32]:
+    """OpenImageIO's coverage ``(h, w)`` of ``text`` drawn at baseline ``(dx, dy)``."""
+    buf = oiio.ImageBuf(oiio.ImageSpec(w, h, 1, oiio.FLOAT))
+    if not oiio.ImageBufAlgo.render_text(buf, dx, dy, text, size, font, [1.0]):
+        raise RuntimeError(f"OpenImageIO could not draw text: {oiio.geterror()}")
+    return np.asarray(buf.get_pixels(oiio.FLOAT), dtype=np.float32)[..., 0]
+
+
+@functools.lru_cache(maxsize=1024)
+def _glyph(char: str, size: int, font: str) -> tuple[NDArray[np.float32], int, int, int]:
+    """One character as OpenImageIO draws it: the coverage of its glyph's bitmap box, the box's
+    offset ``(x, y)`` from the pen on the baseline, and the pen's advance (pixels)."""
+    box = oiio.ImageBufAlgo.text_size(char, size, font)
+    # the advance: how much wider the ink of "|c|" is than that of "||" (advances are whole pixels)
+    advance = text_size(f"|{char}|", size, font)[0] - text_size("||", size, font)[0]
+    if box.width <= 0 or box.height <= 0:  # a space
+        return np.zeros((0, 0), np.float32), 0, 0, advance
+    pen = (-box.xbegin, -box.ybegin)
+    mask = _render_mask(char, size, font, box.width, box.height, *pen)
+    mask.setflags(write=False)
+    return mask, box.xbegin, box.ybegin, advance
+
+
+def _layout(text: str, size: int, font: str) -> list[tuple[NDArray[np.float32], int, int]]:
+    """Each glyph of ``text`` with its box's offset from the pen's start on the baseline: the pen
+    moves by each advance, without kerning, as OpenImageIO's render_text moves it."""
+    placed, x = [], 0
+    for ch in text:
+        g, gx, gy, advance = _glyph(ch, size, font)
+        if g.size:
+            placed.append((g, x + gx, gy))
+        x += advance
+    return placed
+
+
+def _paint(placed: list[tuple[NDArray[np.float32], int, int]], w: int, h: int, dx: int, dy: int) -> NDArray[np.float32]:
+    """Coverage ``(h, w)`` of laid-out glyphs with the baseline's start at ``(dx, dy)``: each box
+    is written over what is there, in order, as OpenImageIO does (so the result equals its own
+    rendering pixel for pixel; tested)."""
+    mask = np.zeros((h, w), np.float32)
+    for g, gx, gy in placed:
+        x0, y0 = gx + dx, gy + dy
+        xs, ys, xe, ye = max(0, x0), max(0, y0), min(w, x0 + g.shape[1]), min(h, y0 + g.shape[0])
+        if xe > xs and ye > ys:
+            mask[ys:ye, xs:xe] = g[ys - y0: ye - y0, xs - x0: xe - x0]
+    return mask
+
+
+def _printable(text: str) -> bool:
+    """Printable ASCII only (one glyph per character, no line breaks)."""
+    return all(" " <= ch <= "~" for ch in text)
+
+
 @functools.lru_cache(maxsize=512)
 def text_mask(text: str, size: int, font: str = FONT) -> tuple[NDArray[np.float32], int, int]:
     """Coverage ``(h, w)`` in [0, 1] of ``text`` at ``size``, and the baseline's ``(dx, dy)`` in it.
 
-    OpenImageIO rasterises the string once (it costs about 3 ms a call); drawing then is numpy
-    compositing. Titles repeat every frame, so masks are kept.
+    Printable ASCII is put together from cached glyphs (0.1 ms for a frame counter, where
+    OpenImageIO's render_text takes 1-1.5 ms a call: counters change every frame); anything
+    else is drawn by OpenImageIO. Titles repeat every frame, so masks are kept.
     """
-    tw, _ = text_size(text, size, font)
-    w, h = tw + size, 2 * size
     dx, dy = size // 4, int(1.4 * size)
-    buf = oiio.ImageBuf(oiio.ImageSpec(w, h, 1, oiio.FLOAT))
-    if not oiio.ImageBufAlgo.render_text(buf, dx, dy, text, size, font, [1.0]):
-        raise RuntimeError(f"OpenImageIO could not draw text: {oiio.geterror()}")
-    mask = np.asarray(buf.get_pixels(oiio.FLOAT), dtype=np.float32)[..., 0]
+    if not (text and _printable(text)):
+        tw, _ = text_size(text, size, font)
+        mask = _render_mask(text, size, font, tw + size, 2 * size, dx, dy)
+    else:
+        placed = _layout(text, size, font)
+        ink = max((x + g.shape[1] for g, x, _ in placed), default=0) - min((x for _, x, _ in placed), default=0)
+        mask = _paint(placed, ink + size, 2 * size, dx, dy)
     mask.setflags(write=False)
     return mask, dx, dy
 
