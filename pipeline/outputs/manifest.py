@@ -12,7 +12,7 @@ from pathlib import Path
 from pipeline import atomic
 
 PACKAGES = ("mocap-pipeline", "mitsuba", "drjit", "numpy", "scipy", "OpenImageIO", "av", "Pillow", "matplotlib",
-            "pydantic", "ruamel.yaml", "click", "rich", "mitsuba-oidn")
+            "pydantic", "ruamel.yaml", "click", "rich", "mitsuba-oidn", "isal")
 
 
 def sha256(path: str | Path) -> str:
