@@ -122,9 +122,16 @@ def test_two_workers_render_the_same_bytes(tmp_path, variant):
     assert 0 < t["mitsuba_render_s"] and 0 < t["mitsuba_update_s"] and 0 < t["worker_setup_s"]
     assert t["mitsuba_render_s"] + t["mitsuba_update_s"] <= t["worker_busy_s"] + 1e-3
     assert 0 <= m["outside_mitsuba_share"] <= m["outside_render_share"] <= 1
-    # the render calls' CPU time: measured in the workers, counted against every core of the run
-    assert 0 < t["mitsuba_render_cpu_s"] and 0 <= m["outside_render_cpu_share"] <= 1
-    assert t["cpu_workers_s"] >= t["mitsuba_render_cpu_s"] and t["cpu_this_process_s"] > 0
+    # CPU time, measured in the workers around Mitsuba's calls and for whole processes here
+    assert 0 < t["mitsuba_render_cpu_s"] and 0 < t["mitsuba_update_cpu_s"] and 0 < t["worker_setup_cpu_s"]
+    assert t["cpu_workers_s"] >= t["mitsuba_render_cpu_s"] + t["mitsuba_update_cpu_s"] + t["worker_setup_cpu_s"]
+    assert t["cpu_this_process_s"] > 0
+    # ... shared out over every core of the run: the four parts add up to all of it
+    for manifest in (m, json.loads((a / "tiny" / "manifest.json").read_text())):
+        split = manifest["cpu_split"]
+        assert set(split) == {"render", "mitsuba_other", "pipeline", "idle"}
+        assert all(v >= 0 for v in split.values()) and sum(split.values()) == pytest.approx(1, abs=1e-3)
+        assert split["render"] > 0 and split["mitsuba_other"] > 0 and split["pipeline"] > 0
 
 
 def test_workers_spawned_from_a_process_with_mitsuba_loaded_render_the_same_bytes(tmp_path, variant):
@@ -200,7 +207,8 @@ def test_the_end_to_end_benchmark_reads_a_real_run(variant):
     r = bench_e2e(variant.variant, runs=2, sets=("render.resolution=[64,36]", "render.spp=1", "frames.stop=4",
                                                  "outputs.onion_skin.enabled=false"))
     assert r.case == "e2e" and r.ours > 0 and isinstance(r.passed, bool)
-    assert 0 <= r.extra["outside_mitsuba"] <= r.extra["outside"] <= 1 and 0 <= r.extra["outside_cpu"] <= 1
+    assert 0 <= r.extra["outside_mitsuba"] <= r.extra["outside"] <= 1
+    assert r.passed == (r.extra["split"]["pipeline"] <= 0.10) and "pipeline's own stages" in r.note
     assert r.extra["command_s"] > r.ours and "median of 2 runs" in r.note
     assert ("forked" if sys.platform.startswith("linux") else "spawned") in r.note
 
@@ -476,3 +484,17 @@ def test_a_gif_too_large_for_memory_is_warned_about(tmp_path, variant, monkeypat
     assert main(["render", str(cfg), "--out-dir", str(tmp_path / "out"), "--workers", "1", "--no-progress"]) == 0
     err = capsys.readouterr().err
     assert "WARNING: the GIF keeps its 2 frames in memory until the end" in err and "outputs.gif: false" in err
+
+
+def test_the_cpu_split_shares_out_every_core_of_the_run(monkeypatch):
+    """Four parts that add up to cores x wall time: Mitsuba's renders, its other work, ours
+    (with the cores left idle while this process runs alone at the start and the end), idle."""
+    from pipeline.jobs.render_job import RunResult, cpu_split
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    t = {"total_s": 10.0, "startup_s": 0.1, "finish_s": 0.2, "mitsuba_render_cpu_s": 14.0,
+         "mitsuba_update_cpu_s": 1.0, "worker_setup_cpu_s": 1.0, "cpu_this_process_s": 1.5, "cpu_workers_s": 17.0}
+    split = cpu_split(RunResult(Path("."), 10, 10, 0, workers=2, timings=t))
+    # 20 CPU-s: 14 render, 2 Mitsuba's other, 18.5 - 16 = 2.5 ours + 0.3 s alone on 1 spare core, 1.2 idle
+    assert split == pytest.approx({"render": 0.70, "mitsuba_other": 0.10, "pipeline": 0.14, "idle": 0.06})
+    assert all(v != v for v in cpu_split(RunResult(Path("."), 0, 0, 0)).values())  # no run, no shares: NaN

@@ -362,8 +362,8 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
         onion = False  # the same still as last time
         made.append(onion_path)
     tasks = ([ONION] if onion else []) + todo
-    stats = {"mitsuba_render_s": 0.0, "mitsuba_update_s": 0.0, "worker_setup_s": 0.0, "worker_busy_s": 0.0,
-             "mitsuba_render_cpu_s": 0.0}
+    stats = dict.fromkeys(("mitsuba_render_s", "mitsuba_render_cpu_s", "mitsuba_update_s", "mitsuba_update_cpu_s",
+                           "worker_setup_s", "worker_setup_cpu_s", "worker_busy_s"), 0.0)
     progress = Progress(len(todo), f"rendering {plan.name}", enabled=show_progress and bool(todo))
     t0 = time.perf_counter()
     pending: dict[int, np.ndarray] = {}  # rendered, written, not yet fed to the sink (waiting for an earlier frame)
@@ -381,11 +381,10 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
             if plots_first:
                 made += _plots(plan, out_dir / "figures")
             for r in pool.results() if pool else ():
-                stats["mitsuba_render_s"] += r.render_s
-                stats["mitsuba_update_s"] += r.update_s
-                stats["worker_setup_s"] += r.setup_s
-                stats["worker_busy_s"] += r.busy_s
-                stats["mitsuba_render_cpu_s"] += r.render_cpu_s
+                for name, spent in (("mitsuba_render", r.render), ("mitsuba_update", r.update), ("worker_setup", r.setup)):
+                    stats[f"{name}_s"] += spent.wall
+                    stats[f"{name}_cpu_s"] += spent.cpu
+                stats["worker_busy_s"] += r.busy.wall
                 if r.task == ONION:
                     sink.submit(write_png, onion_path, r.image, onion_meta)
                     continue
@@ -480,13 +479,34 @@ def outside_render_share(result: RunResult, with_updates: bool = False) -> float
     return max(0.0, 1.0 - inside / t["total_s"]) if t.get("total_s") else float("nan")
 
 
-def outside_render_cpu_share(result: RunResult) -> float:
-    """Share of the machine's CPU time during the run (all its cores, the whole wall time) not
-    spent in Mitsuba's render calls: the encoders, plots and writes of this process count here
-    even while they overlap the renders (they take the renders' cores)."""
+def cpu_split(result: RunResult) -> dict[str, float]:
+    """The machine's CPU time during the run (all its cores over the whole wall time), in shares
+    that add up to 1:
+
+    - ``render``: Mitsuba's render calls;
+    - ``mitsuba_other``: Mitsuba's other work, its scene updates (the acceleration structure
+      rebuilt for the moved meshes) and each worker's set-up (import, variant, scene build);
+    - ``pipeline``: everything else the job's processes did (parse, FK, warp, capsule geometry,
+      sRGB and labels, PNG, H.264 and GIF encoding, figures, files, Python itself), and the cores
+      it left idle while it ran alone (before the workers start, after the last frame);
+    - ``idle``: the cores idle the rest of the time (the last frames' imbalance, hand-overs).
+
+    Counting CPU rather than wall time charges this process's encoders and plots even while they
+    overlap the renders: they take the renders' cores.
+    """
     t = result.timings
-    capacity = (os.cpu_count() or 1) * t.get("total_s", 0.0)
-    return max(0.0, 1.0 - t.get("mitsuba_render_cpu_s", 0.0) / capacity) if capacity else float("nan")
+    cores = os.cpu_count() or 1
+    capacity = cores * t.get("total_s", 0.0)
+    if not capacity:
+        return {"render": float("nan"), "mitsuba_other": float("nan"), "pipeline": float("nan"), "idle": float("nan")}
+    render = t.get("mitsuba_render_cpu_s", 0.0)
+    other = t.get("mitsuba_update_cpu_s", 0.0) + t.get("worker_setup_cpu_s", 0.0)
+    used = t.get("cpu_this_process_s", 0.0) + t.get("cpu_workers_s", 0.0)
+    alone = (cores - 1) * (t.get("startup_s", 0.0) + t.get("finish_s", 0.0))
+    pipeline = max(0.0, used - render - other) + alone
+    idle = max(0.0, capacity - render - other - pipeline)
+    total = render + other + pipeline + idle  # = capacity unless the CPU counts overshoot a little
+    return {"render": render / total, "mitsuba_other": other / total, "pipeline": pipeline / total, "idle": idle / total}
 
 
 def _manifest(plan: Plan, out_dir: Path, choice, key: str, result: RunResult) -> Path:
@@ -514,7 +534,7 @@ def _manifest(plan: Plan, out_dir: Path, choice, key: str, result: RunResult) ->
         "seconds_per_frame": round(t["frames_s"] / result.frames_rendered, 4) if result.frames_rendered else None,
         "outside_render_share": round(outside_render_share(result), 4),
         "outside_mitsuba_share": round(outside_render_share(result, with_updates=True), 4),
-        "outside_render_cpu_share": round(outside_render_cpu_share(result), 4),
+        "cpu_split": {k: round(v, 4) for k, v in cpu_split(result).items()},
         "outputs": [file_entry(p, out_dir) for p in result.outputs],
     }
     return write_manifest(out_dir / "manifest.json", data)

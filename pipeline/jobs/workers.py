@@ -20,13 +20,14 @@ import os
 import pickle
 import signal
 import sys
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
+
+from pipeline.clock import Spent, now
 
 RENDER_KEY_ATTR = "mocap:render_key"
 ONION = -1  # the task number of the onion-skin still
@@ -72,7 +73,7 @@ def start_method() -> str:
 
 def init(plan, choice, threads: int, want_linear: bool, ignore_sigint: bool = True) -> None:
     """Set up a worker (or the parent, for one worker): variant, threads, the plan."""
-    t0 = time.perf_counter()
+    mark = now()
     if ignore_sigint:
         # ignored, and kept blocked as the parent started us: the render threads inherit the
         # mask, so the handler Mitsuba installs while it renders never sees Ctrl-C either (it
@@ -87,7 +88,7 @@ def init(plan, choice, threads: int, want_linear: bool, ignore_sigint: bool = Tr
     if threads:
         dr.set_thread_count(int(threads))
     _worker.update(plan=plan, renderer=None, want_linear=want_linear)
-    _worker["init_s"] = time.perf_counter() - t0
+    _worker["init"] = Spent.since(mark)
 
 
 def _init_from_queue(plans, choice, threads: int, want_linear: bool) -> None:
@@ -98,23 +99,22 @@ def _init_from_queue(plans, choice, threads: int, want_linear: bool) -> None:
 
 @dataclass
 class Rendered:
-    """What a worker sends back for one task: the frame (or onion-skin) pixels and where its
-    time went (seconds). ``setup_s`` is this worker's start-up (variant, scene build), sent with
-    its first frame only."""
+    """What a worker sends back for one task: the frame (or onion-skin) pixels and what its
+    parts took. ``setup`` is this worker's start-up (Mitsuba's import and variant, the scene
+    build), sent with its first frame only; ``busy`` is the whole task."""
 
     task: int
     image: NDArray[np.uint8]  # (H, W, 3) sRGB
     linear: NDArray[np.float32] | None  # (H, W, 3), only when EXR frames are wanted
-    render_s: float  # in mi.render
-    update_s: float  # in params.update()
-    busy_s: float  # all of the task
-    setup_s: float = 0.0
-    render_cpu_s: float = 0.0  # CPU time of this process in mi.render
+    render: Spent  # in mi.render
+    update: Spent  # in params.update() (for the onion skin, its scene build too)
+    busy: Spent
+    setup: Spent = Spent()
 
 
 def work(j: int) -> Rendered:
     """Render frame ``j`` (or the onion skin for :data:`ONION`)."""
-    t0 = time.perf_counter()
+    mark = now()
     plan = _worker["plan"]
     if j == ONION:
         from pipeline.jobs.plan import camera_spec
@@ -122,18 +122,16 @@ def work(j: int) -> Rendered:
 
         o = plan.config.outputs.onion_skin
         still = onion_skin(plan, o.poses, tuple(o.resolution), o.spp, camera_spec(plan.loaded), o.fade)
-        return Rendered(ONION, still.image, None, still.render_seconds, still.update_seconds, time.perf_counter() - t0,
-                        render_cpu_s=still.render_cpu_seconds)
+        return Rendered(ONION, still.image, None, still.render, still.update, Spent.since(mark))
     from pipeline.render.views import FrameRenderer
 
-    setup = 0.0
+    setup = Spent()
     if _worker["renderer"] is None:
         _worker["renderer"] = FrameRenderer(plan)
-        setup = _worker.pop("init_s", 0.0) + _worker["renderer"].build_seconds
+        setup = _worker.pop("init", Spent()) + _worker["renderer"].build
     frame = _worker["renderer"].frame(int(j))
     linear = frame.linear if _worker["want_linear"] else None
-    return Rendered(int(j), frame.image, linear, frame.render_seconds, frame.update_seconds,
-                    time.perf_counter() - t0, setup, frame.render_cpu_seconds)
+    return Rendered(int(j), frame.image, linear, frame.render, frame.update, Spent.since(mark), setup)
 
 
 class WorkerDied(RuntimeError):

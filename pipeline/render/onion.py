@@ -6,11 +6,10 @@ sideways (a strobe figure) so its poses do not pile up."""
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from numpy.typing import NDArray
 
+from pipeline.clock import Spent, now
 from pipeline.geometry.capsules import mesh_bounds, rig_mesh
 from pipeline.jobs.plan import Plan
 from pipeline.outputs.images import hstack, label_panel, linear_to_srgb8
@@ -59,7 +58,7 @@ def onion_frames(plan: Plan, n_poses: int) -> NDArray[np.int64]:
 def onion_skin(plan: Plan, n_poses: int, resolution: tuple[int, int], spp: int, camera: CameraSpec,
                fade: str = "tint") -> Frame:
     """The still, one panel per motion the plan shows: ``.image`` is ``(H, W, 3)`` uint8;
-    ``.update_seconds`` counts building the scene and posing it.
+    ``.update`` counts building the scene and posing it.
 
     ``fade="tint"`` draws earlier poses opaque in paler colours (clean at low spp);
     ``"transparent"`` makes them see-through instead (needs several times the samples).
@@ -81,9 +80,9 @@ def onion_skin(plan: Plan, n_poses: int, resolution: tuple[int, int], spp: int, 
     roots = [posed[p.key].root_position for p in panels]
     cams = camera_paths(spec, roots, bounds, 1.0, plan.fps, pw / h, shared=True)
     images, linear, r = [], [], None
-    render_s = scene_s = render_cpu = 0.0
+    rendering = scene = Spent()
     for p, cam in zip(panels, cams):
-        t0 = time.perf_counter()
+        mark = now()
         colors = [tuple(float(1.0 - t * (1.0 - c)) for c in p.color) for t in tint]  # towards white
         if r is None:  # one scene for every panel: the next one only recolours and moves the poses
             meshes = [MeshSpec(f"pose{k}", rig.faces, rig.n_vertices, colors[k], float(opacity[k]))
@@ -93,13 +92,12 @@ def onion_skin(plan: Plan, n_poses: int, resolution: tuple[int, int], spp: int, 
             r.set_colors(colors)
         pos, nrm = rig_mesh(rig, posed[p.key])
         r.update(list(zip(pos, nrm)), cam.origin[0], cam.target[0], cam.up, cam.half_height)
-        scene_s += time.perf_counter() - t0
-        lin, wall, busy = r.render_timed(plan.config.render.seed)
-        render_s += wall
-        render_cpu += busy
+        scene += Spent.since(mark)
+        lin, spent = r.render_timed(plan.config.render.seed)
+        rendering += spent
         if plan.config.render.denoise:  # as the frames are (see-through poses need it most)
             lin = denoise(lin)
         linear.append(lin)
         span = f"frames {frames[0]}-{frames[-1]} ({frames[0] / plan.fps:.2f}-{frames[-1] / plan.fps:.2f} s), {len(frames)} poses"
         images.append(label_panel(linear_to_srgb8(lin), p.title, span))
-    return Frame(linear, hstack(images), render_s, scene_s, render_cpu)
+    return Frame(linear, hstack(images), rendering, scene)

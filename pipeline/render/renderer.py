@@ -8,12 +8,11 @@ lazy; converting its result to numpy forces the work.
 
 from __future__ import annotations
 
-import time
-
 import mitsuba as mi
 import numpy as np
 from numpy.typing import NDArray
 
+from pipeline.clock import Spent, timed
 from pipeline.render.scene import (
     PARAM_NORMALS,
     PARAM_POSITIONS,
@@ -103,11 +102,8 @@ class SceneRenderer:
             out[..., c] += rgba[..., c]
         return out
 
-    def render_timed(self, seed: int) -> tuple[NDArray[np.float32], float, float]:
-        """:meth:`render`, with the wall seconds of Mitsuba's render call and the CPU seconds this
-        process spent in it (all its threads: less than the wall time when other processes took
-        its cores meanwhile). Filling the background is ours, so it is not counted."""
-        t0, c0 = time.perf_counter(), time.process_time()
-        rgba = self.render_rgba(seed)
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        return self.fill_background(rgba), wall, cpu
+    def render_timed(self, seed: int) -> tuple[NDArray[np.float32], Spent]:
+        """:meth:`render`, and what Mitsuba's render call took (filling the background is ours,
+        so it is not counted)."""
+        rgba, spent = timed(self.render_rgba, seed)
+        return self.fill_background(rgba), spent

@@ -12,15 +12,15 @@ same.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
+from pipeline.clock import Spent, now, timed
+from pipeline.colors import linear_to_srgb
 from pipeline.geometry.capsules import rig_mesh
 from pipeline.jobs.plan import Panel, Plan
-from pipeline.colors import linear_to_srgb
 from pipeline.outputs.images import FONT_BOLD, draw_text, hstack, label_panel, linear_to_srgb8, text_size
 from pipeline.render.denoise import denoise
 from pipeline.render.renderer import SceneRenderer
@@ -31,17 +31,14 @@ from pipeline.render.settings import RenderSettings
 @dataclass(frozen=True)
 class Frame:
     """One output frame: ``panels`` (each (H, w, 3) float32 linear, as rendered), ``image``
-    (H, W, 3) uint8 sRGB with labels, and the seconds spent in Mitsuba's render calls and in its
-    scene updates (``params.update()``: new vertices, the acceleration structure rebuilt; for a
-    still that builds its own scene, the build too). ``render_cpu_seconds`` is the CPU time this
-    process used in the render calls: less than ``render_seconds`` when other processes took
-    its cores meanwhile."""
+    (H, W, 3) uint8 sRGB with labels, and what Mitsuba's render calls took (``render``) and its
+    scene updates (``update``: ``params.update()`` with new vertices, the acceleration structure
+    rebuilt; for a still that builds its own scene, the build too)."""
 
     panels: list[NDArray[np.float32]]
     image: NDArray[np.uint8]
-    render_seconds: float
-    update_seconds: float = 0.0
-    render_cpu_seconds: float = 0.0
+    render: Spent = Spent()
+    update: Spent = Spent()
 
     @property
     def linear(self) -> NDArray[np.float32]:
@@ -53,7 +50,7 @@ class FrameRenderer:
     """Renders the frames of ``plan``; ``settings`` (e.g. a smaller check size) overrides its own."""
 
     def __init__(self, plan: Plan, settings: RenderSettings | None = None, denoise: bool | None = None) -> None:
-        t0 = time.perf_counter()
+        mark = now()
         self.plan = plan
         self.settings = settings or plan.settings
         self.denoise = plan.config.render.denoise if denoise is None else denoise
@@ -62,37 +59,35 @@ class FrameRenderer:
             meshes = [MeshSpec(f"skeleton{i}", plan.rig.faces, plan.rig.n_vertices, p.color, p.opacity)
                       for i, p in enumerate(scene)]
             self.scenes.append(SceneRenderer(plan.template, meshes, self.settings, plan.ground, cam.fov, cam.orthographic))
-        self.build_seconds = time.perf_counter() - t0  # the scenes' mi.load_dict
+        self.build = Spent.since(mark)  # the scenes' mi.load_dict
 
-    def render_panels(self, j: int, seed: int) -> tuple[list[NDArray[np.float32]], float, float, float]:
-        """Linear ``(H, w, 3)`` of each scene at output frame ``j``, the render seconds, the
-        scene-update seconds and the render calls' CPU seconds."""
-        out, spent, updating, cpu = [], 0.0, 0.0, 0.0
+    def render_panels(self, j: int, seed: int) -> tuple[list[NDArray[np.float32]], Spent, Spent]:
+        """Linear ``(H, w, 3)`` of each scene at output frame ``j``, what the render calls took
+        and what the scene updates took."""
+        out, rendering, updating = [], Spent(), Spent()
         for renderer, scene, cam in zip(self.scenes, self.plan.scenes, self.plan.cameras):
             verts = []
             for p in scene:
                 pos, nrm = rig_mesh(self.plan.rig, p.poses[[j]])
                 verts.append((pos[0], nrm[0]))
-            t0 = time.perf_counter()
-            renderer.update(verts, cam.origin[j], cam.target[j], cam.up, cam.half_height)
-            updating += time.perf_counter() - t0
-            img, wall, busy = renderer.render_timed(seed)
-            spent += wall
-            cpu += busy
+            _, spent = timed(renderer.update, verts, cam.origin[j], cam.target[j], cam.up, cam.half_height)
+            updating += spent
+            img, spent = renderer.render_timed(seed)
+            rendering += spent
             out.append(denoise(img) if self.denoise else img)
-        return out, spent, updating, cpu
+        return out, rendering, updating
 
     def frame(self, j: int, labels: bool = True) -> Frame:
         """Output frame ``j`` rendered, sRGB-encoded and labelled."""
         seed = self.plan.config.render.seed + int(j)
-        panels, spent, updating, cpu = self.render_panels(j, seed)
+        panels, rendering, updating = self.render_panels(j, seed)
         images = []
         for lin, scene in zip(panels, self.plan.scenes):
             srgb = linear_to_srgb8(lin)
             if labels:
                 srgb = self._label(srgb, scene, j)
             images.append(srgb)
-        return Frame(panels, images[0] if len(images) == 1 else hstack(images), spent, updating, cpu)
+        return Frame(panels, images[0] if len(images) == 1 else hstack(images), rendering, updating)
 
     def _label(self, srgb: NDArray[np.uint8], scene: list[Panel], j: int) -> NDArray[np.uint8]:
         plan = self.plan
