@@ -81,6 +81,16 @@ def text_size(text: str, size: int, font: str = FONT) -> tuple[int, int]:
     return roi.width, roi.height
 
 
+def _overlap(x0: int, y0: int, box: tuple[int, ...], bounds: tuple[int, ...]):
+    """Where a box of shape ``box`` (h, w, ...) put at column ``x0``, row ``y0`` lands in an
+    image of shape ``bounds`` (H, W, ...): ``(image slices, box slices)``, None if outside."""
+    xs, ys = max(0, x0), max(0, y0)
+    xe, ye = min(bounds[1], x0 + box[1]), min(bounds[0], y0 + box[0])
+    if xe <= xs or ye <= ys:
+        return None
+    return (slice(ys, ye), slice(xs, xe)), (slice(ys - y0, ye - y0), slice(xs - x0, xe - x0))
+
+
 def _render_mask(text: str, size: int, font: str, w: int, h: int, dx: int, dy: int) -> NDArray[np.float32]:
     """OpenImageIO's coverage ``(h, w)`` of ``text`` drawn at baseline ``(dx, dy)``."""
     buf = oiio.ImageBuf(oiio.ImageSpec(w, h, 1, oiio.FLOAT))
@@ -122,10 +132,9 @@ def _paint(placed: list[tuple[NDArray[np.float32], int, int]], w: int, h: int, d
     rendering pixel for pixel; tested)."""
     mask = np.zeros((h, w), np.float32)
     for g, gx, gy in placed:
-        x0, y0 = gx + dx, gy + dy
-        xs, ys, xe, ye = max(0, x0), max(0, y0), min(w, x0 + g.shape[1]), min(h, y0 + g.shape[0])
-        if xe > xs and ye > ys:
-            mask[ys:ye, xs:xe] = g[ys - y0: ye - y0, xs - x0: xe - x0]
+        where = _overlap(gx + dx, gy + dy, g.shape, mask.shape)
+        if where is not None:
+            mask[where[0]] = g[where[1]]
     return mask
 
 
@@ -163,17 +172,14 @@ def draw_text(img: NDArray, text: str, x: int, y: int, size: int, color=(1.0, 1.
     scale = 255.0 if out.dtype == np.uint8 else 1.0  # 8-bit images take colours in [0, 1] too
     layers = [(max(1, size // 16), (0.0, 0.0, 0.0))] if shadow else []
     layers.append((0, tuple(float(c) for c in color)))
-    h, w = out.shape[:2]
     for off, col in layers:
-        x0, y0 = x - dx + off, y - dy + off
-        xs, ys = max(0, x0), max(0, y0)
-        xe, ye = min(w, x0 + mask.shape[1]), min(h, y0 + mask.shape[0])
-        if xe <= xs or ye <= ys:
+        where = _overlap(x - dx + off, y - dy + off, mask.shape, out.shape)
+        if where is None:
             continue
-        m = mask[ys - y0: ye - y0, xs - x0: xe - x0, None]
-        region = out[ys:ye, xs:xe].astype(np.float32)
+        m = mask[where[1]][..., None]
+        region = out[where[0]].astype(np.float32)
         blended = region * (1.0 - m) + np.asarray(col, dtype=np.float32) * scale * m
-        out[ys:ye, xs:xe] = np.rint(blended) if out.dtype == np.uint8 else blended
+        out[where[0]] = np.rint(blended) if out.dtype == np.uint8 else blended
     return out
 
 
