@@ -40,6 +40,15 @@ def now() -> tuple[float, float]:
     return time.perf_counter(), time.process_time()
 
 
+def cpu_seconds() -> tuple[float, float]:
+    """CPU seconds (user + system) of this process, all its threads, and of its ended child
+    processes (render workers, once joined)."""
+    import resource
+
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime, kids.ru_utime + kids.ru_stime
+
+
 def timed(fn: Callable[..., T], *args, **kwargs) -> tuple[T, Spent]:
     """``fn(*args, **kwargs)`` and what it took."""
     mark = now()

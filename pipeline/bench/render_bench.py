@@ -192,9 +192,10 @@ def bench_e2e(variant: str, runs: int = 3, sets: tuple[str, ...] = ()) -> Result
     host's speed drifts by several per cent between runs).
 
     The target, outside rendering <= 10 %, is judged on the stages that are not rendering
-    (parse, FK, warp, geometry, encoding, figures): the pipeline's share of the machine's CPU time (:func:`~pipeline.jobs.render_job.cpu_split`). Mitsuba's scene updates
-    and set-up, and idle cores, are printed beside it, as is the strictest reading (each
-    worker's wall time outside its ``mi.render`` calls)."""
+    (parse, FK, warp, geometry, encoding, figures): the pipeline's share of the machine's CPU
+    time (:func:`~pipeline.jobs.render_job.cpu_split`). Mitsuba's scene updates and set-up, and
+    idle cores, are printed beside it, as is the strictest reading (each worker's wall time
+    outside its ``mi.render`` calls)."""
     out = Path(tempfile.mkdtemp(prefix="mocap-e2e-"))
     try:
         done = sorted((_cli_render(out, variant, sets) for _ in range(runs)), key=lambda r: r[1]["timings_s"]["total_s"])

@@ -8,6 +8,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from pipeline.clock import cpu_seconds
+
 
 @dataclass
 class Result:
@@ -62,8 +64,6 @@ class CpuLoad:
     @staticmethod
     def _own() -> float:
         """CPU seconds of this process and of its finished children (render workers)."""
-        from pipeline.jobs.render_job import cpu_seconds
-
         return sum(cpu_seconds())
 
     def __enter__(self) -> CpuLoad:

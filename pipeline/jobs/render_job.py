@@ -1,9 +1,10 @@
 """The main job: a config in, ``outputs/<name>/`` out.
 
 Order: plan (validates everything, writes nothing), choose the Mitsuba variant, skip frames
-already rendered with the same key, start the workers and, while they set up, draw the plots; then render the rest (in ``workers`` processes, or in this one; the onion skin is one
-more task) while a writer thread here writes each frame as soon as it is rendered and streams
-the frames, in order, into the MP4 encoder, the GIF (indexed once its palette is made) and the
+already rendered with the same key, start the workers and, while they set up, draw the plots;
+then render the rest (in ``workers`` processes, or in this one; the onion skin is one more
+task) while a writer thread here writes each frame as soon as it is rendered and streams the
+frames, in order, into the MP4 encoder, the GIF (indexed once its palette is made) and the
 contact-sheet buffer, so encoding overlaps rendering. The contact sheet is composed in a thread
 as soon as its last frame is in; the GIF's encoding and the MP4's end follow the last frame,
 then ``manifest.json``. Every file is written atomically, so an interrupted run (Ctrl-C, a
@@ -24,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline import atomic
+from pipeline.clock import cpu_seconds
 from pipeline.config.load import LoadedConfig, config_hash
 from pipeline.errors import os_error_line
 from pipeline.jobs.plan import Plan, make_plan
@@ -434,15 +436,6 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
         atomic.remove_partials(out_dir)
         raise RunFailed(_why(exc), len(order), len(order), out_dir) from None
     return result
-
-
-def cpu_seconds() -> tuple[float, float]:
-    """CPU seconds (user + system) of this process, all its threads, and of its ended child
-    processes (the render workers, once joined)."""
-    import resource
-
-    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return me.ru_utime + me.ru_stime, kids.ru_utime + kids.ru_stime
 
 
 def _why(exc: BaseException) -> str:

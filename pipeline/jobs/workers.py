@@ -7,10 +7,10 @@ and LLVM state do not survive a fork, and macOS's system libraries are not fork-
 everything afresh (1.1-1.4 s before they can begin that) and get the plan through a queue.
 Either way they never take Ctrl-C (the parent handles it and stops them), set the variant the
 parent chose, and render the frames they are handed, sending the pixels back; the parent writes
-every file. One task may be the onion-skin still instead of a
-frame. With one worker, the parent itself is the worker. The processes are a
-``concurrent.futures`` pool, so a worker that dies (killed, out of memory) ends the run with
-:class:`WorkerDied` rather than leaving it waiting for a frame that never comes.
+every file. One task may be the onion-skin still instead of a frame. With one worker, the parent
+itself is the worker. The processes are a ``concurrent.futures`` pool, so a worker that dies
+(killed, out of memory) ends the run with :class:`WorkerDied` rather than leaving it waiting
+for a frame that never comes.
 """
 
 from __future__ import annotations
@@ -142,8 +142,9 @@ class RenderPool:
     """``tasks`` of ``plan`` (frame numbers, or :data:`ONION`) rendered by ``n_workers``
     processes, which start when the pool is made (forked or spawned: :func:`start_method`) and
     set up while the caller does other work. With one worker (or one task) this process
-    renders, lazily, as :meth:`results` is read. ``threads`` per worker defaults to the CPU cores shared out.
-    A worker that dies ends :meth:`results` with :class:`WorkerDied` instead of a hang.
+    renders, lazily, as :meth:`results` is read. ``threads`` per worker defaults to the CPU
+    cores shared out. A worker that dies ends :meth:`results` with :class:`WorkerDied` instead
+    of a hang.
     :meth:`close` (or leaving a ``with`` block) stops the workers.
     """
 
@@ -239,7 +240,9 @@ class RenderPool:
 
     def join(self, timeout: float = 30.0) -> None:
         """Wait for the worker processes to have exited (after ``close(wait=False)``)."""
-        for p in self._processes.values() if self.executor is None else ():
+        if self.executor is not None:  # not closed yet: nothing to wait for
+            return
+        for p in self._processes.values():
             p.join(timeout=timeout)
 
     def __enter__(self) -> RenderPool:
