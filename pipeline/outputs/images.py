@@ -75,8 +75,9 @@ def _array(buf: oiio.ImageBuf, dtype=np.float32) -> NDArray | None:
     return None if px is None else np.asarray(px)
 
 
+@functools.lru_cache(maxsize=1024)
 def text_size(text: str, size: int, font: str = FONT) -> tuple[int, int]:
-    """Width and height in pixels of ``text`` at ``size``."""
+    """Width and height in pixels of ``text`` at ``size`` (kept: titles are measured every frame)."""
     roi = oiio.ImageBufAlgo.text_size(text, size, font)
     return roi.width, roi.height
 
@@ -183,11 +184,16 @@ def draw_text(img: NDArray, text: str, x: int, y: int, size: int, color=(1.0, 1.
     return out
 
 
+def label_metrics(height: int) -> tuple[int, int]:
+    """Title text size and margin (pixels) for a panel ``height`` pixels tall."""
+    size = max(10, int(round(height * 0.06)))
+    return size, max(4, size // 2)
+
+
 def label_panel(img: NDArray, title: str | None, counter: str | None, color=(1.0, 1.0, 1.0)) -> NDArray:
     """A panel with its title at the top left and a frame counter at the bottom left."""
     h = img.shape[0]
-    size = max(10, int(round(h * 0.06)))
-    pad = max(4, size // 2)
+    size, pad = label_metrics(h)
     out = img
     if title:
         out = draw_text(out, title, pad, pad + size, size, color, FONT_BOLD)

@@ -21,7 +21,7 @@ from pipeline.clock import Spent, now, timed
 from pipeline.colors import linear_to_srgb
 from pipeline.geometry.capsules import rig_mesh
 from pipeline.jobs.plan import Panel, Plan
-from pipeline.outputs.images import FONT_BOLD, draw_text, hstack, label_panel, linear_to_srgb8, text_size
+from pipeline.outputs.images import FONT_BOLD, draw_text, hstack, label_metrics, label_panel, linear_to_srgb8, text_size
 from pipeline.render.denoise import denoise
 from pipeline.render.renderer import SceneRenderer
 from pipeline.render.scene import MeshSpec
@@ -60,6 +60,9 @@ class FrameRenderer:
                       for i, p in enumerate(scene)]
             self.scenes.append(SceneRenderer(plan.template, meshes, self.settings, plan.ground, cam.fov, cam.orthographic))
         self.build = Spent.since(mark)  # the scenes' mi.load_dict
+        # an overlay's titles are drawn in their skeletons' colours, as sRGB in [0, 1]
+        self._title_colors = [[tuple(float(c) for c in linear_to_srgb(np.array(p.color, dtype=np.float32)))
+                               for p in scene] for scene in plan.scenes]
 
     def render_panels(self, j: int, seed: int) -> tuple[list[NDArray[np.float32]], Spent, Spent]:
         """Linear ``(H, w, 3)`` of each scene at output frame ``j``, what the render calls took
@@ -82,14 +85,14 @@ class FrameRenderer:
         seed = self.plan.config.render.seed + int(j)
         panels, rendering, updating = self.render_panels(j, seed)
         images = []
-        for lin, scene in zip(panels, self.plan.scenes):
+        for lin, scene, colors in zip(panels, self.plan.scenes, self._title_colors):
             srgb = linear_to_srgb8(lin)
             if labels:
-                srgb = self._label(srgb, scene, j)
+                srgb = self._label(srgb, scene, j, colors)
             images.append(srgb)
         return Frame(panels, images[0] if len(images) == 1 else hstack(images), rendering, updating)
 
-    def _label(self, srgb: NDArray[np.uint8], scene: list[Panel], j: int) -> NDArray[np.uint8]:
+    def _label(self, srgb: NDArray[np.uint8], scene: list[Panel], j: int, colors: list) -> NDArray[np.uint8]:
         plan = self.plan
         lab = plan.config.view.labels
         n = plan.n_output
@@ -103,13 +106,10 @@ class FrameRenderer:
                 counter = None
             return label_panel(srgb, p.title, counter)
         # overlay: titles in the skeletons' colours, one counter
-        h = srgb.shape[0]
-        size = max(10, int(round(h * 0.06)))
-        pad = max(4, size // 2)
+        size, pad = label_metrics(srgb.shape[0])
         x = pad
         out = srgb
-        for p in scene:
-            color = tuple(float(c) for c in linear_to_srgb(np.array(p.color, dtype=np.float32)))
+        for p, color in zip(scene, colors):
             out = draw_text(out, p.title, x, pad + size, size, color, FONT_BOLD)
             x += text_size(p.title, size, FONT_BOLD)[0] + size
         if lab.counter:
