@@ -230,7 +230,7 @@ def write_png(path: str | Path, srgb: NDArray, metadata: dict[str, str] | None =
     ``metadata`` goes into the PNG's text chunks (e.g. the render's config hash, for resuming).
     ``fast`` is for rendered frames (:func:`png_bytes`: no row filters, ISA-L's deflate at level
     1): a 1280x360 frame in 3.9 ms instead of 12.4 (libpng, zlib level 1, no filters), 100
-    (libpng's defaults) or 39 (level 1, adaptive filters), and the file is even smaller than
+    (libpng's defaults) or 31-39 (level 1, adaptive filters), and the file is even smaller than
     libpng's at level 1 with filters, since render noise defeats the filters' predictions. The contact sheet
     (rendered thumbnails) takes it too. Flat images (plots) keep libpng's defaults.
     """
@@ -265,7 +265,7 @@ def png_bytes(img: NDArray[np.uint8], metadata: dict[str, str] | None = None) ->
     """A PNG file of 8-bit ``(H, W, C)`` pixels (C 1 or 3: no alpha, whose meaning OpenImageIO
     and PNG readers take differently), tagged sRGB, with ``metadata`` as
     ``tEXt`` chunks (Latin-1 keys and values, as OpenImageIO reads them back), rows unfiltered,
-    compressed with ISA-L's deflate at level 1 (4-5x faster than zlib's level 1, and smaller)."""
+    compressed with ISA-L's deflate at level 1 (4.4x faster than zlib's level 1, 2 % smaller)."""
     import struct
     import zlib
 
