@@ -301,6 +301,33 @@ def test_a_killed_worker_ends_the_run_with_a_clear_error_not_a_hang(tmp_path, va
     assert probe_video(out / "tiny" / "tiny.mp4")["frames"] == 40
 
 
+def _pid_after(seconds: float) -> int:
+    time.sleep(seconds)
+    return os.getpid()
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="forks a pool of plain Python workers")
+def test_a_killed_workers_signal_is_named_however_the_reaping_threads_race():
+    """The pool's own thread waits for its workers too; of two threads waiting for one process
+    only the first gets the exit status. Reading it too early lost "killed by signal 9" in about
+    1 run in 25 (once in CI), so 100 runs of the pool's loop, a worker killed in each."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from pipeline.jobs.workers import RenderPool, WorkerDied
+
+    for _ in range(100):
+        pool = RenderPool.__new__(RenderPool)  # the pool's loop over plain Python workers
+        pool.executor = ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork"))
+        pool.futures = [pool.executor.submit(_pid_after, 0.002) for _ in range(50)]
+        pool._processes = dict(pool.executor._processes)
+        with pytest.raises(WorkerDied, match=r"\(killed by signal 9; out of memory\?\)"):
+            for k, pid in enumerate(pool.results()):
+                if k == 3:
+                    os.kill(pid, signal.SIGKILL)
+        pool.close()
+
+
 def test_a_frame_that_cannot_be_written_stops_the_run_with_its_name(tmp_path, variant):
     """A full disk or a taken name: one clear line, exit status 3, nothing half-written."""
     cfg = write_config(tmp_path)

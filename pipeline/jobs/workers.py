@@ -23,11 +23,15 @@ import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.clock import Spent, now
+
+if TYPE_CHECKING:
+    from concurrent.futures import ProcessPoolExecutor
 
 RENDER_KEY_ATTR = "mocap:render_key"
 ONION = -1  # the task number of the onion-skin still
@@ -138,6 +142,26 @@ class WorkerDied(RuntimeError):
     """A render worker process ended in the middle of the run (killed, out of memory, crashed)."""
 
 
+def stopped_workers(executor: ProcessPoolExecutor | None, processes: dict) -> str:
+    """Stop what is left of a broken ``executor``'s worker ``processes`` (pid -> Process) and say
+    how the others ended: "killed by signal 9", "exit status 1", or "ended" if none says."""
+    for p in processes.values():  # the executor terminates the others too (SIGTERM)
+        if p.exitcode is None:
+            p.terminate()
+        p.join(timeout=10)
+    # the executor's own thread reaps the workers as well, and of two threads waiting for one
+    # process only the first gets its exit status (the other reads None, in about 1 run in 25):
+    # read the statuses once that thread is done
+    manager = getattr(executor, "_executor_manager_thread", None)
+    if manager is not None:
+        manager.join(timeout=10)
+    codes = [p.exitcode for p in processes.values() if p.exitcode not in (None, 0, -signal.SIGTERM)]
+    # a worker killed by a signal is the cause; another one's exit status may be the consequence
+    # (the pool's pipes broke under it)
+    codes = [c for c in codes if c < 0] or codes
+    return "; ".join(f"killed by signal {-c}" if c < 0 else f"exit status {c}" for c in codes) or "ended"
+
+
 class RenderPool:
     """``tasks`` of ``plan`` (frame numbers, or :data:`ONION`) rendered by ``n_workers``
     processes, which start when the pool is made (forked or spawned: :func:`start_method`) and
@@ -208,15 +232,7 @@ class RenderPool:
                     raise BrokenProcessPool
                 yield r
         except BrokenProcessPool:
-            for p in self._processes.values():  # the executor terminates the others (SIGTERM)
-                if p.exitcode is None:
-                    p.terminate()
-                p.join(timeout=10)
-            codes = [p.exitcode for p in self._processes.values() if p.exitcode not in (None, 0, -signal.SIGTERM)]
-            # a worker killed by a signal is the cause; another one's exit status may be the
-            # consequence (the pool's pipes broke under it)
-            codes = [c for c in codes if c < 0] or codes
-            how = "; ".join(f"killed by signal {-c}" if c < 0 else f"exit status {c}" for c in codes) or "ended"
+            how = stopped_workers(self.executor, self._processes)
             raise WorkerDied(f"a render worker process stopped unexpectedly ({how}; out of memory?)") from None
 
     def close(self, now: bool = True, wait: bool = True) -> None:
