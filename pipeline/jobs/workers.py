@@ -20,7 +20,7 @@ import os
 import pickle
 import signal
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -32,6 +32,7 @@ from pipeline.clock import Spent, now
 
 if TYPE_CHECKING:
     from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing.process import BaseProcess
 
 RENDER_KEY_ATTR = "mocap:render_key"
 ONION = -1  # the task number of the onion-skin still
@@ -142,13 +143,19 @@ class WorkerDied(RuntimeError):
     """A render worker process ended in the middle of the run (killed, out of memory, crashed)."""
 
 
-def stopped_workers(executor: ProcessPoolExecutor | None, processes: dict) -> str:
-    """Stop what is left of a broken ``executor``'s worker ``processes`` (pid -> Process) and say
-    how the others ended: "killed by signal 9", "exit status 1", or "ended" if none says."""
-    for p in processes.values():  # the executor terminates the others too (SIGTERM)
-        if p.exitcode is None:
+def _terminate(processes: Iterable[BaseProcess], timeout: float = 10.0) -> None:
+    """SIGTERM each of ``processes`` still running, then wait for each (``timeout`` s at most)."""
+    for p in processes:
+        if p.is_alive():
             p.terminate()
-        p.join(timeout=10)
+    for p in processes:
+        p.join(timeout=timeout)
+
+
+def stopped_workers(executor: ProcessPoolExecutor, processes: dict[int, BaseProcess]) -> str:
+    """Stop what is left of a broken ``executor``'s worker ``processes`` (by pid) and say how the
+    others ended: "killed by signal 9", "exit status 1", or "ended" if none says."""
+    _terminate(processes.values())  # the executor terminates them too (SIGTERM)
     # the executor's own thread reaps the workers as well, and of two threads waiting for one
     # process only the first gets its exit status (the other reads None, in about 1 run in 25):
     # read the statuses once that thread is done
@@ -217,8 +224,9 @@ class RenderPool:
 
     def results(self) -> Iterator[Rendered]:
         """What :func:`work` returns for each task, in the order they finish. A dead worker ends
-        it with :class:`WorkerDied` at the next result (the pool itself notices only once no
-        result is waiting, which with a busy second worker can be dozens of frames later)."""
+        it with :class:`WorkerDied` after the next result (the pool itself notices only once no
+        result is waiting, which with a busy second worker can be dozens of frames later); one
+        that dies once every result is in does not."""
         from concurrent.futures import as_completed
         from concurrent.futures.process import BrokenProcessPool
 
@@ -226,11 +234,12 @@ class RenderPool:
             yield from map(work, self.tasks)
             return
         try:
+            left = len(self.futures)
             for f in as_completed(self.futures):
-                r = f.result()
-                if any(p.exitcode is not None for p in self._processes.values()):
+                left -= 1
+                yield f.result()  # a frame that came in is kept, even if a worker has died since
+                if left and any(p.exitcode is not None for p in self._processes.values()):
                     raise BrokenProcessPool
-                yield r
         except BrokenProcessPool:
             how = stopped_workers(self.executor, self._processes)
             raise WorkerDied(f"a render worker process stopped unexpectedly ({how}; out of memory?)") from None
@@ -247,11 +256,7 @@ class RenderPool:
             self.executor = None
             return
         self.executor.shutdown(wait=False, cancel_futures=True)
-        for p in self._processes.values():  # shutdown waits for running tasks; we do not
-            if p.is_alive():
-                p.terminate()
-        for p in self._processes.values():
-            p.join(timeout=10)
+        _terminate(self._processes.values())  # shutdown waits for running tasks; we do not
         self.executor = None
 
     def join(self, timeout: float = 30.0) -> None:
