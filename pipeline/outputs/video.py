@@ -175,9 +175,9 @@ class GifWriter:
         colours = np.zeros((256, 3), np.int16)
         colours[: len(entries)] = entries
         colours[len(entries):] = entries[0]  # padding copies entry 0, so a pixel mapped there maps to 0
-        palette.putpalette(colours.astype(np.uint8).ravel().tolist())
-        self.palette, self.colours = palette, colours
         self._palette_bytes = colours.astype(np.uint8).ravel().tolist()
+        palette.putpalette(self._palette_bytes)
+        self.palette, self.colours = palette, colours
         for f in frames:
             self._index(f)
 
