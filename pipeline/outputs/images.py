@@ -148,8 +148,8 @@ def _printable(text: str) -> bool:
 def text_mask(text: str, size: int, font: str = FONT) -> tuple[NDArray[np.float32], int, int]:
     """Coverage ``(h, w)`` in [0, 1] of ``text`` at ``size``, and the baseline's ``(dx, dy)`` in it.
 
-    Printable ASCII is put together from cached glyphs (0.1 ms for a frame counter, where
-    OpenImageIO's render_text takes 1-1.5 ms a call: counters change every frame); anything
+    Printable ASCII is put together from cached glyphs (0.07 ms for a frame counter, where
+    OpenImageIO's render_text takes 1-1.7 ms a call: counters change every frame); anything
     else is drawn by OpenImageIO. Titles repeat every frame, so masks are kept.
     """
     dx, dy = size // 4, int(1.4 * size)
