@@ -152,16 +152,30 @@ def _terminate(processes: Iterable[BaseProcess], timeout: float = 10.0) -> None:
         p.join(timeout=timeout)
 
 
-def stopped_workers(executor: ProcessPoolExecutor, processes: dict[int, BaseProcess]) -> str:
-    """Stop what is left of a broken ``executor``'s worker ``processes`` (by pid) and say how the
-    others ended: "killed by signal 9", "exit status 1", or "ended" if none says."""
-    _terminate(processes.values())  # the executor terminates them too (SIGTERM)
-    # the executor's own thread reaps the workers as well, and of two threads waiting for one
-    # process only the first gets its exit status (the other reads None, in about 1 run in 25):
-    # read the statuses once that thread is done
+def stop_pool(executor: ProcessPoolExecutor, processes: dict[int, BaseProcess]) -> None:
+    """Stop ``executor`` and its worker ``processes`` (by pid) now, dropping what they were
+    doing, and wait until the pool's own thread has ended too.
+
+    A worker stopped while it sends a frame leaves that thread reading the rest of the message
+    for ever (this process holds the pipe's writing end as well, so no end of file comes), and the
+    interpreter waits for the thread when it exits: with every worker gone, closing that end
+    gives the thread its end of file. The thread also reaps the workers, and of two threads
+    waiting for one process only the first gets its exit status: read them after this.
+    """
     manager = getattr(executor, "_executor_manager_thread", None)
+    results = getattr(executor, "_result_queue", None)  # shutdown lets go of both
+    executor.shutdown(wait=False, cancel_futures=True)  # it would wait for running tasks; we do not
+    _terminate(processes.values())
+    writer = getattr(results, "_writer", None)
+    if writer is not None:
+        writer.close()
     if manager is not None:
         manager.join(timeout=10)
+
+
+def exit_statuses(processes: dict[int, BaseProcess]) -> str:
+    """How stopped worker ``processes`` ended, for the user: "killed by signal 9", "exit status
+    1", or "ended" if none says (ours, SIGTERM, are left out)."""
     codes = [p.exitcode for p in processes.values() if p.exitcode not in (None, 0, -signal.SIGTERM)]
     # a worker killed by a signal is the cause; another one's exit status may be the consequence
     # (the pool's pipes broke under it)
@@ -241,8 +255,10 @@ class RenderPool:
                 if left and any(p.exitcode is not None for p in self._processes.values()):
                     raise BrokenProcessPool
         except BrokenProcessPool:
-            how = stopped_workers(self.executor, self._processes)
-            raise WorkerDied(f"a render worker process stopped unexpectedly ({how}; out of memory?)") from None
+            stop_pool(self.executor, self._processes)
+            self.executor = None
+            raise WorkerDied(f"a render worker process stopped unexpectedly ({exit_statuses(self._processes)}; "
+                             "out of memory?)") from None
 
     def close(self, now: bool = True, wait: bool = True) -> None:
         """Stop the workers: ``now`` drops the frames being rendered; otherwise they finish
@@ -255,8 +271,7 @@ class RenderPool:
             self.executor.shutdown(wait=wait)
             self.executor = None
             return
-        self.executor.shutdown(wait=False, cancel_futures=True)
-        _terminate(self._processes.values())  # shutdown waits for running tasks; we do not
+        stop_pool(self.executor, self._processes)
         self.executor = None
 
     def join(self, timeout: float = 30.0) -> None:
