@@ -414,6 +414,30 @@ def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path, variant):
     assert not (out / "tiny" / "tiny.mp4").exists()
 
 
+def test_a_closed_output_pipe_stops_the_run_and_it_resumes(tmp_path, variant):
+    """``mocap render 2>&1 | head -1``: the progress lines meet a closed pipe. The run stops
+    (without hanging: it once did for minutes), keeps its frames, leaves nothing half-written and
+    exits 141 (128 + SIGPIPE, as a shell reports it); the same command resumes it."""
+    cfg = write_config(tmp_path, RESUME)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline", "render", str(cfg), "--out-dir", str(out),
+                             "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True)
+    try:
+        assert proc.stdout.readline().startswith("rendering tiny: ")  # as head -1 reads it, then goes
+        proc.stdout.close()
+        assert proc.wait(timeout=60) == 141  # a hang fails here
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    done = len(list((out / "tiny" / "frames").glob("frame_*.png")))
+    assert 0 < done < 40 and not list((out / "tiny").rglob(".partial-*"))
+    assert not (out / "tiny" / "manifest.json").exists()
+    r = cli("render", cfg, "--out-dir", out, "--workers", "2", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert f"({40 - done} rendered, {done} reused)" in r.stdout
+
+
 @pytest.mark.parametrize("text, message", [
     ("render: {spp: 8, colour: red}\n", r"bad\.yaml:1: render\.colour: unknown key"),
     ("render:\n  spp: lots\n", r":2: render\.spp: Input should be a valid integer"),

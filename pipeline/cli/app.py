@@ -24,9 +24,21 @@ class ExitStatus(enum.IntEnum):
     BAD_INPUT = 2  # malformed file, bad config, impossible warp, usage error
     RUN_FAILED = 3  # a render could not go on (a worker died, a file could not be written); its frames so far are kept
     INTERRUPTED = 130  # Ctrl-C
+    OUTPUT_CLOSED = 141  # the pipe reading the output closed (``| head``): 128 + SIGPIPE, as a shell reports it
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+class _Commands(click.Group):
+    """The ``mocap`` group. A command whose output pipe closes (``mocap ... | head``) ends with
+    :attr:`ExitStatus.OUTPUT_CLOSED`, where click would exit 1 ("differences found" here)."""
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except BrokenPipeError:
+            raise click.exceptions.Exit(ExitStatus.OUTPUT_CLOSED) from None
+
+
+@click.group(cls=_Commands, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 @click.option("-v", "--verbose", count=True, help="More log output (-v info, -vv debug).")
 @click.option("-q", "--quiet", is_flag=True, help="Only errors.")
 @click.version_option(__version__, prog_name="mocap")
