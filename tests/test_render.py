@@ -51,6 +51,14 @@ def test_the_background_fills_what_the_scene_leaves_uncovered(renderer_of):
     np.testing.assert_array_equal(out, rgba[..., :3] + (1.0 - rgba[..., 3:4]) * r.background)
     np.testing.assert_array_equal(out[0, 0], rgba[0, 0, :3])  # covered: the render's own colour
     np.testing.assert_allclose(out[0, 1], rgba[0, 1, :3] + r.background, rtol=1e-6)
+    import drjit as dr
+    import mitsuba as mi
+
+    film = mi.TensorXf(rgba)  # as mi.render returns it: a JIT variant fills it with Dr.Jit
+    assert dr.is_jit_v(film) == mi.variant().startswith(("llvm", "cuda"))
+    jit = r.fill_background(film)
+    assert jit.shape == (9, 16, 3) and jit.dtype == np.float32
+    np.testing.assert_array_equal(jit.view(np.uint32), out.view(np.uint32))  # the same bits
 
 
 def test_open_capsule_ends_render_as_closed_ones(renderer_of):

@@ -3,11 +3,12 @@
 ``mi.load_dict`` per frame recompiles the llvm render kernel (~150-240 ms) and leaks memory, so
 the scene is loaded once; each frame writes the meshes' vertex buffers and the sensor transform
 through ``mi.traverse`` and calls ``params.update()`` once. In the llvm variant ``mi.render`` is
-lazy; converting its result to numpy forces the work.
+lazy: the film is evaluated before a render call counts as done.
 """
 
 from __future__ import annotations
 
+import drjit as dr
 import mitsuba as mi
 import numpy as np
 from numpy.typing import NDArray
@@ -81,20 +82,30 @@ class SceneRenderer:
         """``(H, W, 3)`` linear RGB of the current state; ``seed`` fixes the sample pattern."""
         return self.fill_background(self.render_rgba(seed, spp))
 
-    def render_rgba(self, seed: int, spp: int | None = None) -> NDArray[np.float32]:
-        """``(H, W, 4)`` linear RGB and alpha, as Mitsuba's film holds them."""
+    def render_rgba(self, seed: int, spp: int | None = None) -> mi.TensorXf:
+        """``(H, W, 4)`` linear RGB and alpha, as Mitsuba's film holds them, evaluated (in the
+        llvm variant ``mi.render`` only records the work)."""
         n = self.settings.spp if spp is None else effective_spp(self.settings.sampler, spp)
-        return np.array(mi.render(self.scene, self.params, seed=int(seed), spp=n), dtype=np.float32)
+        img = mi.render(self.scene, self.params, seed=int(seed), spp=n)
+        dr.eval(img)
+        dr.sync_thread()
+        return img
 
-    def fill_background(self, rgba: NDArray[np.float32]) -> NDArray[np.float32]:
-        """``(H, W, 3)``: the template's flat background where the scene does not cover a pixel.
+    def fill_background(self, rgba) -> NDArray[np.float32]:
+        """``(H, W, 3)`` of ``rgba`` (Mitsuba's tensor or an ``(H, W, 4)`` array): the template's
+        flat background where the scene does not cover a pixel.
 
-        Emitters are hidden from camera rays, so alpha is what the scene covers. Computed a
-        channel at a time (1.5 ms for 640x360; broadcasting over the last axis took 3.4), with
-        the same float32 operations, so the same values.
+        Emitters are hidden from camera rays, so alpha is what the scene covers. A JIT variant's
+        film is filled by one Dr.Jit kernel before it is copied out (0.4-1.1 ms for 640x360 with
+        the copy; numpy took 1.5-4, a copy of all four channels included); otherwise numpy works a
+        channel at a time (broadcasting over the last axis took twice as long). Both do the same
+        float32 operations, so the values are the same (tested).
         """
         if self.background is None:
-            return rgba[..., :3]
+            return np.array(rgba, dtype=np.float32)[..., :3]
+        if not isinstance(rgba, np.ndarray) and dr.is_jit_v(rgba):
+            return _fill_jit(rgba, self.background)
+        rgba = np.asarray(rgba, dtype=np.float32)
         out = np.empty(rgba.shape[:2] + (3,), dtype=np.float32)
         uncovered = np.subtract(np.float32(1.0), rgba[..., 3], dtype=np.float32)
         for c in range(3):
@@ -103,7 +114,20 @@ class SceneRenderer:
         return out
 
     def render_timed(self, seed: int) -> tuple[NDArray[np.float32], Spent]:
-        """:meth:`render`, and what Mitsuba's render call took (filling the background is ours,
-        so it is not counted)."""
+        """:meth:`render`, and what Mitsuba's render call took (filling the background and
+        copying the pixels out are ours, so they are not counted)."""
         rgba, spent = timed(self.render_rgba, seed)
         return self.fill_background(rgba), spent
+
+
+def _fill_jit(rgba: mi.TensorXf, background: NDArray[np.float32]) -> NDArray[np.float32]:
+    """``rgb + (1 - alpha) * background`` of a JIT variant's ``(H, W, 4)`` film, as ``(H, W, 3)``
+    numpy (one kernel over the output's values: pixel ``i // 3``, channel ``i % 3``)."""
+    h, w, _ = rgba.shape
+    i = dr.arange(mi.UInt32, h * w * 3)
+    pixel = i // 3
+    channel = i - pixel * 3
+    rgb = dr.gather(mi.Float, rgba.array, pixel * 4 + channel)
+    alpha = dr.gather(mi.Float, rgba.array, pixel * 4 + 3)
+    fill = dr.gather(mi.Float, mi.Float(background), channel)
+    return np.array(mi.TensorXf(rgb + (1.0 - alpha) * fill, (h, w, 3)), dtype=np.float32)
