@@ -1,4 +1,4 @@
-"""The one exception type for bad input.
+"""The one exception type for bad input, and the one for a request to stop.
 
 Everything a user can get wrong (a malformed ASF/AMC file, a bad config, an impossible warp)
 raises :class:`InputError`. It carries where the problem is and what was expected, and the CLI
@@ -9,6 +9,7 @@ a bug and keeps its traceback.
 
 from __future__ import annotations
 
+import signal
 from pathlib import Path
 
 
@@ -55,3 +56,18 @@ def os_error_line(exc: OSError) -> str:
     name = exc.filename2 or exc.filename
     why = exc.strerror or str(exc)
     return f"{name}: {why}" if name else why
+
+
+class Terminated(KeyboardInterrupt):
+    """A request to stop that came as a signal other than Ctrl-C's (SIGTERM: ``kill``, a CI
+    runner's time-out, Kubernetes, systemd). A KeyboardInterrupt, so that every place that stops
+    cleanly on Ctrl-C stops the same way on it; ``signum`` decides the exit status (128 + it)."""
+
+    def __init__(self, signum: int = signal.SIGTERM) -> None:
+        self.signum = signum
+        super().__init__(signal.Signals(signum).name)
+
+
+def stop_signal(exc: KeyboardInterrupt) -> int:
+    """The signal that ``exc`` stands for: its own for :class:`Terminated`, SIGINT otherwise."""
+    return getattr(exc, "signum", signal.SIGINT)

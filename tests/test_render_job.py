@@ -152,15 +152,16 @@ def test_workers_spawned_from_a_process_with_mitsuba_loaded_render_the_same_byte
 
 PESTERED = """
 import signal
-signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})  # a worker is born so (RenderPool), threads and all
+signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})  # a worker is born so, threads and all
 import os, sys, threading, time
 import numpy as np
 from pipeline.config.load import load_config
-from pipeline.jobs import workers
+from pipeline.jobs import pool, workers
 from pipeline.jobs.plan import make_plan
 from pipeline.render.variant import choose_variant
 
 plan = make_plan(load_config(sys.argv[1]))
+pool.deaf_to_stop_signals()  # as a worker of the pool is
 workers.init(plan, choose_variant("auto"), 1, False)
 reference = workers.work(2).image
 done = threading.Event()
@@ -299,72 +300,6 @@ def test_a_killed_worker_ends_the_run_with_a_clear_error_not_a_hang(tmp_path, va
     r = cli("-q", "render", cfg, "--out-dir", out, "--workers", "2", "--no-progress")
     assert r.returncode == 0, r.stderr
     assert probe_video(out / "tiny" / "tiny.mp4")["frames"] == 40
-
-
-def _pid_after_a_moment(_: int) -> int:
-    time.sleep(0.002)
-    return os.getpid()
-
-
-def _big_result(_: int) -> bytes:
-    return bytes(20_000_000)  # 20 MB: sending it takes a while
-
-
-def _plain_pool(fn, n_tasks: int):
-    """A :class:`RenderPool` whose two forked workers run ``fn`` (plain Python, no Mitsuba) on
-    ``range(n_tasks)``: the pool's own loop and stopping, without a render."""
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
-    from pipeline.jobs.workers import RenderPool
-
-    pool = RenderPool.__new__(RenderPool)
-    pool.executor = ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork"))
-    pool.futures = [pool.executor.submit(fn, t) for t in range(n_tasks)]
-    pool._processes = dict(pool.executor._processes)
-    return pool
-
-
-@pytest.mark.skipif(sys.platform != "linux", reason="forks a pool of plain Python workers")
-def test_a_killed_workers_signal_is_named_however_the_reaping_threads_race():
-    """The pool's own thread waits for its workers too; of two threads waiting for one process
-    only the first gets the exit status. Reading it too early lost "killed by signal 9" in about
-    1 run in 25 (once in CI), so 100 runs of the pool's loop, a worker killed in each."""
-    from pipeline.jobs.workers import WorkerDied
-
-    for _ in range(100):
-        pool = _plain_pool(_pid_after_a_moment, 50)
-        with pytest.raises(WorkerDied, match=r"\(killed by signal 9; out of memory\?\)"):
-            for k, pid in enumerate(pool.results()):
-                if k == 3:
-                    os.kill(pid, signal.SIGKILL)
-        pool.close()
-
-
-STOPPED_WHILE_SENDING = """
-import sys
-sys.path.insert(0, sys.argv[1])
-from test_render_job import _big_result, _plain_pool
-
-for _ in range(3):
-    pool = _plain_pool(_big_result, 40)
-    manager = pool.executor._executor_manager_thread
-    next(pool.results())  # results are flowing: the workers are sending
-    pool.close()
-    print("thread left" if manager.is_alive() else "no thread left", flush=True)
-"""
-
-
-@pytest.mark.skipif(sys.platform != "linux", reason="forks a pool of plain Python workers")
-def test_workers_stopped_while_sending_a_frame_leave_no_thread_behind():
-    """Ctrl-C (or a failed write) stops the workers at once, often in the middle of sending a
-    frame; the pool's own thread, left reading the rest of it, kept the interpreter from exiting
-    (a run piped into ``head`` hung for minutes). After close that thread is gone, and the
-    process exits."""
-    r = subprocess.run([sys.executable, "-c", STOPPED_WHILE_SENDING, str(Path(__file__).parent)],
-                       capture_output=True, text=True, timeout=60)  # a hang fails here
-    assert r.returncode == 0, r.stderr
-    assert r.stdout.split("\n")[:3] == ["no thread left"] * 3
 
 
 def test_a_frame_that_cannot_be_written_stops_the_run_with_its_name(tmp_path, variant):

@@ -1,21 +1,25 @@
 """The command-line application: argument parsing, logging and exit codes, nothing else.
 
 Exit status: 0 success, 1 a check failed (``diff``/``check``), 2 bad input or usage (the message
-names the file, line and what was expected; no traceback), 130 interrupted. Set
+names the file, line and what was expected; no traceback), 130 interrupted (Ctrl-C), 143 stopped
+by SIGTERM (handled like Ctrl-C: one line, unfinished files removed, workers gone). Set
 ``MOCAP_TRACEBACK=1`` to see the traceback of an input error too.
 """
 
 from __future__ import annotations
 
+import contextlib
 import enum
 import logging
 import os
+import signal
 import sys
+import threading
 
 import click
 
 from pipeline import __version__
-from pipeline.errors import InputError, os_error_line
+from pipeline.errors import InputError, Terminated, os_error_line, stop_signal
 
 
 class ExitStatus(enum.IntEnum):
@@ -23,7 +27,8 @@ class ExitStatus(enum.IntEnum):
     CHECK_FAILED = 1  # diff / check found a difference over the thresholds
     BAD_INPUT = 2  # malformed file, bad config, impossible warp, usage error
     RUN_FAILED = 3  # a render could not go on (a worker died, a file could not be written); its frames so far are kept
-    INTERRUPTED = 130  # Ctrl-C
+    INTERRUPTED = 130  # Ctrl-C (128 + SIGINT)
+    TERMINATED = 143  # SIGTERM (128 + it), handled as Ctrl-C is
     OUTPUT_CLOSED = 141  # the pipe reading the output closed (``| head``): 128 + SIGPIPE, as a shell reports it
 
 
@@ -67,26 +72,40 @@ _register()
 
 
 def run() -> None:
-    """The ``mocap`` program: :func:`main`, then exit without the interpreter's teardown.
-
-    By then every file is written, every worker joined and the output flushed here; what the
-    teardown would do is free the modules (matplotlib, pydantic, PyAV, ...), 0.3 s after a render
-    that nobody needs to wait for. An unexpected exception leaves through the normal exit, with
-    its traceback."""
+    """The ``mocap`` program: :func:`main`, then an ordinary exit (``atexit`` hooks and
+    ``coverage run -m pipeline`` rely on it)."""
     status = main()
     logging.shutdown()
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except OSError:  # a closed pipe (``mocap ... | head``): nothing more can be said
-            pass
-    os._exit(int(status))
+    try:
+        sys.stdout.flush()
+    except OSError:  # a closed pipe (``mocap ... | head``): the exit's own flush must not fail again
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    sys.exit(int(status))
+
+
+def _raise_terminated(signum, frame) -> None:
+    raise Terminated(signum)
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt():
+    """SIGTERM raises :class:`Terminated` while the block runs (main thread only; elsewhere, and
+    afterwards, it keeps its handler)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     try:
-        result = cli.main(args=argv, prog_name="mocap", standalone_mode=False)
+        with sigterm_as_interrupt():
+            result = cli.main(args=argv, prog_name="mocap", standalone_mode=False)
     except InputError as exc:
         if os.environ.get("MOCAP_TRACEBACK"):
             raise
@@ -97,9 +116,11 @@ def main(argv: list[str] | None = None) -> int:
         return ExitStatus.BAD_INPUT
     except click.exceptions.Exit as exc:
         return exc.exit_code
-    except (KeyboardInterrupt, click.Abort):
-        click.echo("interrupted", err=True)
-        return ExitStatus.INTERRUPTED
+    except (KeyboardInterrupt, click.Abort) as exc:  # click turns the first into the second
+        cause = exc.__cause__ if isinstance(exc, click.Abort) else exc
+        signum = stop_signal(cause) if isinstance(cause, KeyboardInterrupt) else signal.SIGINT
+        click.echo("interrupted" if signum == signal.SIGINT else f"stopped by {signal.Signals(signum).name}", err=True)
+        return 128 + signum
     except OSError as exc:  # an output that cannot be written (a missing or read-only folder, a full disk)
         if os.environ.get("MOCAP_TRACEBACK") or exc.strerror is None:
             raise

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import signal
 import time
 from pathlib import Path
 
@@ -22,7 +23,7 @@ def config_options(fn):
     fn = click.option("--motion", "motion_file", type=_file, help="Shorthand for --set motion.amc=PATH.")(fn)
     fn = click.option("--skeleton", "skeleton_file", type=_file, help="Shorthand for --set motion.asf=PATH.")(fn)
     fn = click.option("--data-root", type=click.Path(path_type=Path, file_okay=False),
-                      help="Folder that 'data:' paths point into (default: $MOCAP_DATA or ../shared/mocap).")(fn)
+                      help="Folder that 'data:' paths point into (default: $MOCAP_DATA).")(fn)
     fn = click.option("--set", "sets", multiple=True, metavar="KEY.PATH=VALUE",
                       help="Override a config value, e.g. --set render.spp=64; repeatable.")(fn)
     fn = click.argument("config", type=_file, required=False)(fn)
@@ -103,9 +104,10 @@ def render(config, sets, data_root, skeleton_file, motion_file, warp_keys, out_d
     try:
         result = render_job.run(loaded, out_dir, workers, force, show_progress=not no_progress, threads=threads)
     except render_job.Interrupted as exc:
-        click.echo(f"interrupted: {exc.done} of {exc.total} frames are in {exc.out_dir}/frames; "
+        how = "interrupted" if exc.signum == signal.SIGINT else f"stopped by {signal.Signals(exc.signum).name}"
+        click.echo(f"{how}: {exc.done} of {exc.total} frames are in {exc.out_dir}/frames; "
                    "run the same command again to resume", err=True)
-        raise click.exceptions.Exit(ExitStatus.INTERRUPTED) from None
+        raise click.exceptions.Exit(128 + exc.signum) from None
     except render_job.RunFailed as exc:
         click.echo(f"error: {exc.why}. {exc.done} of {exc.total} frames are in {exc.out_dir}/frames; "
                    "run the same command again to resume", err=True)

@@ -18,6 +18,7 @@ import dataclasses
 import logging
 import math
 import os
+import signal
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,7 +28,7 @@ import numpy as np
 from pipeline import atomic
 from pipeline.clock import cpu_seconds
 from pipeline.config.load import LoadedConfig, config_hash
-from pipeline.errors import os_error_line
+from pipeline.errors import os_error_line, stop_signal
 from pipeline.jobs.plan import Plan, make_plan
 from pipeline.jobs.progress import Progress
 from pipeline.jobs.workers import ONION, RENDER_KEY_ATTR, FrameFiles, RenderPool, WorkerDied, carries_key
@@ -50,10 +51,10 @@ class RunResult:
 
 
 class Interrupted(Exception):
-    """Ctrl-C during a run: how far it got (frames complete on disk)."""
+    """Ctrl-C (or SIGTERM, ``signum``) during a run: how far it got (frames complete on disk)."""
 
-    def __init__(self, done: int, total: int, out_dir: Path) -> None:
-        self.done, self.total, self.out_dir = done, total, out_dir
+    def __init__(self, done: int, total: int, out_dir: Path, signum: int = signal.SIGINT) -> None:
+        self.done, self.total, self.out_dir, self.signum = done, total, out_dir, signum
         super().__init__(f"interrupted after {done} of {total} frames")
 
 
@@ -402,10 +403,10 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
             writer.close()
             if not plots_first:  # this process rendered: now it is free
                 made += _plots(plan, out_dir / "figures")
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         _stop(pool, writer, sink)
         atomic.remove_partials(out_dir)
-        raise Interrupted(len(done_frames(plan, files, key)), len(order), out_dir) from None
+        raise Interrupted(len(done_frames(plan, files, key)), len(order), out_dir, stop_signal(exc)) from None
     except (WorkerDied, OSError) as exc:  # a dead worker; a full disk, a path that cannot be written
         _stop(pool, writer, sink)
         atomic.remove_partials(out_dir)
@@ -431,8 +432,12 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
         result.outputs = made
         result.timings = timings
         _manifest(plan, out_dir, choice, key, result)
+    except KeyboardInterrupt as exc:  # every frame is in: only the files made from them are lost
+        _stop(pool, None, sink)
+        atomic.remove_partials(out_dir)
+        raise Interrupted(len(order), len(order), out_dir, stop_signal(exc)) from None
     except OSError as exc:
-        sink.abort()
+        _stop(pool, None, sink)
         atomic.remove_partials(out_dir)
         raise RunFailed(_why(exc), len(order), len(order), out_dir) from None
     return result
