@@ -7,15 +7,27 @@ from pathlib import Path
 
 import pytest
 
-def mocap_data_dir() -> Path | None:
-    """The data root the CLI would use (``$MOCAP_DATA``, else ``../shared/mocap``); a
-    ``$MOCAP_DATA`` that is not a folder is an error, not a reason to skip."""
-    from pipeline.config.paths import data_root
+SHARED_MOCAP = Path(__file__).resolve().parents[2] / "shared" / "mocap"  # beside the checkout, as in CI
 
-    root = data_root()
-    if os.environ.get("MOCAP_DATA") and not (root and root.is_dir()):
-        raise RuntimeError(f"MOCAP_DATA={os.environ['MOCAP_DATA']} is not a folder")
-    return root
+
+def mocap_data_dir() -> Path | None:
+    """The real clips: ``$MOCAP_DATA``, else ``../shared/mocap`` beside the checkout. The tests
+    find them; the package knows only ``$MOCAP_DATA`` and ``--data-root``. A ``$MOCAP_DATA`` that
+    is not a folder is an error, not a reason to skip."""
+    env = os.environ.get("MOCAP_DATA")
+    if env:
+        if not Path(env).expanduser().is_dir():
+            raise RuntimeError(f"MOCAP_DATA={env} is not a folder")
+        return Path(env).expanduser()
+    return SHARED_MOCAP if SHARED_MOCAP.is_dir() else None
+
+
+def pytest_configure(config) -> None:
+    """Point ``$MOCAP_DATA`` at the clips found, for the commands the tests run (in this process
+    and in the ones they start)."""
+    root = mocap_data_dir()
+    if root is not None:
+        os.environ["MOCAP_DATA"] = str(root)
 
 
 @pytest.fixture(scope="session")

@@ -59,7 +59,7 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
           reference_spp: int) -> None:
     """Measure speed against baselines in the same run; print ratios and targets.
 
-    Cases: parse, fk, warp (motion stages, on walk_fwd_circle when ../shared/mocap is there),
+    Cases: parse, fk, warp (motion stages, on walk_fwd_circle when the data root, $MOCAP_DATA, holds it),
     render (side-by-side frames of the demo and punch_kick), memory (1000 frames), e2e (the demo
     config from scratch, as `mocap render`; the median of up to 3 runs, --repeat 1 for one),
     workers (1 vs 2 render processes).

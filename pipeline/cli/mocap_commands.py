@@ -37,7 +37,7 @@ _WARP_OPTIONS = (
                  help="slerp + lerp, or squad + Catmull-Rom."),
     click.option("--spec", type=_file, help="A YAML warp spec (a 'warp:' section or its contents) instead of the flags."),
     click.option("--data-root", type=click.Path(path_type=Path, file_okay=False),
-                 help="Where 'data:' paths in a spec point (default: $MOCAP_DATA or ../shared/mocap)."),
+                 help="Where 'data:' paths in a spec point (default: $MOCAP_DATA)."),
 )
 
 

@@ -16,11 +16,11 @@ from ruamel.yaml import YAML
 
 from pipeline.config.base import validation_error
 from pipeline.config.models import Config
-from pipeline.config.paths import PROJECT_ROOT, data_root
+from pipeline.config.paths import data_root
 from pipeline.config.yaml_source import YamlDoc, parse_yaml, read_yaml
 from pipeline.errors import InputError
+from pipeline.resources import default_config
 
-DEFAULT_CONFIG = PROJECT_ROOT / "configs" / "demo.yaml"
 COMMAND_LINE = 0  # the "line" of values from --set
 
 
@@ -83,15 +83,9 @@ def apply_sets(data: dict, sets: list[str], doc: YamlDoc) -> dict:
 
 def load_config(path: str | Path | None = None, sets: list[str] | tuple[str, ...] = (), root: str | Path | None = None) -> LoadedConfig:
     """Read, override and validate a run config; ``path=None`` is the built-in demo config."""
-    if path is None:
-        path = DEFAULT_CONFIG if DEFAULT_CONFIG.is_file() else None
-    if path is None:
-        doc = parse_yaml("{}", None)
-        base = Path.cwd()
-    else:
-        path = Path(path)
-        doc = read_yaml(path)
-        base = path.resolve().parent
+    path = Path(path) if path is not None else default_config()
+    doc = read_yaml(path)
+    base = path.resolve().parent
     if not isinstance(doc.data, dict):
         raise InputError("expected a mapping of sections (motion, warp, view, ...) at the top level", doc.path, 1)
     data = apply_sets(doc.data, list(sets), doc)

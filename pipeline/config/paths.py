@@ -1,7 +1,6 @@
 """Where the files a config names are: its own folder, the data root, or the package.
 
-- ``data:REL`` is ``REL`` under the data root: ``--data-root``, else ``$MOCAP_DATA``, else the
-  ``shared/mocap`` folder next to the project (where the project's own CI keeps real clips).
+- ``data:REL`` is ``REL`` under the data root: ``--data-root``, else ``$MOCAP_DATA``.
 - ``builtin:demo`` is the demo motion that ships with the package.
 - Any other relative path is relative to the config file's folder; absolute paths are used as
   they are (fine on your machine, but a config meant for others should use ``data:``).
@@ -16,18 +15,15 @@ from pipeline.errors import InputError
 
 DATA_PREFIX = "data:"
 BUILTIN_PREFIX = "builtin:"
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
+DATA_ENV = "MOCAP_DATA"
 
 
 def data_root(cli_value: str | Path | None = None) -> Path | None:
-    """The data root: the CLI's ``--data-root``, ``$MOCAP_DATA``, or ``../shared/mocap``."""
+    """The data root: the CLI's ``--data-root``, else ``$MOCAP_DATA``, else none."""
     if cli_value:
         return Path(cli_value).expanduser()
-    env = os.environ.get("MOCAP_DATA")
-    if env:
-        return Path(env).expanduser()
-    default = PROJECT_ROOT.parent / "shared" / "mocap"
-    return default if default.is_dir() else None
+    env = os.environ.get(DATA_ENV)
+    return Path(env).expanduser() if env else None
 
 
 def resolve_input(value: str, kind: str, base: Path | None, root: Path | None, where: dict) -> Path:

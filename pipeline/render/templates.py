@@ -18,11 +18,9 @@ from pydantic import Field, ValidationError, field_validator
 
 from pipeline.colors import RGB, parse_color
 from pipeline.config.base import Model, validation_error
-from pipeline.config.paths import PROJECT_ROOT
 from pipeline.config.yaml_source import read_yaml
 from pipeline.errors import InputError
-
-SCENES_DIR = PROJECT_ROOT / "scenes"
+from pipeline.resources import scenes_dir
 
 class Sky(Model):
     """A uniform sky: soft light from every direction above the floor, and the background."""
@@ -108,7 +106,7 @@ class SceneTemplate(Model):
 
 
 def available_templates() -> list[str]:
-    return sorted(p.stem for p in SCENES_DIR.glob("*.yaml") if p.stem != "cameras")
+    return sorted(p.stem for p in scenes_dir().glob("*.yaml") if p.stem != "cameras")
 
 
 def _merge(base: dict, over: dict) -> dict:
@@ -125,7 +123,7 @@ def template_path(name: str, base: Path | None = None) -> Path:
         p = Path(name).expanduser()
         candidates.append(p if p.is_absolute() else (base or Path.cwd()) / p)
     else:
-        candidates.append(SCENES_DIR / f"{name}.yaml")
+        candidates.append(scenes_dir() / f"{name}.yaml")
     for c in candidates:
         if c.is_file():
             return c
@@ -149,4 +147,4 @@ def load_template(name: str = "studio", overrides: dict | None = None, base: Pat
 
 def camera_presets() -> dict[str, dict]:
     """The named camera presets of ``scenes/cameras.yaml``."""
-    return read_yaml(SCENES_DIR / "cameras.yaml").data or {}
+    return read_yaml(scenes_dir() / "cameras.yaml").data or {}

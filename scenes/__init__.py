@@ -1,0 +1,1 @@
+"""Scene templates and camera presets, installed as ``pipeline.scenes`` (see :mod:`pipeline.resources`)."""
