@@ -1,6 +1,6 @@
 """Our own golden images: small seeded renders of the demo and of a real clip in each layout and
 camera mode, compared with tests/goldens/ by the pytest plugin (`pytest --update-goldens` to
-regenerate). Then the checks must catch real changes and tolerate the other CPU variant."""
+regenerate). Then the checks must catch real changes and tolerate another CPU and the other variant."""
 
 from __future__ import annotations
 
@@ -64,18 +64,78 @@ def test_the_neighbouring_frame_fails(variant):
     assert not m.passed
 
 
-def test_a_re_render_passes_and_is_bit_identical_in_the_same_variant(variant):
-    from pipeline.checks.golden import golden_meta, render_check
+def test_two_renders_in_one_run_are_bit_identical_and_pass_the_goldens(variant):
+    """Exact pixels hold on one machine: two renders here are the same bytes. The goldens were
+    made on some machine, perhaps another CPU or libLLVM, whose kernels round a few pixels
+    otherwise: against them, the thresholds decide."""
+    from pipeline.checks.golden import render_check
 
-    meta = golden_meta(GOLDENS / "demo_side_by_side")
-    _, images, now = render_check(load_config(DEMO))
+    _, images, _ = render_check(load_config(DEMO))
     _, again, _ = render_check(load_config(DEMO))
     for name, img in images.items():
-        np.testing.assert_array_equal(img, again[name])  # two runs: the same bytes
-    if meta["variant"] == now["variant"] and meta["versions"] == now["versions"]:
-        for name, img in images.items():
-            golden_img = (read_image(GOLDENS / "demo_side_by_side" / name) * 255).round().astype(np.uint8)
-            np.testing.assert_array_equal(img, golden_img)
+        np.testing.assert_array_equal(img, again[name])
+    assert run_check(load_config(DEMO), GOLDENS).passed
+
+
+def test_goldens_say_where_they_were_made_and_a_check_elsewhere_says_why_bytes_differ(tmp_path, variant):
+    import json
+    import shutil
+
+    shutil.copytree(GOLDENS / "demo_side_by_side", tmp_path / "demo_side_by_side")
+    meta_path = tmp_path / "demo_side_by_side" / "golden.json"
+    meta = json.loads(meta_path.read_text())
+    assert {"cpu", "isa", "libllvm", "mitsuba", "drjit", "variant"} <= set(meta["pixels"])
+    meta["pixels"].update(cpu="Another CPU", isa=["avx", "avx2", "sse4_2"])
+    meta_path.write_text(json.dumps(meta))
+    r = subprocess.run([sys.executable, "-m", "pipeline", "check", str(DEMO), "--golden", str(tmp_path),
+                        "--report", str(tmp_path / "report")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "2/2 images match" in r.stdout
+    assert "note: exact pixels are not expected here (CPU Another CPU there" in r.stdout
+    assert "instruction sets differ (only here:" in r.stdout
+
+
+ANOTHER_CPU = """
+import ctypes, json, sys
+from pathlib import Path
+import numpy as np
+from pipeline.render.variant import select_variant
+select_variant("llvm_ad_rgb")
+import drjit as dr
+dr.eval(dr.llvm.Float(1.0) + 1)  # the LLVM backend is up
+core = ctypes.CDLL(str(Path(dr.__file__).parent / "libdrjit-core.so"))
+set_target = getattr(core, "_Z19jit_llvm_set_targetPKcS0_j", None)  # jit_llvm_set_target(cpu, features, width)
+if set_target is None:
+    print(json.dumps({"skip": "this Dr.Jit exports no jit_llvm_set_target"}))
+    sys.exit()
+set_target(b"haswell", b"+avx,+avx2,+fma,+f16c,+bmi,+bmi2,+sse4.2,-avx512f", ctypes.c_uint(8))
+from pipeline.checks.golden import render_check, run_check
+from pipeline.config.load import load_config
+from pipeline.outputs.images import read_image
+cfg, goldens = Path(sys.argv[1]), Path(sys.argv[2])
+_, images, _ = render_check(load_config(cfg))
+off = sum(int((img != (read_image(goldens / cfg.stem / n) * 255).round().astype(np.uint8)).sum())
+          for n, img in images.items())
+print(json.dumps({"off": off, "passed": run_check(load_config(cfg), goldens).passed}))
+"""
+
+
+def test_goldens_pass_when_the_kernels_are_compiled_for_another_cpu(variant):
+    """The issue's red CI, reproduced on one machine: Dr.Jit compiles the kernels for an
+    AVX2-only Haswell instead of this CPU. A few values then differ from the goldens by a level or
+    three (as on a real AVX2 machine), and the check passes."""
+    import json
+
+    if variant.variant != "llvm_ad_rgb":
+        pytest.skip("needs llvm_ad_rgb")
+    r = subprocess.run([sys.executable, "-c", ANOTHER_CPU, str(DEMO), str(GOLDENS)], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    if "skip" in out:
+        pytest.skip(out["skip"])
+    assert out["off"] > 0, "the other target made the same bytes: the test proves nothing here"
+    assert out["passed"]
 
 
 def test_goldens_made_with_one_variant_pass_with_the_other(variant, tmp_path):

@@ -62,8 +62,6 @@ def test_a_killed_workers_signal_is_named_however_the_reaping_threads_race():
     """A worker's exit status reaches the message every time: when the pool was an executor
     whose own thread reaped the workers too, "killed by signal 9" was lost in about 1 run in 25
     (once in CI), so 100 runs of the pool's loop, a worker killed in each."""
-    from pipeline.jobs.workers import WorkerDied
-
     for _ in range(100):
         pool = _plain_pool(_pid_after_a_moment, 50)
         with pytest.raises(WorkerDied, match=r"\(killed by signal 9; out of memory\?\)"):

@@ -1,7 +1,8 @@
 """Golden-image checks of a config: render its ``check`` frames and compare them with goldens.
 
 Goldens live in ``GOLDEN_DIR/<name>/frame_NNNNN.png`` with a ``golden.json`` saying how they
-were made (variant, versions, size, spp, seed). Check renders are small, unlabelled, seeded and
+were made (variant, versions, size, spp, seed) and on what (``pixels``: the CPU, its instruction
+sets, libLLVM, Mitsuba and Dr.Jit, which decide exact pixels: :mod:`pipeline.checks.machine`). Check renders are small, unlabelled, seeded and
 rendered at the ``check`` section's size and spp; the thresholds tolerate the Monte Carlo
 difference between Mitsuba's CPU variants (so goldens made with llvm_ad_rgb pass on a machine
 that only has scalar_rgb) but not a real change of the pictures.
@@ -20,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline import atomic
+from pipeline.checks.machine import differences, pixel_identity
 from pipeline.checks.report import Summary, diff_images
 from pipeline.config.load import LoadedConfig, load_config, where
 from pipeline.errors import InputError
@@ -41,6 +43,7 @@ class CheckResult:
     updated: list[str]
     created: list[str]
     removed: list[str]
+    elsewhere: list[str]  # how the goldens' machine differs from this one (empty: exact pixels expected)
 
     @property
     def passed(self) -> bool:
@@ -79,7 +82,7 @@ def render_check(loaded: LoadedConfig) -> tuple[str, dict[str, np.ndarray], dict
     meta = {"config": loaded.name, "frames": list(map(int, frames)), "resolution": list(plan.resolution),
             "spp": plan.settings.spp, "seed": checked.config.render.seed, "variant": choice.variant,
             "versions": {k: v[k] for k in ("mitsuba", "drjit", "OpenImageIO") if k in v},
-            "render_key": plan.render_key}
+            "render_key": plan.render_key, "pixels": pixel_identity(choice.variant, choice.llvm_version, v)}
     return loaded.name, images, meta
 
 
@@ -94,6 +97,7 @@ def run_check(loaded: LoadedConfig, golden_root: Path, update: bool = False, rep
                          f"(or {UPDATE_ENV}=1)")
     pairs = [(n, read_image(gdir / n), images[n]) for n in sorted(have)]
     summary = diff_images(pairs, loaded.config.check.thresholds, str(gdir), f"{name} (rendered now)", report_dir)
+    made = golden_meta(gdir) or {}
     updated, created, removed = [], [], []
     if update:
         gdir.mkdir(parents=True, exist_ok=True)
@@ -107,9 +111,9 @@ def run_check(loaded: LoadedConfig, golden_root: Path, update: bool = False, rep
             if old.name not in images:
                 old.unlink()
                 removed.append(old.name)
-        if updated or created or removed or not (gdir / META).is_file():
+        if updated or created or removed or "pixels" not in made:
             atomic.write_text(gdir / META, json.dumps(meta, indent=2, sort_keys=True) + "\n")
-    return CheckResult(name, summary, gdir, updated, created, removed)
+    return CheckResult(name, summary, gdir, updated, created, removed, differences(made.get("pixels"), meta["pixels"]))
 
 
 def golden_meta(gdir: Path) -> dict | None:

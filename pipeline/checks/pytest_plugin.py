@@ -72,7 +72,8 @@ class GoldenChecker:
         result = run_check(loaded, self.golden_dir, update=self.update, report_dir=report)
         if not result.passed and not self.update:
             names = ", ".join(e.name for e in result.summary.failed)
-            pytest.fail(f"{loaded.name}: {names} differ from the goldens in {result.golden_dir}; "
+            where = f" (made elsewhere: {'; '.join(result.elsewhere)})" if result.elsewhere else ""
+            pytest.fail(f"{loaded.name}: {names} differ from the goldens in {result.golden_dir}{where}; "
                         f"report: {report / 'index.html'}", pytrace=False)
 
 

@@ -66,6 +66,9 @@ def check(config, sets, data_root, skeleton_file, motion_file, warp_keys, golden
     upd = update_requested(update)
     result = run_check(loaded, golden_dir, update=upd, report_dir=report_dir)
     _print(result.summary)
+    if result.elsewhere:
+        click.echo(f"note: exact pixels are not expected here ({'; '.join(result.elsewhere)}): "
+                   "the thresholds decide")
     for verb, names in (("updated", result.updated), ("created", result.created), ("removed", result.removed)):
         if names:
             click.echo(f"{verb} {len(names)} golden(s) in {result.golden_dir}: {', '.join(names)}")

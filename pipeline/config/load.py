@@ -17,7 +17,7 @@ from ruamel.yaml import YAML
 from pipeline.config.base import validation_error
 from pipeline.config.models import Config
 from pipeline.config.paths import data_root
-from pipeline.config.yaml_source import YamlDoc, parse_yaml, read_yaml
+from pipeline.config.yaml_source import YamlDoc, read_yaml
 from pipeline.errors import InputError
 from pipeline.resources import default_config
 
