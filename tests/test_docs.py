@@ -1,5 +1,5 @@
-"""The README tells the truth: its config reference is the models', its pictures exist, the
-commands it lists exist, and the configs it points to validate."""
+"""The README and docs/ tell the truth: the config reference is the models', the pictures exist,
+the commands listed exist, the links lead somewhere, and the configs they point to validate."""
 
 from __future__ import annotations
 
@@ -16,11 +16,13 @@ from pipeline.config.reference import END, START, markdown_reference
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
+DOCS = {p.name: p.read_text(encoding="utf-8") for p in sorted((ROOT / "docs").glob("*.md"))}
+REFERENCE = DOCS["configs.md"]
 
 
 def test_config_reference_is_generated_from_the_models():
-    block = README[README.index(START): README.index(END) + len(END)]
-    assert block + "\n" == markdown_reference(), "run: .venv/bin/python scripts/sync_readme.py"
+    block = REFERENCE[REFERENCE.index(START): REFERENCE.index(END) + len(END)]
+    assert block + "\n" == markdown_reference(), "run: .venv/bin/python scripts/sync_docs.py"
 
 
 def test_every_key_of_the_models_is_in_the_reference():
@@ -41,22 +43,29 @@ def test_every_key_of_the_models_is_in_the_reference():
 def test_sync_script_rewrites_a_stale_reference(tmp_path, monkeypatch):
     sys.path.insert(0, str(ROOT / "scripts"))
     try:
-        import sync_readme
+        import sync_docs
     finally:
         sys.path.pop(0)
-    stale = README.replace("| `render.spp` |", "| `render.samples` |")
-    assert stale != README
-    assert sync_readme.synced(stale) == README
+    stale = REFERENCE.replace("| `render.spp` |", "| `render.samples` |")
+    assert stale != REFERENCE
+    assert sync_docs.synced(stale) == REFERENCE
 
 
-def test_pictures_exist_and_are_small():
-    images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)|<img src=\"([^\"]+)\"", README)
-    paths = [a or b for a, b in images]
-    assert len(paths) >= 8
-    for rel in paths:
-        p = ROOT / rel
+@pytest.mark.parametrize("doc", ["README.md", *(f"docs/{name}" for name in DOCS)])
+def test_pictures_and_links_exist_and_pictures_are_small(doc):
+    text = (ROOT / doc).read_text(encoding="utf-8")
+    images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)|<img src=\"([^\"]+)\"", text)
+    for rel in (a or b for a, b in images):
+        p = (ROOT / doc).parent / rel
         assert p.is_file(), rel
-        assert p.stat().st_size < 600_000, f"{rel} is too big for a README"
+        assert p.stat().st_size < 600_000, f"{rel} is too big for a page"
+    for rel in re.findall(r"\]\(((?!https?:)[^)#]+)(?:#[^)]*)?\)", text):
+        assert ((ROOT / doc).parent / rel).exists(), f"{doc} links to {rel}, which is not there"
+
+
+def test_the_readme_is_a_short_guide_with_pictures():
+    assert len(README.encode()) <= 15 * 1024
+    assert len(re.findall(r"!\[|<img ", README)) >= 4
 
 
 def test_listed_commands_exist():
@@ -75,7 +84,7 @@ def test_shipped_configs_validate(cfg, request, capsys):
 
 def test_python_api_example_runs(tmp_path, monkeypatch):
     """The README's Python API block, run as written (in a scratch folder), with the shapes it claims."""
-    section = README[README.index("## Python API"):README.index("## Design")]
+    section = README[README.index("## Python API"):README.index("## Documentation")]
     code = section[section.index("```python\n") + 10: section.index("```", section.index("```python\n") + 10)]
     monkeypatch.chdir(tmp_path)
     ns: dict = {}

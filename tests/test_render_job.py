@@ -214,12 +214,19 @@ def test_the_end_to_end_benchmark_reads_a_real_run(variant):
     assert ("forked" if sys.platform.startswith("linux") else "spawned") in r.note
 
 
+def answers_ctrl_c() -> None:
+    """For a test's child process: SIGINT as a terminal's program has it. Started from a
+    background job of a shell (``pytest &``, a CI runner's script), this process and its children
+    inherit SIGINT ignored, and Python then rightly leaves it so: a Ctrl-C test would see it ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @contextlib.contextmanager
 def running_render(cfg: Path, out: Path, workers: str, *flags: str):
     """``mocap [flags] render`` in a process group of its own, killed if the test leaves it running."""
     proc = subprocess.Popen([sys.executable, "-m", "pipeline", *flags, "render", str(cfg), "--out-dir", str(out),
                              "--workers", workers, "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
+                            text=True, start_new_session=True, preexec_fn=answers_ctrl_c)
     try:
         yield proc
     finally:
@@ -342,7 +349,7 @@ def test_ctrl_c_stops_cleanly_and_says_how_to_resume(tmp_path, variant):
         os.killpg(proc.pid, signal.SIGINT)  # delivered when the group goes on
         os.killpg(proc.pid, signal.SIGCONT)
         _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130
+    assert proc.returncode == 130, err
     assert "run the same command again to resume" in err
     assert "Traceback" not in err and "\ninterrupted\n" not in err  # one message, not two
     assert not list((out / "tiny").rglob(".partial-*"))
@@ -357,7 +364,7 @@ def test_a_closed_output_pipe_stops_the_run_and_it_resumes(tmp_path, variant):
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "pipeline", "render", str(cfg), "--out-dir", str(out),
                              "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=answers_ctrl_c)
     try:
         assert proc.stdout.readline().startswith("rendering tiny: ")  # as head -1 reads it, then goes
         proc.stdout.close()

@@ -5,7 +5,7 @@ Images are compared as displayed: sRGB values in [0, 1] (8-bit files scaled). An
 when more than ``failpercent`` % of its pixels differ by more than ``fail`` in some channel, or
 when its PSNR is below ``psnr`` dB (the spirit of ``oiiotool --fail/--failpercent``).
 
-The default thresholds come from measurement (README, "Golden-image checks"): at 64 spp and
+The default thresholds come from measurement (docs/golden-checks.md): at 64 spp and
 320x120, llvm_ad_rgb and scalar_rgb renders of the same frame differ by Monte Carlo noise only
 (PSNR >= 45.9 dB, at most 0.008 % of pixels over 0.1), while a 10 % thicker bone, the
 neighbouring frame, a 1 degree camera turn or other warp keys give PSNR <= 39.2 dB and

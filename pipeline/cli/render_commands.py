@@ -176,7 +176,7 @@ def validate(config, sets, data_root, skeleton_file, motion_file, warp_keys):
 
 
 @click.command()
-@click.option("--markdown", is_flag=True, help="A Markdown table of every key instead (the README's config reference).")
+@click.option("--markdown", is_flag=True, help="A Markdown table of every key instead (the config reference in docs/configs.md).")
 def schema(markdown: bool):
     """Print the JSON Schema of run configs (point your editor's YAML support at it)."""
     import json

@@ -1,7 +1,7 @@
 """The run config: one model per section. ``mocap schema`` prints it as JSON Schema.
 
 Every section is optional (defaults in the field descriptions); unknown keys are errors. See
-``configs/demo.yaml`` for a complete example and the README for a reference of every key.
+``configs/demo.yaml`` for a complete example and docs/configs.md for a reference of every key.
 """
 
 from __future__ import annotations
@@ -101,8 +101,8 @@ class RenderConfig(Model):
     """How frames are rendered."""
 
     resolution: Resolution = Field((1280, 360), description="Width and height of an output frame in pixels (even); side_by_side splits the width.")
-    spp: int = Field(8, ge=1, le=65536, description="Samples per pixel (8 with multijitter: about 41 dB at 0.11 s per 640x360 panel).")
-    sampler: Literal["multijitter", "ldsampler", "stratified", "independent"] = Field("multijitter", description="multijitter/ldsampler are ~15 dB better than independent at the same cost.")
+    spp: int = Field(8, ge=1, le=65536, description="Samples per pixel (with multijitter, 8 is clean enough for a clip; docs/performance.md measures it).")
+    sampler: Literal["multijitter", "ldsampler", "stratified", "independent"] = Field("multijitter", description="Sample pattern: multijitter and ldsampler are much less noisy than independent at the same cost.")
     integrator: Literal["path", "direct"] = Field("path", description="path (with indirect light) or direct.")
     max_depth: int = Field(4, ge=1, le=64, description="path: longest light path.")
     variant: Literal["auto", "llvm_ad_rgb", "scalar_rgb"] = Field("auto", description="Mitsuba variant; auto picks llvm_ad_rgb when a working libLLVM >= 16 exists.")
@@ -201,13 +201,9 @@ class OutputsConfig(Model):
 
 
 class Thresholds(Model):
-    """When an image counts as different from its reference (OpenImageIO compare).
-
-    The defaults are measured (README, "Golden-image checks"): at 64 spp the two Mitsuba CPU
-    variants differ by noise only (PSNR >= 45.9 dB, <= 0.008 % of pixels over 0.1), while a 10 %
-    thicker bone, the neighbouring frame, a 1 degree camera turn or other warp keys give PSNR
-    <= 39.2 dB with 0.2-0.6 % of pixels over 0.1.
-    """
+    """When an image counts as different from its reference (OpenImageIO compare). The defaults
+    pass what another CPU or the other Mitsuba variant changes at 64 spp and fail a real change of
+    the picture; docs/golden-checks.md has the measurements."""
 
     fail: float = Field(0.1, gt=0, le=1, description="Per-pixel error (sRGB, 0 to 1, any channel) above which a pixel fails.")
     failpercent: float = Field(0.05, ge=0, le=100, description="Largest share of failing pixels, percent.")

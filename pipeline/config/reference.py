@@ -1,6 +1,6 @@
 """A Markdown reference of every config key, generated from the models (``mocap schema --markdown``).
 
-The README's config reference is this text; a test keeps the two in step.
+The config reference in docs/configs.md is this text; a test keeps the two in step.
 """
 
 from __future__ import annotations

@@ -81,7 +81,7 @@ def onion_key(plan: Plan, frame_key_: str) -> str:
 
 
 def default_workers() -> int:
-    """One worker per CPU core, each with one render thread (the README has the measurements)."""
+    """One worker per CPU core, each with one render thread (docs/performance.md has the measurements)."""
     return max(1, os.cpu_count() or 1)
 
 

@@ -1,6 +1,6 @@
 """Forward kinematics for every frame at once.
 
-Conventions (the Acclaim ones; the README's "Conventions" section says the same):
+Conventions (the Acclaim ones; docs/conventions.md says the same):
 
 - A bone's ``axis ax ay az ORDER`` gives its rest frame C, composed about fixed axes in ORDER
   (``XYZ``: C = Rz(az) Ry(ay) Rx(ax)).

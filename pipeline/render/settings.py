@@ -38,7 +38,7 @@ class RenderSettings:
     """Image size and how it is sampled.
 
     ``sampler`` defaults to ``multijitter``: at the same cost per sample it is about 15 dB less
-    noisy than Mitsuba's default ``independent`` (see the README's measurements). The film uses
+    noisy than Mitsuba's default ``independent`` (see docs/performance.md). The film uses
     the ``box`` reconstruction filter: faster than the default gaussian, and renders are then
     bit-identical across runs and thread counts.
     """
