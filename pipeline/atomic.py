@@ -1,7 +1,7 @@
 """Write files so that a final name never holds a half-written file.
 
-Everything goes to a temporary file in the target's folder first and is renamed over the final
-name once complete (``os.replace`` is atomic on POSIX filesystems). An interrupted or failed
+Everything goes to a temporary file in the target's folder first, is flushed to the disk, and is
+renamed over the final name once complete (``os.replace`` is atomic on POSIX filesystems). An interrupted or failed
 write leaves at most a ``.partial-*`` file, which :func:`remove_partials` clears.
 """
 
@@ -13,6 +13,8 @@ import os
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+
+from pipeline.errors import InputError
 
 PARTIAL_PREFIX = ".partial-"
 
@@ -35,13 +37,23 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     try:
         yield tmp_path
         os.chmod(tmp_path, 0o644)  # mkstemp makes it owner-only; outputs are ordinary files
+        _sync(tmp_path)  # on the disk before it has the final name: a power cut leaves no torn file
         os.replace(tmp_path, path)
     except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
-        if isinstance(exc, OSError) and exc.filename in (str(tmp_path), tmp_path):
+        if isinstance(exc, OSError) and exc.filename in (None, str(tmp_path), tmp_path):  # a write names no file
             raise _naming(exc, path) from None
         raise
+
+
+def _sync(path: Path) -> None:
+    """Flush ``path``'s data to the disk (the writer may have closed it without)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def _naming(exc: OSError, path: Path) -> OSError:
@@ -67,14 +79,22 @@ def write_text(path: str | Path, text: str) -> None:
     write_bytes(path, text.encode("utf-8"))
 
 
-def remove_partials(folder: str | Path) -> int:
-    """Delete leftover temporary files of interrupted writes under ``folder``; returns the count."""
-    folder = Path(folder)
-    if not folder.exists():
-        return 0
+def remove_partials(*folders: str | Path) -> int:
+    """Delete leftover temporary files of interrupted writes (:data:`PARTIAL_PREFIX`) directly in
+    each of ``folders``, not below them: only where the caller's own files go. Returns the count."""
     n = 0
-    for p in folder.rglob(f"{PARTIAL_PREFIX}*"):
-        with contextlib.suppress(FileNotFoundError):
-            p.unlink()
-            n += 1
+    for folder in map(Path, folders):
+        for p in folder.glob(f"{PARTIAL_PREFIX}*") if folder.is_dir() else ():
+            with contextlib.suppress(FileNotFoundError):
+                p.unlink()
+                n += 1
     return n
+
+
+def inside(root: str | Path, path: str | Path) -> Path:
+    """``path`` with every link followed, if that lies strictly inside ``root`` (itself resolved);
+    an :class:`InputError` otherwise. Every folder the tool writes or deletes in is checked so."""
+    real_root, real = Path(root).resolve(), Path(path).resolve()
+    if real_root not in real.parents:
+        raise InputError(f"{path} is {real}, outside {root}: expected a folder inside it (a link pointing out?)")
+    return real

@@ -139,7 +139,7 @@ def test_bad_files_name_file_line_and_what_was_expected(text, message):
 
 
 def test_long_unknown_name_is_reported():
-    with pytest.raises(InputError, match="longer than 15 bytes"):
+    with pytest.raises(InputError, match="unknown bone .a_very_long_bone_name_indeed.: not in the skeleton"):
         parse_amc(amc([(1, ["a_very_long_bone_name_indeed 1"])]), SKEL)
 
 

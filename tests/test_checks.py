@@ -34,7 +34,7 @@ def test_identical_folders_pass(folders, tmp_path, capsys):
     assert main(["diff", str(ref), str(cand), "--report", str(tmp_path / "r")]) == 0
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())
     assert summary["passed"] and len(summary["images"]) == 3
-    assert summary["images"][0]["psnr"] == float("inf") or summary["images"][0]["psnr"] > 99
+    assert summary["images"][0]["identical"] and summary["images"][0]["psnr"] is None  # strict JSON: no Infinity
     assert "3/3 images match" in capsys.readouterr().out
 
 
@@ -70,7 +70,7 @@ def test_thresholds_decide(tmp_path):
 
 
 @pytest.mark.parametrize("case, message", [
-    ("size", "size mismatch for frame_00000.png: reference 80x60, candidate 40x30"),
+    ("size", "frame_00000.png: size mismatch: reference 80x60, candidate 40x30"),
     ("missing", "missing in the candidate: frame_00002.png"),
     ("extra", "not in the reference: frame_00009.png"),
     ("corrupt", "cannot read image"),

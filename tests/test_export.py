@@ -63,7 +63,7 @@ def test_demo_export_matches_python_api(tmp_path):
 
 
 @pytest.mark.parametrize("extra, message", [
-    (["-o", "x.txt"], "expected an output ending in .npz or .csv"),
+    (["-o", "x.txt"], "expected a file ending in .npz or .csv"),
     (["-o", "x.npz", "--units", "cm"], "Invalid value for '--units'"),
     (["-o", "x.npz", "--fps", "0"], "Invalid value for '--fps'"),
 ])

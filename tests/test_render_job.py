@@ -384,7 +384,7 @@ def test_a_closed_output_pipe_stops_the_run_and_it_resumes(tmp_path, variant):
     ("render: {spp: 8, colour: red}\n", r"bad\.yaml:1: render\.colour: unknown key"),
     ("render:\n  spp: lots\n", r":2: render\.spp: Input should be a valid integer"),
     ("motion: {amc: missing.amc}\n", r":1: motion\.amc: file not found: .*missing\.amc"),
-    ("warp: {keys: ['160:150', '100:200']}\n", r"warp: warp key 160:150 after 100:200"),
+    ("warp: {keys: ['160:150', '100:200']}\n", r":1: warp\.keys\[0\]: warp key 160:150 after 100:200"),
     ("warp: {keys: ['16o:150']}\n", r":1: warp\.keys\[0\]: expected a warp key OLD:NEW"),
     ("frames: {start: 500}\n", r":1: frames\.start: frames\.start 500 is past the last output frame"),
     ("frames: {start: 10, stop: 5}\n", r"frames: expected stop > start"),

@@ -3,7 +3,8 @@ difference.
 
 Images are compared as displayed: sRGB values in [0, 1] (8-bit files scaled). An image fails
 when more than ``failpercent`` % of its pixels differ by more than ``fail`` in some channel, or
-when its PSNR is below ``psnr`` dB (the spirit of ``oiiotool --fail/--failpercent``).
+when its PSNR is below ``psnr`` dB (the spirit of ``oiiotool --fail/--failpercent``), or when
+either image has a pixel that is not a finite number (NaN or Inf: a broken render, never a match).
 
 The default thresholds come from measurement (docs/golden-checks.md): at 64 spp and
 320x120, llvm_ad_rgb and scalar_rgb renders of the same frame differ by Monte Carlo noise only
@@ -39,11 +40,20 @@ class Metrics:
     n_pixels: int
     passed: bool
     reasons: tuple[str, ...]
+    n_nonfinite: tuple[int, int] = (0, 0)  # pixels with a NaN or Inf in (reference, candidate)
+
+    @property
+    def identical(self) -> bool:
+        return self.max_error == 0.0 and self.n_nonfinite == (0, 0)
 
     def as_dict(self) -> dict:
+        """Strict JSON data: an infinite PSNR (identical images) is ``null`` beside ``identical``."""
         d = asdict(self)
         d["max_at"] = list(self.max_at)
         d["reasons"] = list(self.reasons)
+        d["n_nonfinite"] = dict(zip(("reference", "candidate"), self.n_nonfinite))
+        d["psnr"] = self.psnr if np.isfinite(self.psnr) else None
+        d["identical"] = self.identical
         return d
 
 
@@ -62,17 +72,21 @@ def compare(reference: NDArray, candidate: NDArray, thresholds: Thresholds = Thr
     if ref.shape != cand.shape:
         raise InputError(f"size mismatch for {name}: reference {ref.shape[1]}x{ref.shape[0]}, "
                          f"candidate {cand.shape[1]}x{cand.shape[0]}")
+    bad = tuple(int((~np.isfinite(a)).any(axis=-1).sum()) for a in (ref, cand))
+    if any(bad):  # measured on the finite pixels; the rest fail below
+        ref, cand = (np.nan_to_num(a, nan=0.0, posinf=0.0, neginf=0.0) for a in (ref, cand))
     r = oiio.ImageBufAlgo.compare(image_buf(cand), image_buf(ref), thresholds.fail, thresholds.fail / 2)
     n = ref.shape[0] * ref.shape[1]
     pct = 100.0 * r.nfail / n
     psnr = float(r.PSNR) if np.isfinite(r.PSNR) else float("inf")
-    reasons = []
+    reasons = [f"{k} pixels of the {role} are not finite numbers (NaN or Inf)"
+               for k, role in zip(bad, ("reference", "candidate")) if k]
     if pct > thresholds.failpercent:
         reasons.append(f"{pct:.3g}% of pixels differ by more than {thresholds.fail:g} (limit {thresholds.failpercent:g}%)")
     if psnr < thresholds.psnr:
         reasons.append(f"PSNR {psnr:.1f} dB is below {thresholds.psnr:g} dB")
     return Metrics(float(r.meanerror), float(r.rms_error), psnr, float(r.maxerror), (int(r.maxx), int(r.maxy)),
-                   int(r.nfail), pct, n, not reasons, tuple(reasons))
+                   int(r.nfail), pct, n, not reasons, tuple(reasons), bad)
 
 
 def difference_image(reference: NDArray, candidate: NDArray, fail: float) -> NDArray[np.float32]:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -90,6 +91,7 @@ def run_check(loaded: LoadedConfig, golden_root: Path, update: bool = False, rep
     """Render the check frames of ``loaded`` and compare them with ``golden_root/<name>/``."""
     name, images, meta = render_check(loaded)
     gdir = Path(golden_root) / name
+    atomic.inside(golden_root, gdir)
     have = {n for n in images if (gdir / n).is_file()}
     missing = sorted(set(images) - have)
     if missing and not update:
@@ -108,7 +110,7 @@ def run_check(loaded: LoadedConfig, golden_root: Path, update: bool = False, rep
             write_png(gdir / n, images[n])
             created.append(n)
         for old in sorted(gdir.glob("frame_*.png")):
-            if old.name not in images:
+            if re.fullmatch(r"frame_\d{5}\.png", old.name) and old.name not in images:
                 old.unlink()
                 removed.append(old.name)
         if updated or created or removed or "pixels" not in made:

@@ -13,12 +13,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import OpenImageIO as oiio
 
-from pipeline import atomic
+from pipeline import atomic, limits
 from pipeline.checks.compare import Metrics, Thresholds, as_float, compare, difference_image, heat_map
 from pipeline.errors import InputError
 from pipeline.outputs.images import read_image, resize, to_uint8, write_png
 
+MAGENTA = np.array([1.0, 0.0, 1.0], np.float32)  # pixels that are not finite numbers, in the report's pictures
 IMAGE_SUFFIXES = (".png", ".exr", ".jpg", ".jpeg", ".tif", ".tiff")
 THUMB_WIDTH = 480
 
@@ -98,11 +100,39 @@ def diff_images(pairs: list[tuple[str, np.ndarray, np.ndarray]], thresholds: Thr
     return summary
 
 
+def image_header(path: Path) -> tuple[int, int, int]:
+    """``(width, height, channels)`` from an image file's header, without decoding its pixels."""
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        raise InputError(f"cannot read image: {oiio.geterror().strip() or 'unknown format'}", path)
+    try:
+        spec = inp.spec()
+        return spec.width, spec.height, spec.nchannels
+    finally:
+        inp.close()
+
+
+def _comparable(ref_path: Path, cand_path: Path) -> None:
+    """Refuse a pair before decoding it: an image over the pixel budget (a 1 MB PNG can hold
+    20000x20000 pixels, 10 GB decoded), other sizes, or grey against colour (alpha is ignored)."""
+    (rw, rh, rc), (cw, ch, cc) = image_header(ref_path), image_header(cand_path)
+    for path, w, h in ((ref_path, rw, rh), (cand_path, cw, ch)):
+        if max(w, h) > limits.IMAGE_SIDE or w * h > limits.IMAGE_PIXELS:
+            raise InputError(f"the image is {w}x{h}; expected at most {limits.IMAGE_SIDE} pixels either way and "
+                             f"{limits.IMAGE_PIXELS} in all", path)
+    if (rw, rh) != (cw, ch):
+        raise InputError(f"size mismatch: reference {rw}x{rh}, candidate {cw}x{ch}", cand_path)
+    if min(rc, 3) != min(cc, 3):
+        raise InputError(f"channel mismatch: reference has {rc} channel(s), candidate {cc} "
+                         "(grey against colour); expected the same kind of image", cand_path)
+
+
 def diff_paths(reference: Path, candidate: Path, thresholds: Thresholds, report_dir: Path | None = None) -> Summary:
     """Compare two images or two folders of frames (see :func:`pair_images`)."""
-    pairs = []
-    for name, ref_path, cand_path in pair_images(reference, candidate):
-        pairs.append((name, read_image(ref_path), read_image(cand_path)))
+    pairs = pair_images(reference, candidate)
+    for _, ref_path, cand_path in pairs:
+        _comparable(ref_path, cand_path)
+    pairs = [(name, read_image(r), read_image(c)) for name, r, c in pairs]
     return diff_images(pairs, thresholds, str(reference), str(candidate), report_dir)
 
 
@@ -120,6 +150,9 @@ def write_report(summary: Summary, images: dict[str, tuple[np.ndarray, np.ndarra
         if e.metrics.passed:
             continue
         ref, cand = (as_float(x) for x in images[e.name])
+        bad = ~np.isfinite(ref).all(axis=-1) | ~np.isfinite(cand).all(axis=-1)
+        if bad.any():  # shown, not cast into noise: magenta in every view
+            ref, cand = (np.where(bad[..., None], MAGENTA, a) for a in (ref, cand))
         stem = Path(e.name).stem
         fail = summary.thresholds.fail
         views = {"reference": ref, "candidate": cand, "difference": difference_image(ref, cand, fail),
@@ -128,9 +161,13 @@ def write_report(summary: Summary, images: dict[str, tuple[np.ndarray, np.ndarra
             rel = f"images/{stem}.{role}.png"
             write_png(folder / rel, to_uint8(_thumb(img)))
             e.images[role] = rel
-    atomic.write_text(folder / "summary.json", json.dumps(summary.as_dict(), indent=2) + "\n")
+    atomic.write_text(folder / "summary.json", json.dumps(summary.as_dict(), indent=2, allow_nan=False) + "\n")
     atomic.write_text(folder / "index.html", _html(summary))
     return folder / "index.html"
+
+
+def _psnr(m: Metrics) -> str:
+    return "identical" if m.identical else f"{m.psnr:.1f}"
 
 
 def _html(s: Summary) -> str:
@@ -141,7 +178,7 @@ def _html(s: Summary) -> str:
         status = "PASS" if m.passed else "FAIL"
         cls = "pass" if m.passed else "fail"
         rows.append(
-            f"<tr class='{cls}'><td>{html.escape(e.name)}</td><td>{status}</td><td>{m.psnr:.1f}</td>"
+            f"<tr class='{cls}'><td>{html.escape(e.name)}</td><td>{status}</td><td>{_psnr(m)}</td>"
             f"<td>{m.fail_percent:.3f}</td><td>{m.max_error:.3f} at {m.max_at[0]},{m.max_at[1]}</td>"
             f"<td>{m.mean_error:.4f}</td><td>{m.rms_error:.4f}</td><td>{html.escape('; '.join(m.reasons))}</td></tr>")
     panels = []

@@ -1,9 +1,10 @@
 """The command-line application: argument parsing, logging and exit codes, nothing else.
 
 Exit status: 0 success, 1 a check failed (``diff``/``check``), 2 bad input or usage (the message
-names the file, line and what was expected; no traceback), 130 interrupted (Ctrl-C), 143 stopped
+names the file, line and what was expected; no traceback), 3 a run could not go on, 4 an internal
+error (a bug: one line, and the traceback saved to a file), 130 interrupted (Ctrl-C), 143 stopped
 by SIGTERM (handled like Ctrl-C: one line, unfinished files removed, workers gone). Set
-``MOCAP_TRACEBACK=1`` to see the traceback of an input error too.
+``MOCAP_TRACEBACK=1`` to see the traceback of any error instead.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ class ExitStatus(enum.IntEnum):
     CHECK_FAILED = 1  # diff / check found a difference over the thresholds
     BAD_INPUT = 2  # malformed file, bad config, impossible warp, usage error
     RUN_FAILED = 3  # a render could not go on (a worker died, a file could not be written); its frames so far are kept
+    INTERNAL_ERROR = 4  # a bug: the traceback is saved, not shown
     INTERRUPTED = 130  # Ctrl-C (128 + SIGINT)
     TERMINATED = 143  # SIGTERM (128 + it), handled as Ctrl-C is
     OUTPUT_CLOSED = 141  # the pipe reading the output closed (``| head``): 128 + SIGPIPE, as a shell reports it
@@ -102,7 +104,35 @@ def sigterm_as_interrupt():
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status."""
+    """Run the command line; returns the exit status. No traceback reaches the user: a bug is
+    one line naming the file that holds its traceback."""
+    try:
+        return _main(argv)
+    except Exception as exc:  # noqa: BLE001 - every bug ends here
+        if os.environ.get("MOCAP_TRACEBACK"):
+            raise
+        return _internal_error(exc)
+
+
+def _internal_error(exc: Exception) -> int:
+    import tempfile
+    import traceback
+
+    what = "ran out of memory" if isinstance(exc, MemoryError) else f"{type(exc).__name__}: {exc}"
+    try:
+        fd, path = tempfile.mkstemp(prefix="mocap-error-", suffix=".txt")
+        with os.fdopen(fd, "w") as f:
+            f.write(f"mocap {__version__}, {' '.join(sys.argv)}\n\n")
+            traceback.print_exception(exc, file=f)
+        where = f"the traceback is in {path}"
+    except OSError:
+        where = "MOCAP_TRACEBACK=1 shows the traceback"
+    click.echo(f"internal error: {what.splitlines()[0] if what else type(exc).__name__} "
+               f"(a bug; {where}; please report it)", err=True)
+    return ExitStatus.INTERNAL_ERROR
+
+
+def _main(argv: list[str] | None) -> int:
     try:
         with sigterm_as_interrupt():
             result = cli.main(args=argv, prog_name="mocap", standalone_mode=False)

@@ -41,6 +41,22 @@ _WARP_OPTIONS = (
 )
 
 
+def check_outputs(inputs: dict[str, Path | None], outputs: dict[str, tuple[Path | None, tuple[str, ...]]]) -> None:
+    """Refuse the command's outputs before anything is read or written: each must end in one of
+    its suffixes, and none may be an input (a motion overwritten by its own warp) or another
+    output. ``inputs``: option -> path; ``outputs``: option -> (path, allowed suffixes)."""
+    seen: dict[Path, str] = {p.resolve(): name for name, p in inputs.items() if p is not None}
+    for name, (path, suffixes) in outputs.items():
+        if path is None:
+            continue
+        if path.suffix.lower() not in suffixes:
+            raise InputError(f"{name}: expected a file ending in {' or '.join(suffixes)}, got {str(path)!r}")
+        real = path.resolve()
+        if real in seen:
+            raise InputError(f"{name} {str(path)!r} is the same file as {seen[real]}: expected another name")
+        seen[real] = name
+
+
 def _warp_options(fn):
     """The flags that describe a warp (shared by ``export`` and ``warp``), in help order."""
     for option in reversed(_WARP_OPTIONS):
@@ -97,6 +113,7 @@ def export(skeleton, motion, output, units, fps, keys, frames, curve, speed, fps
     SKELETON is an ASF file, MOTION an AMC file that uses it. With warp options the warped
     motion is exported instead (same layout).
     """
+    check_outputs({"SKELETON": skeleton, "MOTION": motion, "--spec": spec}, {"--output": (output, (".npz", ".csv"))})
     mot = _load(skeleton, motion, fps)
     warp = _spec(mot, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec, data_root)
     note = ""
@@ -123,6 +140,8 @@ def warp(skeleton, motion, output, map_path, fps, align_to, align_skeleton, keys
     Keys move poses in time: --warp 160:150 shows input frame 160 at output frame 150, with the
     first and last frames pinned. The written file loads with SKELETON in any Acclaim reader.
     """
+    check_outputs({"SKELETON": skeleton, "MOTION": motion, "--align-to": align_to, "--align-skeleton": align_skeleton,
+                   "--spec": spec}, {"--output": (output, (".amc",)), "--map": (map_path, (".csv", ".json"))})
     mot = _load(skeleton, motion, fps)
     ws = _spec(mot, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec, data_root)
     if align_to is not None:
@@ -165,6 +184,9 @@ def align(skeleton, motion, reference, reference_skeleton, output, amc_out, fps,
             w[name] = float(value)
         except ValueError:
             raise click.UsageError(f"expected --weight BONE=NUMBER, got {item!r}") from None
+    check_outputs({"SKELETON": skeleton, "MOTION": motion, "REFERENCE": reference,
+                   "--reference-skeleton": reference_skeleton},
+                  {"--output": (output, (".csv", ".json")), "--amc": (amc_out, (".amc",))})
     mot = _load(skeleton, motion, fps)
     ref = read_amc(reference, read_asf(reference_skeleton) if reference_skeleton else mot.skeleton, fps=fps)
     result = dtw_align(mot, ref, band, max_slope, w, heading_invariant)

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, ValidationError
+import typing
+
+from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
 from pipeline.config.yaml_source import KeyPath, YamlDoc, format_key
 from pipeline.errors import InputError
@@ -12,10 +14,23 @@ from pipeline.errors import InputError
 
 class Model(BaseModel):
     """A config section: unknown keys are errors (typos must not pass silently), defaults are
-    validated like given values, and instances are immutable."""
+    validated like given values, ``true``/``false`` are no numbers, and instances are immutable."""
 
     model_config = ConfigDict(extra="forbid", validate_default=True, frozen=True, str_strip_whitespace=True)
 
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_bool_for_a_number(cls, v, info):
+        """pydantic reads ``spp: true`` as 1; a yes/no where a number goes is a mistake."""
+        if isinstance(v, bool) and _wants_number(cls.model_fields[info.field_name].annotation):
+            raise ValueError("expected a number, not true/false")
+        return v
+
+
+def _wants_number(annotation) -> bool:
+    """A field typed int or float (or either or None), but not bool."""
+    args = set(typing.get_args(annotation)) or {annotation}
+    return bool(args & {int, float}) and bool not in args
 
 def _message(err: dict) -> str:
     kind = err.get("type", "")

@@ -17,8 +17,9 @@ from ruamel.yaml import YAML
 from pipeline.config.base import validation_error
 from pipeline.config.models import Config
 from pipeline.config.paths import data_root
-from pipeline.config.yaml_source import YamlDoc, read_yaml
+from pipeline.config.yaml_source import YamlDoc, format_key, read_yaml
 from pipeline.errors import InputError
+from pipeline.names import from_stem
 from pipeline.resources import default_config
 
 COMMAND_LINE = 0  # the "line" of values from --set
@@ -37,7 +38,8 @@ class LoadedConfig:
 
     @property
     def name(self) -> str:
-        return self.config.name or (self.path.stem if self.path else "demo")
+        """The run's name: ``name:``, else made from the config file's name (both checked)."""
+        return self.config.name or from_stem(self.path.stem)
 
     def resolved(self) -> dict:
         """Every value, defaults included, as plain JSON data (what the hash covers)."""
@@ -96,14 +98,19 @@ def load_config(path: str | Path | None = None, sets: list[str] | tuple[str, ...
         if err.line == COMMAND_LINE:
             err = InputError(f"{err.message} (from --set)", None, None, err.key)
         raise err from None
-    return LoadedConfig(config, None if path is None else Path(path), base, data_root(root), doc, tuple(sets))
+    loaded = LoadedConfig(config, path, base, data_root(root), doc, tuple(sets))
+    try:
+        loaded.name  # noqa: B018 - checked here, once, so that validate says it too
+    except ValueError as exc:
+        raise InputError(str(exc), path, None, None) from None
+    return loaded
 
 
 def where(loaded: LoadedConfig, *key) -> dict:
     """``path``/``line``/``key`` keyword arguments of an :class:`InputError` about ``key``
     (the line of the key, or of the section around it, when the file has them)."""
     line = loaded.doc.line_of(tuple(key))
-    text = ".".join(str(k) for k in key)
+    text = format_key(key)
     if line == COMMAND_LINE:
         return {"path": None, "line": None, "key": f"{text} (from --set)"}
     if tuple(key[:1]) not in loaded.doc.lines:

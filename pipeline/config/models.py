@@ -6,21 +6,36 @@ Every section is optional (defaults in the field descriptions); unknown keys are
 
 from __future__ import annotations
 
-import re
 from typing import Annotated, Literal
 
 from pydantic import AfterValidator, Field, PositiveFloat, field_validator, model_validator
 
+from pipeline import limits
 from pipeline.colors import RGB, parse_color
 from pipeline.config.base import Model
 from pipeline.config.warp_model import WarpConfig
+from pipeline.names import check_name
 
 def _even_size(v: tuple[int, int]) -> tuple[int, int]:
-    """Image sizes are even (H.264's 4:2:0 needs it) and at least 16 pixels each way."""
+    """Image sizes are even (H.264's 4:2:0 needs it), at least 16 pixels each way and at most
+    the limits of :mod:`pipeline.limits`."""
     w, h = v
     if w < 16 or h < 16 or w % 2 or h % 2:
         raise ValueError("expected an even width and height of at least 16 pixels (H.264 needs even sizes)")
+    if max(w, h) > limits.IMAGE_SIDE or w * h > limits.IMAGE_PIXELS:
+        raise ValueError(f"expected at most {limits.IMAGE_SIDE} pixels either way and {limits.IMAGE_PIXELS} in all")
     return v
+
+
+def _samples_fit(resolution: tuple[int, int], spp: int) -> None:
+    """One render call traces width x height x spp samples, which Dr.Jit indexes with 32 bits."""
+    n = resolution[0] * resolution[1] * spp
+    if n > limits.SAMPLES:
+        raise ValueError(f"{resolution[0]}x{resolution[1]} at {spp} spp is {n} samples a frame; expected at most "
+                         f"{limits.SAMPLES}: lower the spp or the resolution")
+
+
+FrameNumber = Annotated[int, Field(ge=0, le=limits.FRAMES)]
 
 
 Resolution = Annotated[tuple[int, int], AfterValidator(_even_size)]
@@ -106,16 +121,21 @@ class RenderConfig(Model):
     integrator: Literal["path", "direct"] = Field("path", description="path (with indirect light) or direct.")
     max_depth: int = Field(4, ge=1, le=64, description="path: longest light path.")
     variant: Literal["auto", "llvm_ad_rgb", "scalar_rgb"] = Field("auto", description="Mitsuba variant; auto picks llvm_ad_rgb when a working libLLVM >= 16 exists.")
-    seed: int = Field(0, ge=0, description="Base seed; frame j renders with seed + j, so every frame is reproducible.")
+    seed: int = Field(0, ge=0, le=limits.SEED, description="Base seed; frame j renders with seed + j, so every frame is reproducible.")
     denoise: bool = Field(False, description="Intel OIDN on the CPU (pip install mitsuba-oidn); worth it below about 4 spp, and for see-through surfaces (overlay) at any spp.")
+
+    @model_validator(mode="after")
+    def _fits(self):
+        _samples_fit(self.resolution, self.spp)
+        return self
 
 
 class FramesConfig(Model):
     """Which output frames to render (for quick previews): rows start, start+stride, ... < stop."""
 
-    start: int = Field(0, ge=0, description="First output frame rendered.")
-    stop: int | None = Field(None, ge=1, description="First frame not rendered; default: the end.")
-    stride: int = Field(1, ge=1, description="Render every stride-th frame (the video then plays at fps/stride).")
+    start: int = Field(0, ge=0, le=limits.FRAMES, description="First output frame rendered.")
+    stop: int | None = Field(None, ge=1, le=limits.FRAMES, description="First frame not rendered; default: the end.")
+    stride: int = Field(1, ge=1, le=limits.FRAMES, description="Render every stride-th frame (the video then plays at fps/stride).")
 
     @model_validator(mode="after")
     def _range(self):
@@ -168,6 +188,11 @@ class OnionSkinOutput(Model):
     resolution: Resolution = Field((1280, 480), description="Size of the still (for both motions side by side).")
     spp: int = Field(16, ge=1, le=4096, description="Samples per pixel of the still.")
 
+    @model_validator(mode="after")
+    def _fits(self):
+        _samples_fit(self.resolution, self.spp)
+        return self
+
 
 class PlotOutput(Model):
     """figures/warp_curve.png: the time map and the speed it implies."""
@@ -213,10 +238,10 @@ class Thresholds(Model):
 class CheckConfig(Model):
     """Golden-image checks (``mocap check``): a few small, seeded frames."""
 
-    frames: list[int] | None = Field(None, description="Output frames to check; default: first, middle and last.")
+    frames: list[FrameNumber] | None = Field(None, max_length=limits.CHECK_FRAMES, description="Output frames to check; default: first, middle and last.")
     resolution: Resolution = Field((320, 120), description="Size of the check renders.")
     spp: int = Field(64, ge=1, le=4096, description="Samples per pixel (the thresholds were measured at 64).")
-    seed: int = Field(7, ge=0, description="Base seed of the check renders (frame j: seed + j).")
+    seed: int = Field(7, ge=0, le=limits.SEED, description="Base seed of the check renders (frame j: seed + j).")
     thresholds: Thresholds = Field(default_factory=Thresholds)
 
 
@@ -237,6 +262,4 @@ class Config(Model):
     @field_validator("name")
     @classmethod
     def _name(cls, v):
-        if v is not None and not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", v):
-            raise ValueError("expected a name of letters, digits, '_', '-' and '.' (it names the output folder)")
-        return v
+        return v if v is None else check_name(v)

@@ -5,8 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BeforeValidator, Field, PositiveFloat, ValidationError, model_validator
+from pydantic import AfterValidator, BeforeValidator, Field, PositiveFloat, ValidationError, model_validator
 
+from pipeline import limits
 from pipeline.config.base import Model, validation_error
 from pipeline.config.paths import resolve_input
 from pipeline.config.yaml_source import read_yaml
@@ -28,7 +29,13 @@ def _key(value):
     return value
 
 
-WarpKey = Annotated[tuple[int, int], BeforeValidator(_key)]
+def _in_range(key: tuple[int, int]) -> tuple[int, int]:
+    if not all(0 <= k <= limits.FRAMES for k in key):
+        raise ValueError(f"expected frame numbers from 0 to {limits.FRAMES}")
+    return key
+
+
+WarpKey = Annotated[tuple[int, int], BeforeValidator(_key), AfterValidator(_in_range)]
 
 
 class AlignTo(Model):
@@ -56,9 +63,9 @@ class WarpConfig(Model):
     pinned. ``align_to`` instead finds the map by DTW against another motion.
     """
 
-    keys: list[WarpKey] = Field(default_factory=list, description="OLD:NEW pairs, e.g. ['160:150', '300:320'].")
+    keys: list[WarpKey] = Field(default_factory=list, max_length=limits.WARP_KEYS, description="OLD:NEW pairs, e.g. ['160:150', '300:320'].")
     curve: Literal["linear", "smooth"] = Field("linear", description="Between keys: piecewise linear, or a monotone cubic (PCHIP).")
-    frames: int | None = Field(None, ge=2, description="Output length in frames at the input rate (default: the input's).")
+    frames: int | None = Field(None, ge=2, le=limits.FRAMES, description="Output length in frames at the input rate (default: the input's).")
     speed: PositiveFloat = Field(1.0, description="Global playback speed (2: twice as fast, half the frames).")
     fps: PositiveFloat | None = Field(None, description="Output frame rate (default: the input's); 30 keeps every 4th of 120 Hz.")
     pin_ends: bool = Field(True, description="Keep first -> first and last -> last.")

@@ -14,6 +14,7 @@ holds its last frame.
 from __future__ import annotations
 
 import logging
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -169,7 +170,7 @@ def make_plan(loaded: LoadedConfig) -> Plan:
         warped, tm = warp_motion(original, spec)
     except InputError as exc:
         if exc.path is None:
-            raise InputError(exc.message, **where(loaded, "warp")) from None
+            raise InputError(exc.message, **where(loaded, *_warp_key_of(exc.message, cfg.warp.keys))) from None
         raise
     fps = tm.fps_out
     shown = resample(original, from_keys([], original.n_frames, fps_in=original.fps, fps_out=fps))
@@ -182,6 +183,7 @@ def make_plan(loaded: LoadedConfig) -> Plan:
     if stop > n_output:
         raise InputError(f"frames.stop {stop} is past the end of the output ({n_output} frames)", **where(loaded, "frames", "stop"))
     frames = np.arange(f.start, stop, f.stride, dtype=np.int64)
+    _check_references(loaded, skel, n_output)
 
     scale = 1.0 if cfg.motion.units == "auto" else float(cfg.motion.units) / skel.unit_m
     up_axis = 1
@@ -223,7 +225,7 @@ def make_plan(loaded: LoadedConfig) -> Plan:
         bounds.append((lo, hi))
     reach = max(_reach(p.poses, rig) for sc in scenes for p in sc)
     cameras = camera_paths(cam, roots, bounds, reach, fps, panel_w / h, shared=len(scenes) > 1)
-    template = load_template(cfg.scene.template, cfg.scene.overrides, loaded.base)
+    template = _template(loaded)
 
     # what decides the pixels of a frame: not the outputs, the checks, the name or which frames are picked
     key_data = {k: val for k, val in loaded.resolved().items() if k not in ("outputs", "check", "name", "frames")}
@@ -232,6 +234,47 @@ def make_plan(loaded: LoadedConfig) -> Plan:
     render_key = config_hash(key_data)
     return Plan(loaded, skel, original, warped, tm, spec, fps, n_output, frames, scenes, rig, ground, cameras,
                 template, settings, (w, h), inputs, render_key)
+
+
+def _warp_key_of(message: str, keys) -> tuple:
+    """The config key an error about the warp is about: the warp key it names first (``warp
+    key 160:150 ...``), so that the message points at that key's line; else ``warp``."""
+    m = re.match(r"warp key (\d+):(\d+)", message)
+    if m:
+        named = (int(m.group(1)), int(m.group(2)))
+        for i, k in enumerate(keys):
+            if tuple(k) == named:
+                return "warp", "keys", i
+    return ("warp",)
+
+
+def _template(loaded: LoadedConfig) -> SceneTemplate:
+    """The scene template with its overrides; an error in an override points at its line."""
+    scene = loaded.config.scene
+    try:
+        return load_template(scene.template, scene.overrides, loaded.base)
+    except InputError as exc:
+        if exc.path is not None or not (exc.key or "").startswith("scene."):
+            raise
+        raise InputError(exc.message, **where(loaded, *_key_path(exc.key))) from None
+
+
+def _key_path(dotted: str) -> tuple:
+    """``"scene.overrides.ground.pattern"`` -> its parts (list indices as ints)."""
+    return tuple(int(p) if p.isdigit() else p for p in re.split(r"\.|\[|\]\.?", dotted) if p)
+
+
+def _check_references(loaded: LoadedConfig, skel, n_output: int) -> None:
+    """Values that name a bone or an output frame must name one that exists, so that
+    ``validate`` says so, not a render minutes later."""
+    joint = loaded.config.outputs.joint_speed.joint
+    if joint is not None and joint not in skel.bone_names:
+        raise InputError(f"unknown bone {joint!r}; expected one of the skeleton's: {', '.join(skel.bone_names[:12])}"
+                         f"{' ...' if len(skel.bone_names) > 12 else ''}", **where(loaded, "outputs", "joint_speed", "joint"))
+    for i, j in enumerate(loaded.config.check.frames or ()):
+        if j >= n_output:
+            raise InputError(f"check frame {j} is outside the output (frames 0..{n_output - 1})",
+                             **where(loaded, "check", "frames", i))
 
 
 def _reach(poses: Poses, rig: CapsuleRig) -> float:

@@ -15,6 +15,7 @@ that finished rendering), and the same command resumes it.
 from __future__ import annotations
 
 import dataclasses
+import json
 import logging
 import math
 import os
@@ -29,6 +30,7 @@ from pipeline import atomic
 from pipeline.clock import cpu_seconds
 from pipeline.config.load import LoadedConfig, config_hash
 from pipeline.errors import os_error_line, stop_signal
+from pipeline.jobs.lock import run_lock
 from pipeline.jobs.plan import Plan, make_plan
 from pipeline.jobs.progress import Progress
 from pipeline.jobs.workers import ONION, RENDER_KEY_ATTR, FrameFiles, RenderPool, WorkerDied, carries_key
@@ -65,6 +67,11 @@ class RunFailed(Exception):
     def __init__(self, why: str, done: int, total: int, out_dir: Path) -> None:
         self.why, self.done, self.total, self.out_dir = why, done, total, out_dir
         super().__init__(f"{why}; {done} of {total} frames are done")
+
+
+def run_folders(out_dir: Path) -> tuple[Path, ...]:
+    """The folders a run writes its files in (and so the only ones it cleans up)."""
+    return out_dir, out_dir / "frames", out_dir / "figures", out_dir / "warp"
 
 
 def frame_key(plan: Plan, variant: str) -> str:
@@ -337,13 +344,22 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
     t_start, cpu_start = time.perf_counter(), cpu_seconds()
     plan = make_plan(loaded)
     choice = choose_variant(loaded.config.render.variant)
-    cfg = loaded.config
     out_dir = Path(out_root) / plan.name
+    atomic.inside(out_root, out_dir)
+    with run_lock(out_dir):
+        return _run(plan, choice, out_dir, n_workers, force, show_progress, threads, t_start, cpu_start)
+
+
+def _run(plan: Plan, choice, out_dir: Path, n_workers: int | None, force: bool, show_progress: bool,
+         threads: int | None, t_start: float, cpu_start: tuple[float, float]) -> RunResult:
+    """:func:`run` in ``out_dir``, whose lock this process holds."""
+    cfg = plan.config
     files = FrameFiles(out_dir / "frames", cfg.outputs.frames.exr)
     files.folder.mkdir(parents=True, exist_ok=True)
-    if atomic.remove_partials(out_dir):
+    if atomic.remove_partials(*run_folders(out_dir)):
         log.info("removed unfinished files of an interrupted run")
     key = frame_key(plan, choice.variant)
+    _forget_other_run(plan, out_dir)
     done = set() if force else done_frames(plan, files, key)
     order = [int(j) for j in plan.frames]
     todo = [j for j in order if j not in done]
@@ -405,11 +421,11 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
                 made += _plots(plan, out_dir / "figures")
     except KeyboardInterrupt as exc:
         _stop(pool, writer, sink)
-        atomic.remove_partials(out_dir)
+        atomic.remove_partials(*run_folders(out_dir))
         raise Interrupted(len(done_frames(plan, files, key)), len(order), out_dir, stop_signal(exc)) from None
     except (WorkerDied, OSError) as exc:  # a dead worker; a full disk, a path that cannot be written
         _stop(pool, writer, sink)
-        atomic.remove_partials(out_dir)
+        atomic.remove_partials(*run_folders(out_dir))
         raise RunFailed(_why(exc), len(done_frames(plan, files, key)), len(order), out_dir) from None
     except BaseException:
         _stop(pool, writer, sink)
@@ -434,13 +450,27 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
         _manifest(plan, out_dir, choice, key, result)
     except KeyboardInterrupt as exc:  # every frame is in: only the files made from them are lost
         _stop(pool, None, sink)
-        atomic.remove_partials(out_dir)
+        atomic.remove_partials(*run_folders(out_dir))
         raise Interrupted(len(order), len(order), out_dir, stop_signal(exc)) from None
     except OSError as exc:
         _stop(pool, None, sink)
-        atomic.remove_partials(out_dir)
+        atomic.remove_partials(*run_folders(out_dir))
         raise RunFailed(_why(exc), len(order), len(order), out_dir) from None
     return result
+
+
+def _forget_other_run(plan: Plan, out_dir: Path) -> None:
+    """Remove the manifest, MP4 and GIF of an earlier run with another config: until this run
+    writes its own, they would describe pictures that are no longer there."""
+    manifest = out_dir / "manifest.json"
+    try:
+        same = json.loads(manifest.read_text()).get("config_hash") == plan.loaded.hash()
+    except (OSError, ValueError):  # none yet, or unreadable: nothing to trust either way
+        same = not manifest.exists()
+    if not same:
+        for p in (manifest, out_dir / f"{plan.name}.mp4", out_dir / f"{plan.name}.gif"):
+            p.unlink(missing_ok=True)
+        log.info("removed the manifest, video and GIF of an earlier run with another config")
 
 
 def _why(exc: BaseException) -> str:

@@ -30,11 +30,12 @@ ONION = -1  # the task number of the onion-skin still
 
 
 def carries_key(path: Path, key: str) -> bool:
-    """Whether the image file at ``path`` exists and was written with render key ``key`` (so it
-    can be reused: writes are atomic, a file under its final name is complete)."""
+    """Whether the image file at ``path`` exists, was written with render key ``key`` and is
+    whole (its checksums hold), so that it can be reused; a damaged one is rendered again."""
     from pipeline.outputs.images import read_metadata
+    from pipeline.outputs.integrity import is_whole
 
-    return path.is_file() and read_metadata(path, RENDER_KEY_ATTR) == key
+    return path.is_file() and read_metadata(path, RENDER_KEY_ATTR) == key and is_whole(path)
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,7 @@ raises :class:`~pipeline.errors.InputError` naming the file, line and what was e
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import warnings
 from pathlib import Path
@@ -42,7 +43,8 @@ from numpy.typing import NDArray
 from pipeline.errors import InputError
 from pipeline.mocap.motion import DEFAULT_FPS, Motion
 from pipeline.mocap.skeleton import ROTATION_DOFS, Skeleton
-from pipeline.mocap.text import decode, parse_float
+from pipeline import limits
+from pipeline.mocap.text import decode, parse_float, text_bytes
 
 log = logging.getLogger(__name__)
 
@@ -55,6 +57,20 @@ _NAME_START[[*range(ord("a"), ord("z") + 1), *range(ord("A"), ord("Z") + 1), ord
 _MASKS = np.array([(1 << (8 * k)) - 1 for k in range(8)] + [(1 << 64) - 1], dtype=np.uint64)
 _SPACES = np.uint64(0x2020202020202020)
 _PAD = 16  # zero bytes after the text, so 16-byte reads at any name start stay in the buffer
+LONG_NAME = np.uint64(1 << 63)  # marks the second word of a name of 16 bytes or more
+
+
+def name_key(name: bytes) -> tuple[int, int, int]:
+    """A bone name as the bulk parser compares it: two little-endian 64-bit words and a length.
+    A name of up to 15 bytes is its bytes, zero-padded; a longer one keeps its first 8 bytes and
+    a 63-bit hash of the rest, with the top bit set (a short name's 16th byte is 0, so the two
+    kinds never meet)."""
+    if len(name) <= 15:
+        k0, k1 = np.frombuffer(name.ljust(16, b"\0"), dtype="<u8")
+        return int(k0), int(k1), len(name)
+    k0 = int(np.frombuffer(name[:8], dtype="<u8")[0])
+    rest = int.from_bytes(hashlib.blake2b(name[8:], digest_size=8).digest(), "little")
+    return k0, rest | int(LONG_NAME), len(name)
 
 
 class _Located(Exception):
@@ -113,8 +129,7 @@ def parse_amc(
         Frame rate to record (AMC files carry none; 120 Hz for CMU and HDM05).
     """
     path = str(path)
-    if isinstance(data, str):
-        data = data.encode("utf-8")
+    data = text_bytes(data.encode("utf-8") if isinstance(data, str) else data, path)
     if b"\r" in data and b"\n" not in data:
         data = data.replace(b"\r", b"\n")  # classic Mac line ends
     keywords, body_start, header_lines = _split_header(data, path)
@@ -293,19 +308,19 @@ class _Body:
         raw = np.stack([w0, w1], axis=1).view(np.uint8).reshape(-1, 16)
         ends = raw <= 32
         lengths = np.argmax(ends, axis=1)
-        if not np.all(ends.any(axis=1)):
-            k = int(np.argmin(ends.any(axis=1)))
-            raise _Located(int(bone_lines[k]), f"bone name {self.token_text(int(ns[k]))!r} is longer than 15 bytes; "
-                                               "expected the names of the skeleton")
+        long = ~ends.any(axis=1)
+        lengths[long] = 16
         w0 = w0 & _MASKS[np.minimum(lengths, 8)]
         w1 = w1 & _MASKS[np.clip(lengths - 8, 0, 8)]
+        for k in np.flatnonzero(long):  # rare: names of 16 bytes or more, keyed one by one
+            _, w1[k], lengths[k] = name_key(self.token_text(int(ns[k])).encode("latin-1"))
         return w0, w1, lengths
 
     def _blank_names(self, ns, w0, w1, lengths) -> None:
         """Overwrite the names with spaces so the rest of the text is only numbers."""
         if len(ns) == 0:
             return
-        if np.min(np.diff(ns), initial=1 << 30) < 8:  # words of neighbouring names would overlap
+        if np.min(np.diff(ns), initial=1 << 30) < 8 or lengths.max() > 16:  # words would overlap, or not cover it
             self.arr[np.repeat(ns, lengths) + _ramp(lengths)] = 32
             return
         u64 = np.ndarray(shape=(len(self.arr) - 7,), dtype="<u8", buffer=self.arr, offset=0, strides=(1,))
@@ -323,10 +338,8 @@ class _Body:
                 with warnings.catch_warnings():
                     warnings.simplefilter("error")
                     values = np.fromstring(self.arr[: self.n].tobytes(), sep=" ")
-                if len(values) == n_numbers:
-                    bad = ~np.isfinite(values)
-                    if not np.any(bad):
-                        return values
+                if len(values) == n_numbers and np.all(np.abs(values) <= limits.MOTION_VALUE):  # NaN fails it too
+                    return values
             except (ValueError, DeprecationWarning):
                 pass
             self._locate_bad_number()
@@ -342,6 +355,8 @@ class _Body:
             value = parse_float(token)
             if value is None or not np.isfinite(value) or not all(c in "0123456789+-.eE" for c in token):
                 raise _Located(self.line_of(int(pos)), f"expected a finite number, got {token!r}")
+            if abs(value) > limits.MOTION_VALUE:
+                raise _Located(self.line_of(int(pos)), f"expected a value within ±{limits.MOTION_VALUE:g}, got {token!r}")
         raise AssertionError("bulk number parse disagreed with per-token parse")  # a bug, not bad input
 
     def _uniform_frames(self, w0, w1, lengths, frame_lines, bone_lines) -> NDArray[np.int64] | None:
@@ -383,22 +398,17 @@ class _Body:
 
     def _lookup(self, w0, w1, lengths, bone_lines) -> NDArray[np.int64]:
         skel = self.skel
-        keys = {}
-        for j, name in enumerate(skel.bone_names):
-            b = name.encode("utf-8")
-            if len(b) <= 15:
-                raw = np.zeros(16, dtype=np.uint8)
-                raw[: len(b)] = np.frombuffer(b, dtype=np.uint8)
-                k0, k1 = raw.view("<u8")
-                keys[(int(k0), int(k1), len(b))] = j
+        keys = {name_key(name.encode("utf-8")): j for j, name in enumerate(skel.bone_names)}
         uniq, inverse = np.unique(np.stack([w0, w1, lengths.astype(np.uint64)], axis=1), axis=0, return_inverse=True)
         ids = np.empty(len(uniq), dtype=np.int64)
         for u, (k0, k1, n) in enumerate(uniq):
             j = keys.get((int(k0), int(k1), int(n)))
             if j is None:
                 k = int(np.argmax(inverse.reshape(-1) == u))
-                raw = np.array([k0, k1], dtype="<u8").view(np.uint8)[: int(n)]
-                name = bytes(raw).decode("utf-8", "replace")
+                if int(k1) & int(LONG_NAME):
+                    name = self.token_text(int(self.tok_s[self.line_first[bone_lines[k]]]))
+                else:
+                    name = bytes(np.array([k0, k1], dtype="<u8").view(np.uint8)[: int(n)]).decode("utf-8", "replace")
                 hint = " (the root is written 'root')" if name.lower() == "root" else ""
                 raise _Located(int(bone_lines[k]), f"unknown bone {name!r}: not in the skeleton {skel.source}{hint}")
             ids[u] = j

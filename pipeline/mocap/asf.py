@@ -23,7 +23,7 @@ import numpy as np
 
 from pipeline.errors import InputError
 from pipeline.mocap.skeleton import DOF_TOKENS, INCH_M, ROTATION_DOFS, Skeleton
-from pipeline.mocap.text import decode, parse_float, split_lines
+from pipeline.mocap.text import decode, parse_float, split_lines, text_bytes
 
 log = logging.getLogger(__name__)
 
@@ -252,6 +252,28 @@ def _parse_hierarchy(reader: _Reader) -> list[tuple[int, str, list[str]]]:
     return edges
 
 
+def _check_reachable(parent: list[int], parent_line: list[int], order: list[str], names: dict, reader) -> None:
+    """Every bone's chain of parents must reach the root without a cycle. Each bone is walked
+    over once (a chain stops at a bone already known to reach the root), so a 10 000-bone chain
+    costs no more than 10 000 bones."""
+    reaches = [False] * len(order)
+    reaches[0] = True
+    walk = [-1] * len(order)  # the bone whose walk last passed here
+    for j in range(1, len(order)):
+        chain, p = [], j
+        while p > 0 and not reaches[p]:
+            if walk[p] == j:
+                cycle = " -> ".join(order[i] for i in chain[chain.index(p):] + [p])
+                raise reader.error(parent_line[p], f"cycle in :hierarchy: {cycle}")
+            walk[p] = j
+            chain.append(p)
+            p = parent[p]
+        if p == -1:
+            raise reader.error(names[order[j]].line, f"bone {order[j]!r} is not reachable from the root in :hierarchy")
+        for i in chain:
+            reaches[i] = True
+
+
 def parse_asf(data: bytes | str, path: str | Path = "<string>") -> Skeleton:
     """Read an ASF file's bytes (or text) into a :class:`Skeleton`.
 
@@ -263,7 +285,7 @@ def parse_asf(data: bytes | str, path: str | Path = "<string>") -> Skeleton:
         Used in error messages and recorded as ``Skeleton.source``.
     """
     path = str(path)
-    text = decode(data)[0] if isinstance(data, bytes) else data
+    text = decode(text_bytes(data, path))[0] if isinstance(data, bytes) else data
     reader = _Reader(text, path)
     header: dict[str, str] = {}
     units: dict[str, str] = {}
@@ -327,6 +349,10 @@ def _units(reader: _Reader, units: dict[str, str]) -> tuple[float, str, float]:
 
 def _build(reader: _Reader, header, units, documentation, root, bones, edges) -> Skeleton:
     path = reader.path
+    if not bones:
+        empty = not (header or units or root or edges)
+        raise reader.error(1, "expected an ASF skeleton with bones in a :bonedata section; "
+                              + ("the file is empty" if empty else "it has none"))
     length_unit, angle_unit, _ = _units(reader, units)
     unit_m = INCH_M / length_unit
     to_rad = np.pi / 180.0 if angle_unit == "deg" else 1.0
@@ -380,18 +406,7 @@ def _build(reader: _Reader, header, units, documentation, root, bones, edges) ->
                 )
             parent[index[k]] = index[p]
             parent_line[index[k]] = line
-    for j in range(1, len(order)):
-        chain = [j]
-        p = parent[j]
-        while p > 0:
-            if p in chain:
-                cycle = " -> ".join(order[i] for i in chain[chain.index(p):] + [p])
-                raise reader.error(parent_line[p], f"cycle in :hierarchy: {cycle}")
-            chain.append(p)
-            p = parent[p]
-        if p == -1:
-            b = names[order[j]]
-            raise reader.error(b.line, f"bone {order[j]!r} is not reachable from the root in :hierarchy")
+    _check_reachable(parent, parent_line, order, names, reader)
 
     # root
     root_order = root.get("order")

@@ -4,7 +4,23 @@ from __future__ import annotations
 
 import re
 
+from pipeline.errors import InputError
+
 _LINE_SPLIT = re.compile(r"\r\n|\r|\n")
+
+
+UTF8_BOM = b"\xef\xbb\xbf"
+
+
+def text_bytes(data: bytes, path) -> bytes:
+    """``data`` if it can be a text file of ours (any ASCII-compatible encoding), without a
+    UTF-8 byte-order mark; an :class:`InputError` for UTF-16 or UTF-32 and for binary data."""
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")) or (len(data) > 3 and data[1:4:2] == b"\0\0"):
+        raise InputError("UTF-16 (or UTF-32) is not supported: convert the file to UTF-8", path, 1)
+    nul = data.find(b"\0")
+    if nul >= 0:
+        raise InputError("a NUL byte: expected a text file", path, data.count(b"\n", 0, nul) + 1)
+    return data[len(UTF8_BOM):] if data.startswith(UTF8_BOM) else data
 
 
 def decode(data: bytes) -> tuple[str, str]:

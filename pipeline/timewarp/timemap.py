@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pipeline import limits
 from pipeline.errors import InputError
 from pipeline.timewarp.pchip import pchip
 
@@ -253,7 +254,10 @@ def uniform_steps(length: int, step: float, what: str) -> NDArray[np.float64]:
     """``0, step, 2 step, ...`` up to ``length - 1`` (the last sample lands on or before it):
     where the output frames fall on a timeline of ``length`` frames. Fewer than two is an
     error; ``what`` says which speed and rate caused it."""
-    m = int(np.floor((length - 1) / step + _EPS)) + 1
+    m = np.floor((length - 1) / step + _EPS) + 1
+    if not m <= limits.FRAMES:
+        raise InputError(f"the warp makes {m:.3g} output frames ({what}); expected at most {limits.FRAMES}")
+    m = int(m)
     if m < 2:
         raise InputError(f"the warp leaves {m} output frame(s) ({what}); expected at least 2")
     return np.arange(m) * step
