@@ -3,6 +3,7 @@ at once with a message that names the file, the line or key, and the limit."""
 
 from __future__ import annotations
 
+import re
 import resource
 import subprocess
 import sys
@@ -212,3 +213,37 @@ def test_an_unknown_long_bone_name_is_named_in_full():
     data = amc.replace("\nrhumerus ", "\nright_upper_arm_humerus ", 1).encode()
     with pytest.raises(InputError, match="unknown bone 'right_upper_arm_humerus': not in the skeleton"):
         parse_amc(data, parse_asf(asf.encode(), "demo.asf"), "long.amc")
+
+
+@pytest.mark.parametrize("edit, message", [
+    ((" direction 0 1 0\n", " direction 1e308 1 0\n"), "expected a number within ±1e+06 for direction, got '1e308'"),
+    (("length 1\n", "length inf\n"), "expected a number within ±1e+06 for length, got 'inf'"),
+])
+def test_an_asf_number_beyond_the_bound_is_refused_with_its_line(edit, message):
+    """Found by the fuzz test: a direction of 1e308 has an infinite norm and became NaN."""
+    from pipeline.errors import InputError
+    from pipeline.mocap.asf import parse_asf
+
+    text = (":root\n order TX TY TZ RX RY RZ\n axis XYZ\n position 0 0 0\n orientation 0 0 0\n:bonedata\nbegin\n id 1\n"
+            " name b1\n direction 0 1 0\n length 1\n axis 0 0 0 XYZ\nend\n:hierarchy\nbegin\nroot b1\nend\n")
+    with pytest.raises(InputError, match=re.escape(message)):
+        parse_asf(text.replace(*edit).encode(), "odd.asf")
+
+
+def test_a_control_byte_in_an_amc_is_refused_with_its_line(tmp_path, capsys):
+    """Found by the fuzz test: the tokenizer took 0x01 for a space and numpy's parser did not,
+    which ended in an internal assertion."""
+    status, err = _export(tmp_path, _amc(tmp_path, b":DEGREES\n\x011\nroot 0 0 0 0 0 0\n"), capsys)
+    assert status == 2 and "m.amc:2: a control byte 0x01: expected a text file" in err, err
+
+
+def test_a_nul_in_a_config_is_refused_with_its_line(tmp_path, capsys):
+    """Found by the fuzz test: ruamel.yaml's ReaderError is no MarkedYAMLError."""
+    status, err = _validate(tmp_path, "render:\n  spp: 8\x00\n", capsys)
+    assert status == 2 and "bomb.yaml:2: not valid YAML: character U+0000 is not allowed" in err, err
+
+
+def test_a_dos_end_of_file_mark_is_not_an_error(tmp_path, capsys):
+    amc = _amc(tmp_path, b":DEGREES\n1\nroot 0 0 0 0 0 0\n2\nroot 0 0 0 0 0 0\n\x1a")
+    status, err = _export(tmp_path, amc, capsys)
+    assert status == 0, err

@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap, CommentedSeq
-from ruamel.yaml.error import MarkedYAMLError
+from ruamel.yaml.error import MarkedYAMLError, YAMLError
+from ruamel.yaml.reader import ReaderError
 
 from pipeline import limits
 from pipeline.errors import InputError
@@ -115,6 +116,12 @@ def parse_yaml(text: str, path: str | Path | None = None) -> YamlDoc:
         mark = exc.problem_mark or exc.context_mark
         line = None if mark is None else mark.line + 1
         raise InputError(f"not valid YAML: {exc.problem or exc.context}", path, line) from None
+    except ReaderError as exc:  # a character YAML does not allow (a NUL, a control byte)
+        line = text.count("\n", 0, max(exc.position, 0)) + 1
+        code = exc.character if isinstance(exc.character, int) else ord(exc.character)
+        raise InputError(f"not valid YAML: character U+{code:04X} is not allowed in a YAML file", path, line) from None
+    except YAMLError as exc:  # anything else ruamel.yaml refuses
+        raise InputError(f"not valid YAML: {exc}".splitlines()[0], path) from None
     except RecursionError:  # the parser recurses once per level
         raise InputError(f"the config nests deeper than {limits.YAML_DEPTH} levels", path) from None
     lines: dict[KeyPath, int] = {(): 1}

@@ -23,6 +23,7 @@ import numpy as np
 
 from pipeline.errors import InputError
 from pipeline.mocap.skeleton import DOF_TOKENS, INCH_M, ROTATION_DOFS, Skeleton
+from pipeline import limits
 from pipeline.mocap.text import decode, parse_float, split_lines, text_bytes
 
 log = logging.getLogger(__name__)
@@ -81,6 +82,8 @@ class _Reader:
             v = parse_float(t)
             if v is None:
                 raise self.error(line, f"expected a number for {what}, got {t!r}")
+            if not abs(v) <= limits.MOTION_VALUE:  # inf, or beyond what FK can square
+                raise self.error(line, f"expected a number within ±{limits.MOTION_VALUE:g} for {what}, got {t!r}")
             out.append(v)
         return out
 
@@ -333,8 +336,9 @@ def _units(reader: _Reader, units: dict[str, str]) -> tuple[float, str, float]:
     length_unit = 1.0
     if "length" in units:
         v = parse_float(units["length"])
-        if v is None or not np.isfinite(v) or v <= 0:
-            raise reader.error(line_of("length"), f"expected a positive :units length, got {units['length']!r}")
+        if v is None or not 1 / limits.MOTION_VALUE <= v <= limits.MOTION_VALUE:
+            raise reader.error(line_of("length"), f"expected a positive :units length from {1 / limits.MOTION_VALUE:g} "
+                                                  f"to {limits.MOTION_VALUE:g}, got {units['length']!r}")
         length_unit = v
     angle = units.get("angle", "deg").lower()
     if angle in ("degree", "degrees"):

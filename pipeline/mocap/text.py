@@ -10,6 +10,7 @@ _LINE_SPLIT = re.compile(r"\r\n|\r|\n")
 
 
 UTF8_BOM = b"\xef\xbb\xbf"
+_CONTROL = re.compile(rb"[\x00-\x08\x0e-\x1f\x7f]")  # bytes no text file of ours holds (tab, CR, LF, VT, FF do)
 
 
 def text_bytes(data: bytes, path) -> bytes:
@@ -17,9 +18,12 @@ def text_bytes(data: bytes, path) -> bytes:
     UTF-8 byte-order mark; an :class:`InputError` for UTF-16 or UTF-32 and for binary data."""
     if data.startswith((b"\xff\xfe", b"\xfe\xff")) or (len(data) > 3 and data[1:4:2] == b"\0\0"):
         raise InputError("UTF-16 (or UTF-32) is not supported: convert the file to UTF-8", path, 1)
-    nul = data.find(b"\0")
-    if nul >= 0:
-        raise InputError("a NUL byte: expected a text file", path, data.count(b"\n", 0, nul) + 1)
+    data = data.removesuffix(b"\x1a")  # DOS's end-of-file mark
+    odd = _CONTROL.search(data)
+    if odd:
+        at = odd.start()
+        what = "a NUL byte" if data[at] == 0 else f"a control byte 0x{data[at]:02x}"
+        raise InputError(f"{what}: expected a text file", path, data.count(b"\n", 0, at) + 1)
     return data[len(UTF8_BOM):] if data.startswith(UTF8_BOM) else data
 
 

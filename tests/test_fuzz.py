@@ -1,0 +1,151 @@
+"""Mutations of real files: the ASF, AMC and config readers read each one, or refuse it with an
+InputError that names a line; never another exception, a hang, or a value that is not finite.
+
+Hypothesis draws 2500 edits (bytes cut, doubled or inserted, tokens swapped for odd
+numbers and words, lines swapped or truncated) of the files in ``../shared/mocap`` and of the
+shipped configs. Derandomized, so CI sees the same cases on every run.
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+from datetime import timedelta
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from pipeline.errors import InputError
+from pipeline.kinematics.fk import forward_kinematics
+from pipeline.mocap.amc import parse_amc
+from pipeline.mocap.asf import parse_asf
+from conftest import mocap_data_dir
+from test_real_data import MOTIONS, SKELETONS
+
+ROOT = Path(__file__).resolve().parents[1]
+FUZZ = settings(max_examples=1000, derandomize=True, database=None, deadline=timedelta(seconds=5),
+                suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+ODD_TOKENS = [b"1e308", b"-1e309", b"nan", b"inf", b"-", b"+", b".", b"1e", b"0x10", b"1_0", b"\xff", b"\x00", b"\t",
+              b"\r", b"\r\n", b"root", b":root", b":bonedata", b"begin", b"end", b"dof", b"limits", b"(", b")",
+              b"9999999999999999999999", b"-0", b"1.5.5", b"", b" ", b"#", b"\xef\xbb\xbf", b"\xc3\xa9"]
+
+
+@st.composite
+def mutated(draw, data: bytes) -> bytes:
+    """``data`` after one to three edits."""
+    for _ in range(draw(st.integers(1, 3))):
+        if not data:
+            return draw(st.sampled_from(ODD_TOKENS))
+        kind = draw(st.sampled_from(["cut", "double", "insert", "token", "swap lines", "truncate"]))
+        at = draw(st.integers(0, len(data) - 1))
+        size = draw(st.integers(1, 64))
+        if kind == "cut":
+            data = data[:at] + data[at + size:]
+        elif kind == "double":
+            data = data[:at] + data[at:at + size] + data[at:]
+        elif kind == "insert":
+            data = data[:at] + draw(st.sampled_from(ODD_TOKENS) | st.binary(max_size=8)) + data[at:]
+        elif kind == "token":
+            tokens = list(re.finditer(rb"\S+", data))
+            if tokens:
+                m = tokens[draw(st.integers(0, len(tokens) - 1))]
+                data = data[:m.start()] + draw(st.sampled_from(ODD_TOKENS)) + data[m.end():]
+        elif kind == "swap lines":
+            lines = data.split(b"\n")
+            i, j = draw(st.integers(0, len(lines) - 1)), draw(st.integers(0, len(lines) - 1))
+            lines[i], lines[j] = lines[j], lines[i]
+            data = b"\n".join(lines)
+        else:
+            data = data[:at]
+    return data
+
+
+def _head(data: bytes, lines: int) -> bytes:
+    """The first ``lines`` lines: a mutation of a short head says as much as one of the whole file."""
+    cut = -1
+    for _ in range(lines):
+        cut = data.find(b"\n", cut + 1)
+        if cut < 0:
+            return data
+    return data[:cut + 1]
+
+
+def _refused_with_a_line(exc: InputError) -> None:
+    assert exc.path is not None and exc.line is not None and exc.line >= 1, f"no line: {exc}"
+
+
+@functools.cache
+def _skeletons() -> dict[str, bytes]:
+    root = mocap_data_dir()
+    return {name: (root / name).read_bytes() for name in SKELETONS}
+
+
+@functools.cache
+def _motions() -> dict[str, tuple]:
+    """AMC name -> its skeleton and the first 400 lines of the file (the readable pairs)."""
+    root = mocap_data_dir()
+    return {amc: (parse_asf((root / asf).read_bytes(), asf), _head((root / amc).read_bytes(), 400))
+            for amc, asf, *_ in MOTIONS if SKELETONS.get(asf) is None}
+
+
+needs_data = pytest.mark.skipif(mocap_data_dir() is None, reason="needs the real files (../shared/mocap or $MOCAP_DATA)")
+
+
+@pytest.mark.realdata
+@needs_data
+@FUZZ
+@given(data=st.data())
+def test_a_mutated_skeleton_is_read_or_refused_with_its_line(data):
+    name = data.draw(st.sampled_from(sorted(SKELETONS)))
+    text = data.draw(mutated(_skeletons()[name]))
+    try:
+        skel = parse_asf(text, name)
+    except InputError as exc:
+        _refused_with_a_line(exc)
+        return
+    for field in ("directions", "lengths_m", "axis_angles", "root_position_m"):
+        assert np.all(np.isfinite(getattr(skel, field))), field
+    assert all(np.all(~np.isnan(lim)) for lim in skel.limits)  # limits may be infinite (open), never NaN
+
+
+@pytest.mark.realdata
+@needs_data
+@FUZZ
+@given(data=st.data())
+def test_a_mutated_motion_is_read_or_refused_with_its_line(data):
+    name = data.draw(st.sampled_from(sorted(_motions())))
+    skel, original = _motions()[name]
+    text = data.draw(mutated(original))
+    try:
+        motion = parse_amc(text, skel, "fuzz.amc")
+    except InputError as exc:
+        _refused_with_a_line(exc)
+        return
+    assert np.all(np.isfinite(motion.channels))
+    if motion.n_frames:
+        poses = forward_kinematics(motion)
+        assert np.all(np.isfinite(poses.end)) and np.all(np.isfinite(poses.orientation))
+
+
+CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
+
+
+@settings(FUZZ, max_examples=500)  # a config read is pydantic's and ruamel's work, 10 ms
+@given(data=st.data())
+def test_a_mutated_config_is_read_or_refused(tmp_path_factory, data):
+    """A config refused names its file (and, where there is one, the line and key)."""
+    from pipeline.config.load import load_config
+
+    source = data.draw(st.sampled_from(CONFIGS))
+    path = tmp_path_factory.getbasetemp() / "fuzz" / source.name
+    path.parent.mkdir(exist_ok=True)
+    path.write_bytes(data.draw(mutated(source.read_bytes())))
+    try:
+        loaded = load_config(path, root=ROOT)
+    except InputError as exc:
+        assert exc.path is not None or exc.key is not None, str(exc)
+        return
+    assert loaded.name
