@@ -164,3 +164,26 @@ def test_bulk_reader_matches_per_line_reader_on_irregular_files():
 def test_missing_file_is_an_input_error(tmp_path):
     with pytest.raises(InputError, match="cannot read motion file"):
         read_amc(tmp_path / "nope.amc", SKEL)
+
+
+def test_pieces_keep_line_numbers_holds_and_frame_order(monkeypatch):
+    """Errors in a later piece name their line in the file; a bone left out at the start of a
+    piece holds its value from the piece before; frame numbers must increase across pieces."""
+    from pipeline.mocap import amc as amc_module
+
+    frames = [(i, ["root 0 0 0 0 0 0", f"a {i} 0 0"] if i % 3 == 1 else ["root 0 0 0 0 0 0"]) for i in range(1, 30)]
+    text = amc(frames, ":DEGREES").encode()
+    whole = parse_amc(text, SKEL)
+    monkeypatch.setattr(amc_module, "CHUNK_BYTES", 40)
+    assert len(amc_module._chunks(text, 0)) > 5
+    pieces = parse_amc(text, SKEL)
+    np.testing.assert_array_equal(pieces.channels, whole.channels)
+    np.testing.assert_allclose(np.rad2deg(pieces.bone_channels("a")[:7, 0]), [1, 1, 1, 4, 4, 4, 7])
+    back = text.replace(b"\n27\n", b"\n3\n")
+    line = back[: back.rindex(b"\n3\nroot") + 1].count(b"\n") + 1
+    with pytest.raises(InputError, match=rf":{line}: decreasing frame number 3 after 26"):
+        parse_amc(back, SKEL)
+    bad = text.replace(b"a 25 0 0", b"a 25 0")
+    line = bad[: bad.index(b"a 25 0")].count(b"\n") + 1
+    with pytest.raises(InputError, match=rf":{line}: expected 3 values for bone 'a'"):
+        parse_amc(bad, SKEL)

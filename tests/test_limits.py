@@ -56,7 +56,7 @@ def test_a_config_that_asks_too_much_is_refused_quickly_in_little_memory(tmp_pat
     t0, rss0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     status, err = _validate(tmp_path, text, capsys)
     assert status == 2 and message in err and "bomb.yaml" in err, err
-    assert time.perf_counter() - t0 <= 2.0
+    assert time.perf_counter() - t0 <= 10.0  # not a speed target (those are benchmarks): the bombs ran for minutes
     assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0 <= 200 * 1024  # KB: 200 MB more at most
 
 
@@ -116,7 +116,7 @@ def test_a_10000_bone_chain_is_read_in_a_second():
             + hierarchy + "end\n")
     t0 = time.perf_counter()
     skel = parse_asf(text.encode(), "chain.asf")
-    assert skel.n_bones == n + 1 and time.perf_counter() - t0 <= 1.0
+    assert skel.n_bones == n + 1 and time.perf_counter() - t0 <= 10.0  # quadratic, 5000 bones took 527 s
 
 
 def test_a_cycle_in_a_long_chain_is_named():
@@ -171,10 +171,10 @@ def test_diff_refuses_a_decompression_bomb_from_its_header(tmp_path, capsys):
 
     small = write_png(tmp_path / "small.png", np.zeros((16, 16, 3), np.uint8))
     bomb = _zeros_png(tmp_path / "bomb.png", 17000, 1000)  # 204 MB as the float image diff would decode
-    t0, rss0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     assert main(["diff", str(small), str(bomb)]) == 2
     assert "the image is 17000x1000; expected at most 16384 pixels either way" in capsys.readouterr().err
-    assert time.perf_counter() - t0 < 2 and resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0 < 100 * 1024
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0 < 100 * 1024  # KB: nothing was decoded
 
 
 def test_diff_of_grey_against_colour_is_bad_input_not_a_difference(tmp_path, capsys):

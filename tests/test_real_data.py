@@ -201,3 +201,17 @@ def test_export_command_on_every_loadable_file(mocap_dir, tmp_path, amc, asf):
     assert data["bone_names"][0] == "root"
     n = int(data["frame_ids"].shape[0])
     assert data["root"].shape == (n, 3)
+
+
+@pytest.mark.parametrize("amc_name, asf_name", [(m[0], m[1]) for m in MOTIONS if SKELETONS.get(m[1]) is None])
+def test_parsing_in_small_pieces_reads_every_file_the_same(mocap_dir, monkeypatch, amc_name, asf_name):
+    """Big files are parsed piece by piece (bounded memory); pieces of a few kilobytes, cut at
+    frame lines, must give the same motion as one piece, holds across pieces included."""
+    from pipeline.mocap import amc as amc_module
+
+    skel = read_asf(mocap_dir / asf_name)
+    whole = read_amc(mocap_dir / amc_name, skel)
+    monkeypatch.setattr(amc_module, "CHUNK_BYTES", 3000)
+    pieces = read_amc(mocap_dir / amc_name, skel)
+    np.testing.assert_array_equal(pieces.channels, whole.channels)
+    np.testing.assert_array_equal(pieces.frame_ids, whole.frame_ids)

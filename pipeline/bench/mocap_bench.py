@@ -75,3 +75,58 @@ def bench_warp(asf: Path, amc: Path, repeat: int = 5) -> Result:
     warp = both - fk
     return Result("warp", f"warp+FK vs FK ({n} frames, smooth 2-key warp)", warp / fk, None, "warp / FK",
                   "< 1", warp < fk, note=f"warp+FK {1e3 * both:.1f} ms, FK {1e3 * fk:.1f} ms, warp {1e3 * warp:.1f} ms")
+
+
+EXPORT_MEMORY_TARGET = 3.0  # peak RSS of parse + FK + export, in file sizes
+
+
+def long_amc(amc: Path, size_mb: float, out: Path) -> Path:
+    """An AMC of about ``size_mb`` MB: ``amc``'s frames over and over, renumbered."""
+    import re
+
+    data = Path(amc).read_bytes()
+    first = re.search(rb"(?m)^[ \t]*1[ \t]*\r?$", data)
+    header, body = data[:first.start()], data[first.start():]
+    frames = re.split(rb"(?m)^[ \t]*[0-9]+[ \t]*\r?\n", body)[1:]
+    with open(out, "wb") as f:
+        f.write(header)
+        k, written = 1, len(header)
+        while written < size_mb * 1e6:
+            for frame in frames:
+                line = b"%d\n" % k + frame
+                f.write(line)
+                written += len(line)
+                k += 1
+    return out
+
+
+def bench_export_memory(asf: Path, amc: Path, size_mb: float = 300.0) -> Result:
+    """Peak RSS of ``mocap export`` (parse, FK, .npz) of a long AMC, in multiples of its size;
+    the child's own peak (``wait4``), so nothing this process did counts. The baseline column
+    note names the peak of the same command on the original clip (Python, numpy, the imports)."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+    import time
+
+    def peak(motion: Path, folder: Path) -> tuple[int, float]:
+        t0 = time.perf_counter()
+        p = subprocess.Popen([sys.executable, "-m", "pipeline", "-q", "export", str(asf), str(motion),
+                              "-o", str(folder / "joints.npz")], stderr=subprocess.PIPE)
+        _, status, usage = os.wait4(p.pid, 0)
+        if status:
+            raise RuntimeError(f"mocap export failed: {p.stderr.read().decode(errors='replace')}")
+        return usage.ru_maxrss * 1024, time.perf_counter() - t0
+
+    with tempfile.TemporaryDirectory(prefix="mocap-bench-") as tmp:
+        folder = Path(tmp)
+        big = long_amc(amc, size_mb, folder / "long.amc")
+        size = big.stat().st_size
+        base, _ = peak(Path(amc), folder)
+        rss, seconds = peak(big, folder)
+    ratio = rss / size
+    return Result("export-memory", f"export of a {size / 1e6:.0f} MB AMC (parse, FK, .npz)", rss / 1e6, None,
+                  "MB peak", f"<= {EXPORT_MEMORY_TARGET:g}x the file", ratio <= EXPORT_MEMORY_TARGET,
+                  note=f"{ratio:.2f}x the file; {seconds:.1f} s; the same command on {Path(amc).name}: "
+                       f"{base / 1e6:.0f} MB")

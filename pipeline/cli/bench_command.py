@@ -10,7 +10,7 @@ import click
 
 from pipeline.bench.timing import CpuLoad, Result
 
-CASES = ("parse", "fk", "warp", "render", "memory", "e2e", "workers")
+CASES = ("parse", "fk", "warp", "export-memory", "render", "memory", "e2e", "workers")
 
 
 def _default_pair() -> tuple[Path, Path]:
@@ -60,6 +60,7 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
     """Measure speed against baselines in the same run; print ratios and targets.
 
     Cases: parse, fk, warp (motion stages, on walk_fwd_circle when the data root, $MOCAP_DATA, holds it),
+    export-memory (peak RSS of exporting a 300 MB AMC made of that clip),
     render (side-by-side frames of the demo and punch_kick), memory (1000 frames), e2e (the demo
     config from scratch, as `mocap render`; the median of up to 3 runs, --repeat 1 for one),
     workers (1 vs 2 render processes).
@@ -80,6 +81,8 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
             results.append(mocap_bench.bench_fk(asf, amc, repeat))
         if "warp" in cases:
             results.append(mocap_bench.bench_warp(asf, amc, max(repeat, 9)))
+        if "export-memory" in cases:
+            results.append(mocap_bench.bench_export_memory(asf, amc))
         if {"render", "memory", "e2e", "workers"} & set(cases):
             from pipeline.bench import render_bench
             from pipeline.render.variant import select_variant

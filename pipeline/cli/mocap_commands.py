@@ -9,7 +9,6 @@ from pipeline import atomic
 from pipeline.config.paths import data_root
 from pipeline.config.warp_model import spec_from_file
 from pipeline.errors import InputError
-from pipeline.kinematics.fk import forward_kinematics
 from pipeline.mocap.amc import read_amc
 from pipeline.mocap.amc_writer import write_amc
 from pipeline.mocap.asf import read_asf
@@ -120,7 +119,7 @@ def export(skeleton, motion, output, units, fps, keys, frames, curve, speed, fps
     if not warp.is_identity:
         mot, tm = warp_motion(mot, warp)
         note = f", warped: {_describe(tm)}"
-    path = write_joints(forward_kinematics(mot), output, units)
+    path = write_joints(mot, output, units)
     click.echo(f"wrote {path} ({mot.n_frames} frames, {mot.skeleton.n_bones} bones, units {units}{note})")
 
 

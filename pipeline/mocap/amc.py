@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import hashlib
 import logging
+import re
 import warnings
 from pathlib import Path
 
@@ -139,7 +140,7 @@ def parse_amc(
     if ":FORCE-ALL-JOINTS-BE-3DOF" in keywords:
         file_skel, skeleton, columns = _three_dof_layouts(skeleton, path)
     try:
-        channels, frame_ids = _Body(data[body_start:], file_skel, keywords).parse()
+        channels, frame_ids = _parse_body(data, body_start, file_skel, keywords)
     except _Located as exc:
         raise InputError(exc.message, path, header_lines + exc.body_line + 1) from None
     if file_skel is not skeleton:
@@ -149,6 +150,89 @@ def parse_amc(
     if channels.shape[0] == 0:
         log.warning("%s: the motion has no frames", path)
     return Motion(skeleton, channels, frame_ids, fps, path)
+
+
+CHUNK_BYTES = 4 << 20  # the body is parsed in pieces of about this size, so its temporaries stay small
+_FRAME_LINE = re.compile(rb"\n[ \t]*[0-9]+[ \t]*\r?\n")
+
+
+def _chunks(data: bytes, start: int) -> list[tuple[int, int]]:
+    """``(start, end)`` byte ranges of the body, each about :data:`CHUNK_BYTES` long and each
+    after the first beginning at a frame-number line, so that every piece is a body of its own."""
+    out = []
+    while len(data) - start > 2 * CHUNK_BYTES:
+        m = _FRAME_LINE.search(data, start + CHUNK_BYTES)
+        if m is None:
+            break
+        out.append((start, m.start() + 1))
+        start = m.start() + 1
+    return out + [(start, len(data))]
+
+
+def _parse_body(data: bytes, body_start: int, skel: Skeleton, keywords: list[str]):
+    """``(channels (F, C), frame_ids (F,))`` of the body, parsed piece by piece (its temporaries
+    take several times the bytes they parse); then the bones some frames leave out hold their
+    last value, across pieces."""
+    pieces = _chunks(data, body_start)
+    channels = frame_ids = present = frame_lines = None
+    n = line = 0
+    for start, end in pieces:
+        body = _Body(data[start:end], skel, keywords)
+        try:
+            ch, ids, pres, lines = body.parse()
+        except _Located as exc:
+            raise _Located(line + exc.body_line, exc.message) from None
+        if n and len(ids) and ids[0] <= frame_ids[n - 1]:
+            what = "duplicate" if ids[0] == frame_ids[n - 1] else "decreasing"
+            raise _Located(line + int(lines[0]), f"{what} frame number {ids[0]} after {frame_ids[n - 1]}; "
+                                                 "expected frame numbers that increase")
+        if len(pieces) == 1:
+            channels, frame_ids, present, frame_lines = ch, ids, pres, lines
+            n = len(ids)
+            break
+        if channels is None:  # room for the whole body at this piece's bytes per frame, a quarter more
+            room = int(1.25 * len(ids) * (len(data) - body_start) / (end - start)) + 64
+            channels, frame_ids = np.empty((room, ch.shape[1])), np.empty(room, dtype=np.int64)
+            present, frame_lines = np.empty((room, pres.shape[1]), dtype=bool), np.empty(room, dtype=np.int64)
+        if n + len(ids) > len(frame_ids):  # frames shorter than the first piece's: grow
+            grow = n + len(ids) + len(frame_ids) // 2
+            channels, frame_ids, present, frame_lines = (np.resize(a, (grow, *a.shape[1:])) for a in
+                                                         (channels, frame_ids, present, frame_lines))
+        for whole, part in ((channels, ch), (frame_ids, ids), (present, pres), (frame_lines, lines + line)):
+            whole[n:n + len(ids)] = part
+        n += len(ids)
+        line += data.count(b"\n", start, end)
+    for a in (channels, frame_ids, present, frame_lines):
+        a.resize((n, *a.shape[1:]), refcheck=False)  # in place: no second copy of a long motion
+    _hold_missing(channels, present, skel, ":FULLY-SPECIFIED" in keywords, frame_ids, frame_lines)
+    channels.setflags(write=False)  # handed to the Motion as it is
+    return channels, frame_ids
+
+
+def _hold_missing(channels, present, skel: Skeleton, fully: bool, frame_ids, frame_lines) -> None:
+    """Bones a frame leaves out hold their last value (zero before their first line), in place;
+    under ``:FULLY-SPECIFIED`` a bone that some frames give and others omit is an error."""
+    n_frames = len(frame_ids)
+    movable = np.diff(skel.channel_offsets) > 0
+    never = movable & ~present.any(axis=0)
+    if n_frames and np.any(never):
+        log.warning("no frame gives bone(s) %s; they keep the rest pose",
+                    ", ".join(skel.bone_names[j] for j in np.flatnonzero(never)))
+    partial = movable & present.any(axis=0) & ~present.all(axis=0)
+    if not np.any(partial):
+        return
+    j = int(np.flatnonzero(partial)[0])
+    f = int(np.argmin(present[:, j]))
+    if fully:
+        raise _Located(int(frame_lines[f]), f"frame {frame_ids[f]} has no line for bone {skel.bone_names[j]!r}; "
+                                            "expected every bone with dofs in every frame (the file says :FULLY-SPECIFIED)")
+    log.info("some frames omit bones (first: %s in frame %d); they hold their last value", skel.bone_names[j], frame_ids[f])
+    for j in np.flatnonzero(partial):
+        sl = skel.channel_slice(int(j))
+        last = np.maximum.accumulate(np.where(present[:, j], np.arange(n_frames), -1))
+        held = channels[np.maximum(last, 0), sl]
+        held[last < 0] = 0.0
+        channels[:, sl] = held
 
 
 def _three_dof_layouts(skel: Skeleton, path: str) -> tuple[Skeleton, Skeleton, NDArray[np.int64]]:
@@ -194,7 +278,6 @@ class _Body:
     def __init__(self, body: bytes, skel: Skeleton, keywords: list[str]) -> None:
         self.body = body
         self.skel = skel
-        self.fully = ":FULLY-SPECIFIED" in keywords
         self.degrees = ":DEGREES" in keywords or (":RADIANS" not in keywords and skel.angle_unit == "deg")
         buf = bytearray(body)
         buf += b"\n" + b"\0" * _PAD
@@ -239,7 +322,9 @@ class _Body:
         self.tok_s = np.flatnonzero(np.diff((self.arr[: self.n] > 32).view(np.int8), prepend=np.int8(0)) == 1)
 
     # -------------------------------------------------------------- parse
-    def parse(self) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    def parse(self) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.bool_], NDArray[np.int64]]:
+        """``(channels (F, C), frame ids (F,), which bones each frame gives (F, J), the body line of
+        each frame (F,))``; bones a frame leaves out are zero (see :func:`_hold_missing`)."""
         skel = self.skel
         self._tokens()
         text = self.arr[: self.n]
@@ -288,17 +373,18 @@ class _Body:
 
         n_vals = self.per_line[bone_lines] - 1
         per_frame = self._uniform_frames(w0, w1, lengths, frame_lines, bone_lines)
-        channels = None
+        filled = None
         if per_frame is not None:
-            channels = self._fill_uniform(values, len(frame_ids), per_frame, n_vals)
-        if channels is None:
+            filled = self._fill_uniform(values, len(frame_ids), per_frame, n_vals)
+        if filled is None:
             row = np.searchsorted(frame_lines, bone_lines) - 1
             first_val = self.line_first[bone_lines] - np.arange(len(bone_lines))
             bone_id = self._lookup(w0, w1, lengths, bone_lines)
-            channels = self._fill(values, frame_ids, frame_lines, bone_lines, row, bone_id, n_vals, first_val)
+            filled = self._fill(values, frame_ids, bone_lines, row, bone_id, n_vals, first_val)
+        channels, present = filled
         scale = np.where(skel.is_angle_channel, np.pi / 180.0 if self.degrees else 1.0, skel.unit_m)
         channels *= scale
-        return channels, frame_ids
+        return channels, frame_ids, present, frame_lines
 
     def _name_words(self, ns, bone_lines):
         """Each name's bytes as two little-endian 64-bit words (zero past its end) and its length."""
@@ -390,11 +476,9 @@ class _Body:
         cols = np.concatenate([np.arange(skel.channel_offsets[j], skel.channel_offsets[j + 1]) for j in per_frame])
         channels = np.zeros((n_frames, skel.n_channels))
         channels[:, cols] = block[:, 1:]
-        never = (n_dof > 0) & ~np.isin(np.arange(skel.n_bones), per_frame)
-        if np.any(never):
-            log.warning("no frame gives bone(s) %s; they keep the rest pose",
-                        ", ".join(skel.bone_names[j] for j in np.flatnonzero(never)))
-        return channels
+        present = np.zeros((n_frames, skel.n_bones), dtype=bool)
+        present[:, per_frame] = True
+        return channels, present
 
     def _lookup(self, w0, w1, lengths, bone_lines) -> NDArray[np.int64]:
         skel = self.skel
@@ -414,8 +498,9 @@ class _Body:
             ids[u] = j
         return ids[inverse.reshape(-1)]
 
-    def _fill(self, values, frame_ids, frame_lines, bone_lines, row, bone_id, n_vals, first_val):
-        """Check value counts and scatter the values into the ``(F, C)`` channel array."""
+    def _fill(self, values, frame_ids, bone_lines, row, bone_id, n_vals, first_val):
+        """Check value counts and scatter the values into the ``(F, C)`` channel array; also which
+        bones each frame gives ``(F, J)``."""
         skel = self.skel
         n_frames, n_bones = len(frame_ids), skel.n_bones
         n_dof = np.diff(skel.channel_offsets)
@@ -442,29 +527,7 @@ class _Body:
         src = np.repeat(first_val, want) + _ramp(want)
         dst = np.repeat(row * skel.n_channels + skel.channel_offsets[bone_id], want) + _ramp(want)
         channels.reshape(-1)[dst] = values[src]
-
-        present = seen.reshape(n_frames, n_bones) > 0
-        movable = n_dof > 0
-        never = movable & ~present.any(axis=0)
-        if n_frames and np.any(never):
-            log.warning("no frame gives bone(s) %s; they keep the rest pose",
-                        ", ".join(skel.bone_names[j] for j in np.flatnonzero(never)))
-        partial = movable & present.any(axis=0) & ~present.all(axis=0)
-        if np.any(partial):
-            j = int(np.flatnonzero(partial)[0])
-            f = int(np.argmin(present[:, j]))
-            if self.fully:
-                raise _Located(int(frame_lines[f]), f"frame {frame_ids[f]} has no line for bone {skel.bone_names[j]!r}; "
-                                                    "expected every bone with dofs in every frame (the file says :FULLY-SPECIFIED)")
-            log.info("some frames omit bones (first: %s in frame %d); they hold their last value",
-                     skel.bone_names[j], frame_ids[f])
-            for j in np.flatnonzero(partial):
-                sl = skel.channel_slice(int(j))
-                last = np.maximum.accumulate(np.where(present[:, j], np.arange(n_frames), -1))
-                held = channels[np.maximum(last, 0), sl]
-                held[last < 0] = 0.0
-                channels[:, sl] = held
-        return channels
+        return channels, seen.reshape(n_frames, n_bones) > 0
 
     def _check_padding(self, values, bone_lines, bone_id, pad_start, extra) -> None:
         """Values given for a bone without dofs must be zero."""

@@ -41,7 +41,9 @@ class Motion:
     source: str = "<memory>"
 
     def __post_init__(self) -> None:
-        ch = np.array(self.channels, dtype=np.float64, copy=True)
+        ch = self.channels
+        if not (isinstance(ch, np.ndarray) and ch.dtype == np.float64 and ch.flags.owndata and not ch.flags.writeable):
+            ch = np.array(ch, dtype=np.float64, copy=True)  # a read-only array that owns its data is handed over
         if ch.ndim != 2 or ch.shape[1] != self.skeleton.n_channels:
             raise ValueError(f"expected channels of shape (F, {self.skeleton.n_channels}), got {ch.shape}")
         ids = np.array(self.frame_ids, dtype=np.int64, copy=True).reshape(-1)
