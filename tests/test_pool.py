@@ -142,3 +142,25 @@ def test_workers_exit_within_2_s_of_their_parents_sigkill(how, doing):
         for pid in pids:
             if _running(pid):
                 os.kill(pid, signal.SIGKILL)
+
+
+LEFT_OPEN = """
+import sys
+sys.path.insert(0, sys.argv[1])
+from pipeline.jobs.pool import WorkerPool
+from test_pool import _sleeps
+
+pool = WorkerPool(_sleeps, range(4), 2, method="fork")
+print(*pool.pids, flush=True)
+raise SystemExit(0)  # an exception took the program out before it closed the pool
+"""
+
+
+def test_a_pool_left_open_does_not_hold_up_the_interpreters_exit():
+    """multiprocessing's exit hook sends its children SIGTERM, which workers ignore, and then waits
+    for them: a SIGTERM that came as the render finished left the command hanging there."""
+    r = subprocess.run([sys.executable, "-c", LEFT_OPEN, str(Path(__file__).parent)], capture_output=True, text=True,
+                       timeout=60)  # a hang fails here
+    assert r.returncode == 0, r.stderr
+    pids = [int(p) for p in r.stdout.split()]
+    assert len(pids) == 2 and not any(map(_running, pids))

@@ -35,6 +35,7 @@ import pickle
 import signal
 import sys
 import threading
+import weakref
 from collections import deque
 from collections.abc import Callable, Iterator
 from multiprocessing.connection import Connection, wait
@@ -124,6 +125,15 @@ def _worker_main(conn: Connection, lifeline: Connection, parent: int, work: Call
         conn.send(reply)
 
 
+def _kill(workers: list) -> None:
+    """SIGKILL and reap every worker still running."""
+    for w in workers:
+        if w.process.exitcode is None:
+            w.process.kill()
+    for w in workers:
+        w.process.join(5)
+
+
 class _Worker:
     """One worker process, its end of the pipe and the tasks it has been given."""
 
@@ -168,6 +178,9 @@ class WorkerPool:
             sys.stderr.flush()
         blob = None if fork else pickle.dumps(initargs)
         lifeline_in, self._lifeline = ctx.Pipe(duplex=False)
+        # at the latest when the interpreter exits: multiprocessing's own exit hook would send the
+        # workers SIGTERM, which they ignore, and then wait for them for ever
+        weakref.finalize(self, _kill, self.workers)
         try:
             self._start(ctx, n, lifeline_in, (work, initializer, initargs if fork else None))
             self._first_tasks(blob)

@@ -430,12 +430,12 @@ def _run(plan: Plan, choice, out_dir: Path, n_workers: int | None, force: bool, 
     except BaseException:
         _stop(pool, writer, sink)
         raise
-    if pool is not None:
-        pool.close(now=False, wait=False)  # the workers exit while the finishing files are written
     timings["frames_s"] = time.perf_counter() - t0
 
     t1 = time.perf_counter()
     try:
+        if pool is not None:
+            pool.close(now=False, wait=False)  # the workers exit while the finishing files are written
         made = sink.finish() + made
         made += _warp_files(plan, out_dir)
         if pool is not None:
