@@ -26,6 +26,8 @@ for _ in $(seq "$(nproc)"); do
   hogs+=($!)
 done
 trap 'kill "${hogs[@]}" 2>/dev/null' EXIT
+trap 'exit 130' INT   # through the EXIT trap: the busy loops go too
+trap 'exit 143' TERM
 echo "stress: ${#hogs[@]} busy loops on $(nproc) cores; $runs runs of: ${selection[*]}"
 
 mkdir -p stress-logs
