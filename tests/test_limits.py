@@ -247,3 +247,27 @@ def test_a_dos_end_of_file_mark_is_not_an_error(tmp_path, capsys):
     amc = _amc(tmp_path, b":DEGREES\n1\nroot 0 0 0 0 0 0\n2\nroot 0 0 0 0 0 0\n\x1a")
     status, err = _export(tmp_path, amc, capsys)
     assert status == 0, err
+
+
+def test_a_frame_number_beyond_the_bound_is_refused_not_wrapped(tmp_path, capsys):
+    """10^23 became INT64_MIN once converted; now it is refused with its line."""
+    status, err = _export(tmp_path, _amc(tmp_path, b":DEGREES\n100000000000000000000000\nroot 0 0 0 0 0 0\n"), capsys)
+    assert status == 2 and "m.amc:2: expected a value within ±1e+06, got '100000000000000000000000'" in err, err
+
+
+OUT_OF_MEMORY = """
+import sys
+from pipeline.cli import app, render_commands
+def hungry(*args, **kwargs):
+    raise MemoryError()
+render_commands.load_from_cli = hungry
+sys.argv = ["mocap", "validate"]
+app.run()
+"""
+
+
+def test_running_out_of_memory_is_one_line_exit_4(tmp_path):
+    r = subprocess.run([sys.executable, "-c", OUT_OF_MEMORY], capture_output=True, text=True, cwd=tmp_path,
+                       env={"PATH": "/usr/bin:/bin", "TMPDIR": str(tmp_path)})
+    assert r.returncode == 4 and r.stderr.startswith("error: ran out of memory (the traceback is in ")
+    assert len(r.stderr.strip().splitlines()) == 1

@@ -118,7 +118,6 @@ def _internal_error(exc: Exception) -> int:
     import tempfile
     import traceback
 
-    what = "ran out of memory" if isinstance(exc, MemoryError) else f"{type(exc).__name__}: {exc}"
     try:
         fd, path = tempfile.mkstemp(prefix="mocap-error-", suffix=".txt")
         with os.fdopen(fd, "w") as f:
@@ -127,8 +126,12 @@ def _internal_error(exc: Exception) -> int:
         where = f"the traceback is in {path}"
     except OSError:
         where = "MOCAP_TRACEBACK=1 shows the traceback"
-    click.echo(f"internal error: {what.splitlines()[0] if what else type(exc).__name__} "
-               f"(a bug; {where}; please report it)", err=True)
+    if isinstance(exc, MemoryError):  # the machine's limit, not necessarily a bug
+        click.echo(f"error: ran out of memory ({where}); try a smaller resolution, fewer frames or fewer workers",
+                   err=True)
+    else:
+        what = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        click.echo(f"internal error: {what} (a bug; {where}; please report it)", err=True)
     return ExitStatus.INTERNAL_ERROR
 
 

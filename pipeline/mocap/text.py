@@ -11,6 +11,7 @@ _LINE_SPLIT = re.compile(r"\r\n|\r|\n")
 
 UTF8_BOM = b"\xef\xbb\xbf"
 _CONTROL = re.compile(rb"[\x00-\x08\x0e-\x1f\x7f]")  # bytes no text file of ours holds (tab, CR, LF, VT, FF do)
+_ALLOWED = bytes(b for b in range(256) if not _CONTROL.match(bytes([b])))
 
 
 def text_bytes(data: bytes, path) -> bytes:
@@ -19,7 +20,7 @@ def text_bytes(data: bytes, path) -> bytes:
     if data.startswith((b"\xff\xfe", b"\xfe\xff")) or (len(data) > 3 and data[1:4:2] == b"\0\0"):
         raise InputError("UTF-16 (or UTF-32) is not supported: convert the file to UTF-8", path, 1)
     data = data.removesuffix(b"\x1a")  # DOS's end-of-file mark
-    odd = _CONTROL.search(data)
+    odd = data.translate(None, _ALLOWED) and _CONTROL.search(data)  # the first a C loop, the second where it matters
     if odd:
         at = odd.start()
         what = "a NUL byte" if data[at] == 0 else f"a control byte 0x{data[at]:02x}"
