@@ -130,20 +130,25 @@ def test_a_cycle_in_a_long_chain_is_named():
         parse_asf(text.encode(), "cycle.asf")
 
 
-BUG = """
+RAISES = """
 import sys
 from pipeline.cli import app, render_commands
-def broken(*args, **kwargs):
-    raise ZeroDivisionError("a bug")
-render_commands.load_from_cli = broken
+def raises(*args, **kwargs):
+    raise {exception}
+render_commands.load_from_cli = raises
 sys.argv = ["mocap", "validate"]
 app.run()
 """
 
 
+def _validate_raising(tmp_path: Path, exception: str) -> subprocess.CompletedProcess:
+    """``mocap validate`` in a child process where loading the config raises ``exception``."""
+    return subprocess.run([sys.executable, "-c", RAISES.format(exception=exception)], capture_output=True, text=True,
+                          cwd=tmp_path, env={"PATH": "/usr/bin:/bin", "TMPDIR": str(tmp_path)})
+
+
 def test_an_internal_error_is_one_line_exit_4_with_the_traceback_saved(tmp_path):
-    r = subprocess.run([sys.executable, "-c", BUG], capture_output=True, text=True, cwd=tmp_path,
-                       env={"PATH": "/usr/bin:/bin", "TMPDIR": str(tmp_path)})
+    r = _validate_raising(tmp_path, 'ZeroDivisionError("a bug")')
     assert r.returncode == 4, r.stderr
     line, = r.stderr.strip().splitlines()
     assert line.startswith("internal error: ZeroDivisionError: a bug (a bug; the traceback is in ")
@@ -255,19 +260,7 @@ def test_a_frame_number_beyond_the_bound_is_refused_not_wrapped(tmp_path, capsys
     assert status == 2 and "m.amc:2: expected a value within ±1e+06, got '100000000000000000000000'" in err, err
 
 
-OUT_OF_MEMORY = """
-import sys
-from pipeline.cli import app, render_commands
-def hungry(*args, **kwargs):
-    raise MemoryError()
-render_commands.load_from_cli = hungry
-sys.argv = ["mocap", "validate"]
-app.run()
-"""
-
-
 def test_running_out_of_memory_is_one_line_exit_4(tmp_path):
-    r = subprocess.run([sys.executable, "-c", OUT_OF_MEMORY], capture_output=True, text=True, cwd=tmp_path,
-                       env={"PATH": "/usr/bin:/bin", "TMPDIR": str(tmp_path)})
+    r = _validate_raising(tmp_path, "MemoryError()")
     assert r.returncode == 4 and r.stderr.startswith("error: ran out of memory (the traceback is in ")
     assert len(r.stderr.strip().splitlines()) == 1

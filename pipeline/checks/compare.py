@@ -73,7 +73,7 @@ def compare(reference: NDArray, candidate: NDArray, thresholds: Thresholds = Thr
         raise InputError(f"size mismatch for {name}: reference {ref.shape[1]}x{ref.shape[0]}, "
                          f"candidate {cand.shape[1]}x{cand.shape[0]}")
     bad = tuple(int((~np.isfinite(a)).any(axis=-1).sum()) for a in (ref, cand))
-    if any(bad):  # measured on the finite pixels; the rest fail below
+    if any(bad):  # the metrics are of the finite pixels; the others fail below
         ref, cand = (np.nan_to_num(a, nan=0.0, posinf=0.0, neginf=0.0) for a in (ref, cand))
     r = oiio.ImageBufAlgo.compare(image_buf(cand), image_buf(ref), thresholds.fail, thresholds.fail / 2)
     n = ref.shape[0] * ref.shape[1]
