@@ -26,9 +26,17 @@ def plan_of(*sets):
 
 @pytest.fixture(scope="module")
 def renderer_of(variant):
+    """The frame renderer of a plan's render job."""
     from pipeline.render.views import FrameRenderer
 
-    return FrameRenderer
+    return lambda plan, **kwargs: FrameRenderer(plan.job, **kwargs)
+
+
+def with_rig(plan, rig):
+    """``plan`` drawing its figures with ``rig``."""
+    import dataclasses
+
+    return dataclasses.replace(plan, job=dataclasses.replace(plan.job, rig=rig))
 
 
 def test_the_same_frame_renders_identically(renderer_of):
@@ -63,10 +71,8 @@ def test_the_background_fills_what_the_scene_leaves_uncovered(renderer_of):
 
 def test_open_capsule_ends_render_as_closed_ones(renderer_of):
     """An opaque figure's buried capsule ends are left open (half the triangles); nothing shows."""
-    import dataclasses
-
     plan = plan_of("render.resolution=[480,270]")
-    closed = dataclasses.replace(plan, rig=plan.rig.closed())
+    closed = with_rig(plan, plan.rig.closed())
     assert len(plan.rig.faces) < 0.6 * len(closed.rig.faces)
     for j in (10, 45):
         a, b = renderer_of(plan).frame(j).linear, renderer_of(closed).frame(j).linear
@@ -75,7 +81,7 @@ def test_open_capsule_ends_render_as_closed_ones(renderer_of):
     overlay = plan_of("view.layout=overlay")  # see-through original: every end stays closed
     assert overlay.rig.see_through
     assert not plan_of("view.layout=overlay", "view.overlay_opacity=1").rig.see_through  # both opaque
-    seen_open = dataclasses.replace(overlay, rig=plan.rig)  # as if it had opened them
+    seen_open = with_rig(overlay, plan.rig)  # as if it had opened them
     a, b = renderer_of(overlay).frame(45).linear, renderer_of(seen_open).frame(45).linear
     assert (np.abs(a - b).max(axis=-1) > 1e-6).sum() > 20  # the open rims would show through (57 px)
 
@@ -83,7 +89,7 @@ def test_open_capsule_ends_render_as_closed_ones(renderer_of):
     from pipeline.render.onion import onion_skin
 
     def onion(p):
-        return onion_skin(p, 3, (256, 96), 4, camera_spec(p.loaded), "transparent").image
+        return onion_skin(p.job, 3, (256, 96), 4, camera_spec(p.loaded), "transparent").image
 
     np.testing.assert_array_equal(onion(plan), onion(closed))  # a see-through onion skin closes them
 
@@ -148,8 +154,8 @@ def test_a_recoloured_scene_renders_as_one_built_in_that_colour(renderer_of):
     pos, nrm = rig_mesh(plan.rig, poses[[20]])
 
     def scene(color):
-        return SceneRenderer(plan.template, [MeshSpec("fig", plan.rig.faces, plan.rig.n_vertices, color)],
-                             plan.settings, plan.ground, cam.fov, cam.orthographic)
+        return SceneRenderer(plan.job.template, [MeshSpec("fig", plan.rig.faces, plan.rig.n_vertices, color)],
+                             plan.settings, plan.job.ground, cam.fov, cam.orthographic)
 
     def shot(r):
         r.update([(pos[0], nrm[0])], cam.origin[20], cam.target[20], cam.up, cam.half_height)
@@ -251,8 +257,8 @@ def test_the_onion_skin_follows_the_denoise_setting(variant):
 
     sets = ["outputs.onion_skin.fade=transparent"]
     plain, denoised = (plan_of(*sets, f"render.denoise={d}") for d in ("false", "true"))
-    a = onion_skin(plain, 3, (128, 48), 2, camera_spec(plain.loaded), "transparent")
-    b = onion_skin(denoised, 3, (128, 48), 2, camera_spec(denoised.loaded), "transparent")
+    a = onion_skin(plain.job, 3, (128, 48), 2, camera_spec(plain.loaded), "transparent")
+    b = onion_skin(denoised.job, 3, (128, 48), 2, camera_spec(denoised.loaded), "transparent")
     assert a.image.shape == b.image.shape == (48, 128, 3)
     assert not np.array_equal(a.panels[0], b.panels[0])  # the second went through the denoiser
     # denoising smooths: less pixel-to-pixel variation than the raw render

@@ -60,7 +60,7 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
 
     plan = _plan(sets)
     frames = np.linspace(0, plan.n_output - 1, n_frames).astype(int)
-    fr = FrameRenderer(plan)
+    fr = FrameRenderer(plan.job)
     fr.frame(int(frames[0]))  # JIT compile outside the timing (a one-off per run)
     tmp = Path(tempfile.mkdtemp(prefix="mocap-bench-"))  # the frames' PNGs, written as the job writes them
     try:
@@ -69,7 +69,7 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
                                       workers, tmp)
         # baseline: a fresh scene (load_dict) for every frame, same work otherwise
         base = frames[:baseline_frames]
-        base_per_frame = _timed_frames(lambda j: FrameRenderer(plan).frame(j), base, tmp / "base")[0] / len(base)
+        base_per_frame = _timed_frames(lambda j: FrameRenderer(plan.job).frame(j), base, tmp / "base")[0] / len(base)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     per_frame = total / len(frames)
@@ -143,7 +143,7 @@ def bench_memory(n_frames: int = 1000, baseline_frames: int = 100) -> Result:
     from pipeline.render.views import FrameRenderer
 
     plan = _plan(["render.resolution=[160,90]", "render.spp=1"])
-    fr = FrameRenderer(plan)
+    fr = FrameRenderer(plan.job)
     n = plan.n_output
     for j in range(20):
         fr.frame(j % n)
@@ -156,7 +156,7 @@ def bench_memory(n_frames: int = 1000, baseline_frames: int = 100) -> Result:
     del fr
     base = []
     for j in range(baseline_frames):
-        FrameRenderer(plan).frame(j % n)
+        FrameRenderer(plan.job).frame(j % n)
         if j in (10, baseline_frames - 1):
             base.append(_rss_mb())
     base_growth = (base[-1] - base[0]) * (n_frames - 100) / max(baseline_frames - 11, 1)

@@ -75,7 +75,7 @@ def render_check(loaded: LoadedConfig) -> tuple[str, dict[str, np.ndarray], dict
             raise InputError(f"check frame {j} is outside the output (frames 0..{plan.n_output - 1})",
                              **where(loaded, "check", "frames"))
     choice = select_variant(checked.config.render.variant)
-    renderer = FrameRenderer(plan, denoise=False)
+    renderer = FrameRenderer(plan.job, denoise=False)
     images = {f"frame_{j:05d}.png": renderer.frame(int(j), labels=False).image for j in frames}
     from pipeline.outputs.manifest import package_versions
 

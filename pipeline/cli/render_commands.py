@@ -64,7 +64,7 @@ def render_frame(config, sets, data_root, skeleton_file, motion_file, warp_keys,
     from pipeline.render.views import FrameRenderer
 
     t0 = time.perf_counter()
-    frame = FrameRenderer(plan).frame(frame_index, labels=not no_labels)
+    frame = FrameRenderer(plan.job).frame(frame_index, labels=not no_labels)
     if output.suffix.lower() == ".exr":
         write_exr(output, frame.linear)
     elif output.suffix.lower() == ".png":

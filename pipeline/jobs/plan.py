@@ -16,7 +16,6 @@ from __future__ import annotations
 import logging
 import re
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,6 +33,7 @@ from pipeline.mocap.motion import Motion
 from pipeline.mocap.skeleton import Skeleton
 from pipeline.outputs.manifest import package_versions, sha256
 from pipeline.render.camera import CameraPath, CameraSpec, camera_paths
+from pipeline.render.job import Figure, RenderJob
 from pipeline.render.settings import RenderSettings
 from pipeline.render.templates import SceneTemplate, camera_presets, load_template
 from pipeline.timewarp.resample import resample
@@ -42,20 +42,8 @@ from pipeline.timewarp.timemap import TimeMap, from_keys
 
 log = logging.getLogger(__name__)
 
-RGB = tuple[float, float, float]
 LLVM_SAMPLES_PER_S = 16e6  # measured on this project's 2-core machine (0.22 s for 640x360 x 16 spp)
 SCALAR_SAMPLES_PER_S = 4.5e6
-
-
-@dataclass(frozen=True)
-class Panel:
-    """One skeleton in a scene: which motion, its title, colour and see-through-ness."""
-
-    key: str  # "original" or "warped"
-    title: str
-    color: RGB
-    opacity: float
-    poses: Poses  # one per output frame, metres, Y up
 
 
 @dataclass(frozen=True)
@@ -69,15 +57,26 @@ class Plan:
     fps: float
     n_output: int
     frames: NDArray[np.int64]
-    scenes: list[list[Panel]]  # side_by_side: two scenes of one panel; overlay: one of two; single: one of one
-    rig: CapsuleRig
-    ground: float
-    cameras: list[CameraPath]
-    template: SceneTemplate
-    settings: RenderSettings  # of one scene (a panel's width in side_by_side)
+    job: RenderJob  # what the renderer draws
     resolution: tuple[int, int]
     inputs: dict[str, str]
     render_key: str
+
+    @property
+    def scenes(self) -> list[list[Figure]]:
+        return self.job.scenes
+
+    @property
+    def rig(self) -> CapsuleRig:
+        return self.job.rig
+
+    @property
+    def cameras(self) -> list[CameraPath]:
+        return self.job.cameras
+
+    @property
+    def settings(self) -> RenderSettings:
+        return self.job.settings
 
     @property
     def name(self) -> str:
@@ -91,12 +90,6 @@ class Plan:
     def video_fps(self) -> float:
         out = self.config.outputs.video
         return float(out.fps) if out.fps else self.fps / self.config.frames.stride
-
-    def input_times(self, key: str, j: int) -> float:
-        """The input frame row a panel shows at output frame ``j``."""
-        if key == "warped":
-            return float(self.timemap.times[min(j, self.timemap.n_output - 1)])
-        return min(j * self.original.fps / self.fps, self.original.n_frames - 1)
 
     def estimate_seconds(self, llvm: bool = True) -> float:
         """Rough render time: samples over the measured throughput of this kind of scene."""
@@ -193,9 +186,12 @@ def make_plan(loaded: LoadedConfig) -> Plan:
         "warped": _hold(_to_display(forward_kinematics(warped), scale, cfg.motion.up), n_output),
     }
     v = cfg.view
+    j = np.arange(n_output)
+    shown = {"warped": tm.times[np.minimum(j, tm.n_output - 1)],
+             "original": np.minimum(j * original.fps / fps, original.n_frames - 1)}
 
-    def panel(key: str, opacity: float = 1.0) -> Panel:
-        return Panel(key, getattr(v.labels, key), getattr(v.colors, key), opacity, poses[key])
+    def panel(key: str, opacity: float = 1.0) -> Figure:
+        return Figure(key, getattr(v.labels, key), getattr(v.colors, key), opacity, poses[key], shown[key])
 
     if v.layout == "side_by_side":
         scenes = [[panel("original")], [panel("warped")]]
@@ -232,8 +228,10 @@ def make_plan(loaded: LoadedConfig) -> Plan:
     key_data["inputs"] = sorted(inputs.values())
     key_data["versions"] = _versions()
     render_key = config_hash(key_data)
-    return Plan(loaded, skel, original, warped, tm, spec, fps, n_output, frames, scenes, rig, ground, cameras,
-                template, settings, (w, h), inputs, render_key)
+    job = RenderJob(scenes, rig, ground, cameras, template, settings, fps, n_output, frames,
+                    tuple(float(at) for _, at in tm.key_frames()), cfg.render.seed, cfg.render.denoise,
+                    v.labels.counter)
+    return Plan(loaded, skel, original, warped, tm, spec, fps, n_output, frames, job, (w, h), inputs, render_key)
 
 
 def _warp_key_of(message: str, keys) -> tuple:

@@ -97,13 +97,13 @@ def work(j: int) -> Rendered:
         from pipeline.render.onion import onion_skin
 
         o = plan.config.outputs.onion_skin
-        still = onion_skin(plan, o.poses, tuple(o.resolution), o.spp, camera_spec(plan.loaded), o.fade)
+        still = onion_skin(plan.job, o.poses, tuple(o.resolution), o.spp, camera_spec(plan.loaded), o.fade)
         return Rendered(ONION, still.image, None, still.render, still.update, Spent.since(mark))
     from pipeline.render.views import FrameRenderer
 
     setup = Spent()
     if _worker["renderer"] is None:
-        _worker["renderer"] = FrameRenderer(plan)
+        _worker["renderer"] = FrameRenderer(plan.job)
         setup = _worker.pop("init", Spent()) + _worker["renderer"].build
     frame = _worker["renderer"].frame(int(j))
     linear = frame.linear if _worker["want_linear"] else None

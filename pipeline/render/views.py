@@ -1,4 +1,4 @@
-"""Output frames of a plan: panels rendered, labelled and joined.
+"""Output frames of a :class:`~pipeline.render.job.RenderJob`: panels rendered, labelled and joined.
 
 - ``side_by_side``: two scenes (one skeleton each) rendered with the same camera relative to
   their motion, joined left (original) to right (warped), each titled and with a frame counter;
@@ -6,13 +6,13 @@
 - ``single``: one skeleton.
 
 Each scene is built once (:class:`~pipeline.render.renderer.SceneRenderer`); a frame updates its
-meshes and camera and renders with seed ``render.seed + j``, so frame ``j`` always renders the
+meshes and camera and renders with seed ``job.seed + j``, so frame ``j`` always renders the
 same.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,12 +20,11 @@ from numpy.typing import NDArray
 from pipeline.clock import Spent, now, timed
 from pipeline.colors import linear_to_srgb
 from pipeline.geometry.capsules import rig_mesh
-from pipeline.jobs.plan import Panel, Plan
 from pipeline.outputs.images import FONT_BOLD, draw_text, hstack, label_metrics, label_panel, linear_to_srgb8, text_size
 from pipeline.render.denoise import denoise
+from pipeline.render.job import Figure, RenderJob
 from pipeline.render.renderer import SceneRenderer
 from pipeline.render.scene import MeshSpec
-from pipeline.render.settings import RenderSettings
 
 
 @dataclass(frozen=True)
@@ -47,31 +46,30 @@ class Frame:
 
 
 class FrameRenderer:
-    """Renders the frames of ``plan``; ``settings`` (e.g. a smaller check size) overrides its own."""
+    """Renders the frames of ``job``; ``denoise`` overrides the job's choice (checks turn it off)."""
 
-    def __init__(self, plan: Plan, settings: RenderSettings | None = None, denoise: bool | None = None) -> None:
+    def __init__(self, job: RenderJob, denoise: bool | None = None) -> None:
         mark = now()
-        self.plan = plan
-        self.settings = settings or plan.settings
-        self.denoise = plan.config.render.denoise if denoise is None else denoise
+        self.job = job
+        self.denoise = job.denoise if denoise is None else denoise
         self.scenes = []
-        for scene, cam in zip(plan.scenes, plan.cameras):
-            meshes = [MeshSpec(f"skeleton{i}", plan.rig.faces, plan.rig.n_vertices, p.color, p.opacity)
+        for scene, cam in zip(job.scenes, job.cameras):
+            meshes = [MeshSpec(f"skeleton{i}", job.rig.faces, job.rig.n_vertices, p.color, p.opacity)
                       for i, p in enumerate(scene)]
-            self.scenes.append(SceneRenderer(plan.template, meshes, self.settings, plan.ground, cam.fov, cam.orthographic))
+            self.scenes.append(SceneRenderer(job.template, meshes, job.settings, job.ground, cam.fov, cam.orthographic))
         self.build = Spent.since(mark)  # the scenes' mi.load_dict
         # an overlay's titles are drawn in their skeletons' colours, as sRGB in [0, 1]
         self._title_colors = [[tuple(float(c) for c in linear_to_srgb(np.array(p.color, dtype=np.float32)))
-                               for p in scene] for scene in plan.scenes]
+                               for p in scene] for scene in job.scenes]
 
     def render_panels(self, j: int, seed: int) -> tuple[list[NDArray[np.float32]], Spent, Spent]:
         """Linear ``(H, w, 3)`` of each scene at output frame ``j``, what the render calls took
         and what the scene updates took."""
         out, rendering, updating = [], Spent(), Spent()
-        for renderer, scene, cam in zip(self.scenes, self.plan.scenes, self.plan.cameras):
+        for renderer, scene, cam in zip(self.scenes, self.job.scenes, self.job.cameras):
             verts = []
             for p in scene:
-                pos, nrm = rig_mesh(self.plan.rig, p.poses[[j]])
+                pos, nrm = rig_mesh(self.job.rig, p.poses[[j]])
                 verts.append((pos[0], nrm[0]))
             _, spent = timed(renderer.update, verts, cam.origin[j], cam.target[j], cam.up, cam.half_height)
             updating += spent
@@ -82,26 +80,24 @@ class FrameRenderer:
 
     def frame(self, j: int, labels: bool = True) -> Frame:
         """Output frame ``j`` rendered, sRGB-encoded and labelled."""
-        seed = self.plan.config.render.seed + int(j)
+        seed = self.job.seed + int(j)
         panels, rendering, updating = self.render_panels(j, seed)
         images = []
-        for lin, scene, colors in zip(panels, self.plan.scenes, self._title_colors):
+        for lin, scene, colors in zip(panels, self.job.scenes, self._title_colors):
             srgb = linear_to_srgb8(lin)
             if labels:
                 srgb = self._label(srgb, scene, j, colors)
             images.append(srgb)
         return Frame(panels, images[0] if len(images) == 1 else hstack(images), rendering, updating)
 
-    def _label(self, srgb: NDArray[np.uint8], scene: list[Panel], j: int, colors: list) -> NDArray[np.uint8]:
-        plan = self.plan
-        lab = plan.config.view.labels
-        n = plan.n_output
-        t = j / plan.fps
+    def _label(self, srgb: NDArray[np.uint8], scene: list[Figure], j: int, colors: list) -> NDArray[np.uint8]:
+        job = self.job
+        n = job.n_output
+        t = j / job.fps
         if len(scene) == 1:
             p = scene[0]
-            if lab.counter:
-                shown = plan.input_times(p.key, j)
-                counter = f"frame {j}/{n - 1}   {t:.2f} s   input frame {shown:.1f}"
+            if job.counter:
+                counter = f"frame {j}/{n - 1}   {t:.2f} s   input frame {p.shown[j]:.1f}"
             else:
                 counter = None
             return label_panel(srgb, p.title, counter)
@@ -112,12 +108,7 @@ class FrameRenderer:
         for p, color in zip(scene, colors):
             out = draw_text(out, p.title, x, pad + size, size, color, FONT_BOLD)
             x += text_size(p.title, size, FONT_BOLD)[0] + size
-        if lab.counter:
-            a, b = (plan.input_times(p.key, j) for p in scene)
+        if job.counter:
+            a, b = (p.shown[j] for p in scene)
             out = label_panel(out, None, f"frame {j}/{n - 1}   {t:.2f} s   input frames {a:.1f} | {b:.1f}")
         return out
-
-
-def scaled_settings(plan: Plan, width: int, height: int, spp: int | None = None) -> RenderSettings:
-    """The plan's settings for another output size (split across panels like the plan's)."""
-    return replace(plan.settings, width=width // len(plan.scenes), height=height, spp=spp or plan.settings.spp)
