@@ -16,7 +16,6 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-AXES = "xyz"
 _AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
 
 
@@ -50,13 +49,6 @@ def sin_cos(x: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return u.reshape(x.shape)[()], u2.reshape(x.shape)[()]  # a scalar for a scalar
 
 
-def identity_quat(shape: tuple[int, ...] = ()) -> NDArray[np.float64]:
-    """Identity quaternions of shape ``shape + (4,)``."""
-    q = np.zeros(shape + (4,))
-    q[..., 3] = 1.0
-    return q
-
-
 def axis_quat(axis: str, angle: ArrayLike) -> NDArray[np.float64]:
     """Quaternion of a rotation by ``angle`` (radians, shape ``S``) about a world axis; ``S + (4,)``."""
     angle = np.asarray(angle, dtype=np.float64)
@@ -64,16 +56,6 @@ def axis_quat(axis: str, angle: ArrayLike) -> NDArray[np.float64]:
     half = 0.5 * angle
     q[..., _AXIS_INDEX[axis]] = np.sin(half)
     q[..., 3] = np.cos(half)
-    return q
-
-
-def axis_angle_quat(axis: ArrayLike, angle: ArrayLike) -> NDArray[np.float64]:
-    """Quaternions of rotations by ``angle`` (radians, ``(...)``) about unit ``axis`` ``(..., 3)``."""
-    s, c = sin_cos(0.5 * np.asarray(angle, dtype=np.float64))
-    axis = np.asarray(axis, dtype=np.float64)
-    q = np.empty(np.broadcast_shapes(axis.shape[:-1], c.shape) + (4,))
-    q[..., :3] = s[..., None] * axis
-    q[..., 3] = c
     return q
 
 

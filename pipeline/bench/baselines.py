@@ -13,7 +13,7 @@ from pipeline.mocap.amc import KNOWN_KEYWORDS, _three_dof_layouts
 from pipeline.mocap.motion import Motion
 from pipeline.mocap.skeleton import Skeleton
 from pipeline.mocap.text import decode, split_lines
-from pipeline.rotations import euler_to_matrix, quat_to_matrix
+from pipeline.rotations import euler_to_matrix
 
 
 def parse_amc_per_line(data: bytes, skeleton: Skeleton, fps: float = 120.0) -> Motion:
@@ -82,15 +82,3 @@ def fk_per_frame(motion: Motion, frames: np.ndarray | None = None) -> np.ndarray
     return out
 
 
-def rotations_per_frame(motion: Motion, frames: np.ndarray) -> np.ndarray:
-    """World rotation matrices ``(F, J, 3, 3)`` per frame (for checking ``Poses.rotation``)."""
-    skel = motion.skeleton
-    axis = quat_to_matrix(skel.axis_quats)
-    out = np.zeros((len(frames), skel.n_bones, 3, 3))
-    for n, f in enumerate(frames):
-        row = motion.channels[f]
-        for j in skel.topological_order:
-            seq = skel.rotation_seqs[j]
-            m = euler_to_matrix(row[skel.rotation_channels[j]], seq) if seq else np.eye(3)
-            out[n, j] = axis[0] @ m if j == 0 else out[n, skel.parents[j]] @ axis[j] @ m @ axis[j].T
-    return out

@@ -83,7 +83,3 @@ def validation_error(exc: ValidationError, doc: YamlDoc | None, prefix: KeyPath 
     return ConfigProblems(problems, path, first_line, first_key)
 
 
-def resolve_path(value: str | Path, base: Path) -> Path:
-    """A config path: absolute as given, else relative to ``base`` (the config's folder)."""
-    p = Path(value).expanduser()
-    return p if p.is_absolute() else (base / p)

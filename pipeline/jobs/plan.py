@@ -179,7 +179,6 @@ def make_plan(loaded: LoadedConfig) -> Plan:
     _check_references(loaded, skel, n_output)
 
     scale = 1.0 if cfg.motion.units == "auto" else float(cfg.motion.units) / skel.unit_m
-    up_axis = 1
     radii = bone_radii(skel, cfg.view.radii, cfg.view.radius_scale, up_axis=2 if cfg.motion.up == "z" else 1) * scale
     poses = {
         "original": _hold(_to_display(forward_kinematics(shown), scale, cfg.motion.up), n_output),
@@ -210,7 +209,7 @@ def make_plan(loaded: LoadedConfig) -> Plan:
     settings = RenderSettings(panel_w, h, cfg.render.spp, cfg.render.integrator, cfg.render.max_depth, cfg.render.sampler)
 
     bounds_all = {k: mesh_bounds(rig, p) for k, p in poses.items()}
-    ground = float(min(b[0][up_axis] for b in bounds_all.values()))
+    ground = float(min(b[0][1] for b in bounds_all.values()))  # the display is Y-up (_to_display)
     cam = camera_spec(loaded)
     roots, bounds = [], []
     for sc in scenes:

@@ -32,7 +32,6 @@ from pipeline.mocap.motion import Motion
 from pipeline.mocap.skeleton import Skeleton
 from pipeline.rotations import (
     euler_to_quat_components,
-    matrix_to_quat,
     quat_multiply_components,
     quat_rotate_components,
     quat_to_matrix,

@@ -297,7 +297,7 @@ def parse_asf(data: bytes | str, path: str | Path = "<string>") -> Skeleton:
     bones: list[_Bone] = []
     edges: list[tuple[int, str, list[str]]] = []
     seen: dict[str, int] = {}
-    while (item := reader.peek()) is not None:
+    while reader.peek() is not None:
         line, s = reader.next()
         if not s.startswith(":"):
             raise reader.error(line, f"expected a section keyword such as :version or :bonedata, got {s!r}")

@@ -232,14 +232,6 @@ class Skeleton:
         )
 
     @cached_property
-    def rotation_columns(self) -> NDArray[np.int64]:
-        """All rotation channels, group by group as in ``rotation_groups`` (each ``chans.ravel()``)."""
-        cols = [chans.ravel() for _, _, chans in self.rotation_groups]
-        out = np.concatenate(cols) if cols else np.zeros(0, dtype=np.int64)
-        out.setflags(write=False)
-        return out
-
-    @cached_property
     def is_angle_channel(self) -> NDArray[np.bool_]:
         """``(C,)`` True where a channel is a rotation (radians)."""
         out = np.array([d in ROTATION_DOFS for dofs in self.dofs for d in dofs], dtype=bool)

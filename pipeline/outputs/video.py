@@ -10,7 +10,6 @@ and rate for slides.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from fractions import Fraction
 from pathlib import Path
 
@@ -83,15 +82,6 @@ class Mp4Writer:
             self.close()
         else:
             self.abort()
-
-
-def write_mp4(frames: Iterable[NDArray[np.uint8]], path: str | Path, fps: float, crf: int = 20,
-              preset: str = "veryfast") -> Path:
-    """Encode ``(H, W, 3)`` uint8 sRGB frames to an H.264 MP4, atomically; returns the path."""
-    with Mp4Writer(path, fps, crf, preset) as mp4:
-        for img in frames:
-            mp4.add(img)
-    return Path(path)
 
 
 def probe_video(path: str | Path) -> dict:
