@@ -530,3 +530,16 @@ def test_the_cpu_split_shares_out_every_core_of_the_run(monkeypatch):
     # 20 CPU-s: 14 render, 2 Mitsuba's other, 18.5 - 16 = 2.5 ours + 0.3 s alone on 1 spare core, 1.2 idle
     assert split == pytest.approx({"render": 0.70, "mitsuba_other": 0.10, "pipeline": 0.14, "idle": 0.06})
     assert all(v != v for v in cpu_split(RunResult(Path("."), 0, 0, 0)).values())  # no run, no shares: NaN
+
+
+def test_the_dry_runs_estimate_comes_from_this_machine_measured_once(tmp_path, monkeypatch, variant):
+    """The estimate divided by a throughput measured on the project's own machine; it is now
+    measured here (in a child process) and kept under what decides it."""
+    from pipeline.jobs import throughput
+
+    monkeypatch.setenv("MOCAP_CACHE_DIR", str(tmp_path))
+    rate = throughput.samples_per_second(variant)
+    assert rate is not None and 1e5 < rate < 1e10  # samples a second: pixels x spp
+    monkeypatch.setattr(throughput.subprocess, "run", None)  # a second measurement would fail here
+    assert throughput.samples_per_second(variant) == rate
+    assert json.loads((tmp_path / "throughput.json").read_text()) == {throughput._key(variant): rate}

@@ -2,7 +2,7 @@
 
 Goldens live in ``GOLDEN_DIR/<name>/frame_NNNNN.png`` with a ``golden.json`` saying how they
 were made (variant, versions, size, spp, seed) and on what (``pixels``: the CPU, its instruction
-sets, libLLVM, Mitsuba and Dr.Jit, which decide exact pixels: :mod:`pipeline.checks.machine`). Check renders are small, unlabelled, seeded and
+sets, libLLVM, Mitsuba and Dr.Jit, which decide exact pixels: :mod:`pipeline.machine`). Check renders are small, unlabelled, seeded and
 rendered at the ``check`` section's size and spp; the thresholds tolerate the Monte Carlo
 difference between Mitsuba's CPU variants (so goldens made with llvm_ad_rgb pass on a machine
 that only has scalar_rgb) but not a real change of the pictures.
@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline import atomic
-from pipeline.checks.machine import differences, pixel_identity
+from pipeline.machine import differences, pixel_identity
 from pipeline.checks.report import Summary, diff_images
 from pipeline.config.load import LoadedConfig, load_config, where
 from pipeline.errors import InputError

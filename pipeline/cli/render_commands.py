@@ -141,7 +141,10 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
     click.echo("# resolved config (every default filled in)")
     click.echo(buf.getvalue().rstrip())
     todo = len(plan.frames) - len(done)
-    est = plan.estimate_seconds(choice.variant == "llvm_ad_rgb") * todo / max(len(plan.frames), 1)
+    from pipeline.jobs.throughput import samples_per_second
+
+    rate = samples_per_second(choice) if todo else None
+    est = plan.estimate_seconds(rate) * todo / max(len(plan.frames), 1) if rate else None
     n_workers = workers or render_job.default_workers()
     o = loaded.config.outputs
     wanted = [n for n, on in (("mp4", o.video.enabled), ("gif", o.gif.enabled), ("contact sheet", o.contact_sheet.enabled),
@@ -154,8 +157,10 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
     click.echo(f"frames:     {len(plan.frames)} selected, {len(done)} already rendered, {todo} to render")
     click.echo(f"render:     {plan.resolution[0]}x{plan.resolution[1]}, {plan.config.view.layout}, {plan.settings.spp} spp "
                f"{plan.settings.sampler}, {choice.variant} ({choice.reason}), {n_workers} worker(s)")
-    click.echo(f"estimate:   about {est:.0f} s of rendering" if todo else
-               "estimate:   nothing to render (every frame is there; --force renders them again)")
+    if not todo:
+        click.echo("estimate:   nothing to render (every frame is there; --force renders them again)")
+    elif est is not None:
+        click.echo(f"estimate:   about {est:.0f} s of rendering ({rate / 1e6:.1f} M samples/s measured on this machine)")
     click.echo(f"outputs:    frames, {', '.join(wanted)}, manifest")
     n_gif, gif_bytes = render_job.gif_frames_bytes(plan)
     if n_gif:

@@ -42,9 +42,6 @@ from pipeline.timewarp.timemap import TimeMap, from_keys
 
 log = logging.getLogger(__name__)
 
-LLVM_SAMPLES_PER_S = 16e6  # measured on this project's 2-core machine (0.22 s for 640x360 x 16 spp)
-SCALAR_SAMPLES_PER_S = 4.5e6
-
 
 @dataclass(frozen=True)
 class Plan:
@@ -91,11 +88,11 @@ class Plan:
         out = self.config.outputs.video
         return float(out.fps) if out.fps else self.fps / self.config.frames.stride
 
-    def estimate_seconds(self, llvm: bool = True) -> float:
-        """Rough render time: samples over the measured throughput of this kind of scene."""
+    def estimate_seconds(self, samples_per_s: float) -> float:
+        """Rough render time of the selected frames at ``samples_per_s`` (this machine's, from
+        :func:`pipeline.jobs.throughput.samples_per_second`)."""
         w, h = self.resolution
-        rate = LLVM_SAMPLES_PER_S if llvm else SCALAR_SAMPLES_PER_S
-        return len(self.frames) * (w * h * self.settings.spp / rate + 0.03)
+        return len(self.frames) * w * h * self.settings.spp / samples_per_s
 
 
 def _to_display(poses: Poses, scale: float, up: str) -> Poses:
