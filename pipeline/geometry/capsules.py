@@ -15,8 +15,8 @@ normals in place.
 
 Template: a unit capsule with ``segments`` vertices around and ``rings`` rings per hemisphere,
 ``2 + 2 * rings * segments`` vertices. The default 16 x 6 (194 vertices) is smooth at video
-sizes with analytic normals, and halves the per-frame update of 24 x 8 (6.7 vs 12.3 ms per
-skeleton with its acceleration structure rebuild) at the same render time.
+sizes with analytic normals, and about halves the per-frame update (the acceleration structure
+is rebuilt over every triangle) of 24 x 8 at the same render time.
 
 A capsule end that lies inside a joint sphere is never seen on an opaque figure, so an opaque rig
 leaves it open (an open tube end, or a tube with one cap at a tip): the demo's mesh drops from

@@ -324,8 +324,8 @@ class FrameWriter:
             raise self.error
 
     def abort(self) -> None:
-        """Stop soon: the frames queued for saving are still written (a few, ~15 ms each), the
-        sink gets nothing more; a write that fails now is dropped with the rest."""
+        """Stop soon: the few frames queued for saving are still written, the sink gets nothing
+        more; a write that fails now is dropped with the rest."""
         import queue
 
         self.stopping = True

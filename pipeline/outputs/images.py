@@ -39,9 +39,9 @@ def linear_to_srgb8(linear: NDArray) -> NDArray[np.uint8]:
     """Linear floats to 8-bit sRGB through a 65536-entry table (a few times faster than the
     formula; equal to ``to_uint8(linear_to_srgb(x))`` to within one level at a rounding edge).
 
-    Scale, round, clamp and look up run over 65536 values at a time in two reused buffers: a
-    640x360 panel takes 1.1 ms hot, and whole-image temporaries (fresh memory every frame) made
-    it 3.3 ms in the frame loop.
+    Scale, round, clamp and look up run over 65536 values at a time in two reused buffers:
+    whole-image temporaries (fresh memory every frame) cost about three times as much in the
+    frame loop.
     """
     src = np.ascontiguousarray(linear, dtype=np.float32).reshape(-1)
     out = np.empty(src.shape, dtype=np.uint8)
@@ -148,9 +148,9 @@ def _printable(text: str) -> bool:
 def text_mask(text: str, size: int, font: str = FONT) -> tuple[NDArray[np.float32], int, int]:
     """Coverage ``(h, w)`` in [0, 1] of ``text`` at ``size``, and the baseline's ``(dx, dy)`` in it.
 
-    Printable ASCII is put together from cached glyphs (0.07 ms for a frame counter, where
-    OpenImageIO's render_text takes 1-1.7 ms a call: counters change every frame); anything
-    else is drawn by OpenImageIO. Titles repeat every frame, so masks are kept.
+    Printable ASCII is put together from cached glyphs (counters change every frame, and
+    OpenImageIO's render_text is far slower a call, for the same pixels); anything else is drawn
+    by OpenImageIO. Titles repeat every frame, so masks are kept.
     """
     dx, dy = size // 4, int(1.4 * size)
     if not (text and _printable(text)):
@@ -211,8 +211,8 @@ def hstack(panels: list[NDArray]) -> NDArray:
 
 
 def resize_uint8(img: NDArray[np.uint8], width: int, height: int) -> NDArray[np.uint8]:
-    """8-bit ``(H, W, 3)`` pixels resized with a Lanczos filter (Pillow's: 1.4 ms of CPU for a
-    contact-sheet thumbnail, where OpenImageIO's lanczos3 takes 25 ms)."""
+    """8-bit ``(H, W, 3)`` pixels resized with a Lanczos filter (Pillow's: an order of magnitude
+    cheaper than OpenImageIO's lanczos3 for a contact-sheet thumbnail)."""
     from PIL import Image
 
     return np.asarray(Image.fromarray(np.ascontiguousarray(img)).resize((width, height), Image.Resampling.LANCZOS))
@@ -229,8 +229,7 @@ def write_png(path: str | Path, srgb: NDArray, metadata: dict[str, str] | None =
 
     ``metadata`` goes into the PNG's text chunks (e.g. the render's config hash, for resuming).
     ``fast`` is for rendered frames (:func:`png_bytes`: no row filters, ISA-L's deflate at level
-    1): a 1280x360 frame in 3.9 ms instead of 12.4 (libpng, zlib level 1, no filters), 100
-    (libpng's defaults) or 31-39 (level 1, adaptive filters), and the file is even smaller than
+    1): several times faster than libpng at any setting, and the file is even smaller than
     libpng's at level 1 with filters, since render noise defeats the filters' predictions. The contact sheet
     (rendered thumbnails) takes it too. Flat images (plots) keep libpng's defaults.
     """
@@ -265,7 +264,7 @@ def png_bytes(img: NDArray[np.uint8], metadata: dict[str, str] | None = None) ->
     """A PNG file of 8-bit ``(H, W, C)`` pixels (C 1 or 3: no alpha, whose meaning OpenImageIO
     and PNG readers take differently), tagged sRGB, with ``metadata`` as
     ``tEXt`` chunks (Latin-1 keys and values, as OpenImageIO reads them back), rows unfiltered,
-    compressed with ISA-L's deflate at level 1 (4.4x faster than zlib's level 1, 2 % smaller)."""
+    compressed with ISA-L's deflate at level 1 (faster than zlib's level 1, and a little smaller)."""
     import struct
     import zlib
 
@@ -302,8 +301,8 @@ def write_exr(path: str | Path, linear: NDArray[np.float32], metadata: dict[str,
 
 def read_image(path: str | Path, dtype=np.float32) -> NDArray:
     """An image file as float32 ``(H, W, C)`` (8-bit files scaled to [0, 1]), or with
-    ``dtype=np.uint8`` as 8-bit values (an 8-bit file as stored: 6.5 ms for a 1280x360 frame
-    where float and back took 18); bad files raise :class:`InputError`."""
+    ``dtype=np.uint8`` as 8-bit values (an 8-bit file as stored, without a round trip through
+    floats); bad files raise :class:`InputError`."""
     path = Path(path)
     if not path.is_file():
         raise InputError("image not found", path)

@@ -102,9 +102,9 @@ def gif_size(w0: int, h0: int, width: int) -> tuple[int, int]:
 def gif_frame(img: NDArray[np.uint8], width: int) -> Image.Image:
     """One frame shrunk to ``width`` (aspect kept) for :class:`GifWriter`.
 
-    Whole factors of the shrink are box-averaged first (``reducing_gap=1``), the rest Lanczos: a
-    1280-wide frame halves in 0.7 ms instead of 5.6, within 0.74 levels of a full Lanczos on
-    average, which the GIF's 255 colours and dither do not keep anyway (the file is 2 % larger).
+    Whole factors of the shrink are box-averaged first (``reducing_gap=1``), the rest Lanczos:
+    several times cheaper, and within a level of a full Lanczos on average, which the GIF's 255
+    colours and dither do not keep anyway.
     """
     h0, w0 = img.shape[:2]
     return Image.fromarray(img).resize(gif_size(w0, h0, width), Image.Resampling.LANCZOS, reducing_gap=1.0)
@@ -179,7 +179,7 @@ class GifWriter:
         else:
             if self.hold > 0:
                 d = np.abs(self.colours[self._shown] - np.asarray(frame, np.int16))
-                # the channel maximum as two elementwise maxima: 3x faster than .max(axis=-1)
+                # the channel maximum as two elementwise maxima: cheaper than .max(axis=-1)
                 keep = np.maximum(np.maximum(d[..., 0], d[..., 1]), d[..., 2]) <= self.hold
             else:
                 keep = q == self._shown

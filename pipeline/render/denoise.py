@@ -5,8 +5,7 @@ Measured on this project's scenes: it pays off only at very low spp (4 spp + OID
 correlates the noise and OIDN then barely helps). With the multijitter sampler, 8 spp without a
 denoiser already reaches about 41 dB, so denoising is off by default. The exception is
 see-through surfaces: Mitsuba's mask BSDF lets each sample through or not by chance, which
-speckles even at 64 spp; denoised, the course overlay at 16 spp measures 47.6 dB against 1024 spp
-(42.5 raw), for 0.5 s per 960x540 frame ("fast" quality: 47.3 dB in 0.26 s).
+speckles even at 64 spp, and there the denoiser pays for itself (docs/performance.md).
 """
 
 from __future__ import annotations

@@ -3,8 +3,8 @@
 The sky is a constant environment (soft light from everywhere, and soft contact shadows under
 the figure); the sun is a directional light, or ``lights`` directional lights spread over
 ``spread`` degrees for softer sun shadows (noisier at low spp). This is the cheapest light to
-sample in Mitsuba: a measured 0.22 s per 640x360 panel at 16 spp, against 0.47 s with an
-environment map (even without a sun in it) and 0.38 s with a spherical area light.
+sample in Mitsuba: an environment map (even without a sun in it) or a spherical area light cost
+far more per frame for a look nobody could tell apart on a capsule figure.
 
 Brightness is normalised: a white horizontal floor in full light (sky plus sun) renders at
 ``exposure`` (1 is white in an 8-bit image), whatever the sky and sun strengths are.

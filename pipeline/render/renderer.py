@@ -1,6 +1,6 @@
 """A scene built once and re-rendered with new vertices and camera every frame.
 
-``mi.load_dict`` per frame recompiles the llvm render kernel (~150-240 ms) and leaks memory, so
+``mi.load_dict`` per frame recompiles the llvm render kernel (a large part of a frame), so
 the scene is loaded once; each frame writes the meshes' vertex buffers and the sensor transform
 through ``mi.traverse`` and calls ``params.update()`` once. In the llvm variant ``mi.render`` is
 lazy: the film is evaluated before a render call counts as done.
@@ -96,9 +96,9 @@ class SceneRenderer:
         flat background where the scene does not cover a pixel.
 
         Emitters are hidden from camera rays, so alpha is what the scene covers. A JIT variant's
-        film is filled by one Dr.Jit kernel before it is copied out (0.4-1.1 ms for 640x360 with
-        the copy; numpy took 1.5-4, a copy of all four channels included); otherwise numpy works a
-        channel at a time (broadcasting over the last axis took twice as long). Both do the same
+        film is filled by one Dr.Jit kernel before it is copied out (cheaper than copying all four
+        channels out for numpy); otherwise numpy works a channel at a time (cheaper than
+        broadcasting over the last axis). Both do the same
         float32 operations, so the values are the same (tested).
         """
         if self.background is None:

@@ -1,5 +1,5 @@
 """Choosing Mitsuba's CPU variant: ``llvm_ad_rgb`` when a working libLLVM >= 16 is found, else
-``scalar_rgb`` (3.5-4.5x slower, needs nothing).
+``scalar_rgb`` (several times slower, needs nothing).
 
 Debian 12's own LLVM 15 aborts the llvm variant on its first render ("Cannot select ...
 fminimum") and LLVM 14 is refused, so a candidate is only used after a tiny render succeeds in
@@ -106,7 +106,7 @@ def _probe_key(path: str) -> str:
 
 @functools.lru_cache(maxsize=None)
 def probe_llvm(path: str, timeout: float = 120.0) -> tuple[bool, str]:
-    """Whether Mitsuba's llvm variant renders with this libLLVM (tested in a child process, ~0.4 s).
+    """Whether Mitsuba's llvm variant renders with this libLLVM (tested in a child process).
 
     The answer is kept in :func:`cache_dir` under the library's identity (see :func:`_probe_key`),
     so later commands skip the child process; a new libLLVM, Mitsuba or Python probes again. Time-outs

@@ -3,8 +3,8 @@ rule of Fritsch & Butland 1984, as in MATLAB's ``pchip`` and ``scipy.interpolate
 
 The interpolant passes through every knot, is C1, and never overshoots: between two knots it stays
 between their values, so a time map through increasing keys stays increasing. Written here in
-numpy because importing ``scipy.interpolate`` costs ~0.4 s, which every command that plans a
-smooth warp (``validate``, ``render``, ``--dry-run``) paid before it could start; the tests check
+numpy because importing ``scipy.interpolate`` is slow, and every command that plans a smooth
+warp (``validate``, ``render``, ``--dry-run``) paid for it before it could start; the tests check
 it against scipy's.
 """
 
