@@ -1,4 +1,5 @@
-"""What decides a render's exact pixels, so that a check can say why bytes differ.
+"""What decides a render's exact pixels, so that a check can say why bytes differ, and the
+library versions a run's files record.
 
 Mitsuba's llvm variant compiles its kernels for the CPU it runs on: another CPU model or
 instruction set (AVX2 against AVX-512), another libLLVM or another Mitsuba/Dr.Jit makes other
@@ -11,10 +12,25 @@ from __future__ import annotations
 
 import platform
 import re
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
+
+PACKAGES = ("mocap-pipeline", "mitsuba", "drjit", "numpy", "scipy", "OpenImageIO", "av", "Pillow", "matplotlib",
+            "pydantic", "ruamel.yaml", "click", "rich", "mitsuba-oidn", "isal")
 
 # the instruction-set extensions LLVM's code generation chooses from
 _ISA = re.compile(r"^(sse\d?\w*|ssse3|avx\w*|fma\w*|f16c|bmi\d|amx\w*|neon|sve\w*|asimd\w*)$")
+
+
+def package_versions() -> dict[str, str]:
+    """Python's version and every installed library's that the run's files depend on."""
+    out = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            pass
+    return out
 
 
 def cpu() -> tuple[str, list[str]]:

@@ -134,7 +134,7 @@ def test_colours_hex_is_srgb_numbers_are_linear():
 
 def test_the_srgb_table_matches_the_formula_and_clamps():
     from pipeline.colors import linear_to_srgb
-    from pipeline.outputs.images import linear_to_srgb8, to_uint8
+    from pipeline.raster.srgb import linear_to_srgb8, to_uint8
 
     x = np.concatenate([np.linspace(-0.5, 1.5, 200_001, dtype=np.float32), [0.0, 1.0, 1e-7, 3.0, -1e9, 1e9]])
     got = linear_to_srgb8(x.reshape(-1, 1, 1)).ravel()
@@ -157,7 +157,7 @@ def test_text_from_cached_glyphs_is_what_openimageio_draws(font):
     """Frame counters change every frame, so their masks are put together from cached glyphs;
     they must equal OpenImageIO's own rendering of the whole string, pixel for pixel (kerning
     pairs, overlapping glyph boxes, leading and trailing spaces, every printable character)."""
-    from pipeline.outputs.images import _render_mask, text_mask, text_size
+    from pipeline.raster.text import _render_mask, text_mask, text_size
 
     texts = ["frame 12/74   0.48 s   input frame 11.0", "frame 0/74   0.00 s   input frames 0.0 | 0.0",
              "AVA Tyre fjord ffi", "  lead", "trail  ", "".join(map(chr, range(32, 127))), "x"]

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from pipeline.config.models import Thresholds
 from pipeline.errors import InputError
-from pipeline.outputs.images import image_buf
+from pipeline.raster.buffers import image_buf
 
 
 @dataclass(frozen=True)

@@ -77,7 +77,7 @@ def render_check(loaded: LoadedConfig) -> tuple[str, dict[str, np.ndarray], dict
     choice = select_variant(checked.config.render.variant)
     renderer = FrameRenderer(plan.job, denoise=False)
     images = {f"frame_{j:05d}.png": renderer.frame(int(j), labels=False).image for j in frames}
-    from pipeline.outputs.manifest import package_versions
+    from pipeline.machine import package_versions
 
     v = package_versions()
     meta = {"config": loaded.name, "frames": list(map(int, frames)), "resolution": list(plan.resolution),

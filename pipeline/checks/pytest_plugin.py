@@ -42,7 +42,8 @@ class GoldenChecker:
 
         from pipeline.checks.report import diff_images
         from pipeline.config.models import Thresholds
-        from pipeline.outputs.images import read_image, to_uint8, write_png
+        from pipeline.outputs.images import read_image, write_png
+        from pipeline.raster.srgb import to_uint8
 
         img = read_image(image) if isinstance(image, (str, Path)) else np.asarray(image)
         img8 = img if img.dtype == np.uint8 else to_uint8(img)

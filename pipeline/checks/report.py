@@ -18,7 +18,9 @@ import OpenImageIO as oiio
 from pipeline import atomic, limits
 from pipeline.checks.compare import Metrics, Thresholds, as_float, compare, difference_image, heat_map
 from pipeline.errors import InputError
-from pipeline.outputs.images import read_image, resize, to_uint8, write_png
+from pipeline.outputs.images import read_image, write_png
+from pipeline.raster.compose import resize
+from pipeline.raster.srgb import to_uint8
 
 MAGENTA = np.array([1.0, 0.0, 1.0], np.float32)  # pixels that are not finite numbers, in the report's pictures
 IMAGE_SUFFIXES = (".png", ".exr", ".jpg", ".jpeg", ".tif", ".tiff")

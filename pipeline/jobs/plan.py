@@ -31,7 +31,8 @@ from pipeline.mocap.amc import read_amc
 from pipeline.mocap.asf import read_asf
 from pipeline.mocap.motion import Motion
 from pipeline.mocap.skeleton import Skeleton
-from pipeline.outputs.manifest import package_versions, sha256
+from pipeline.machine import package_versions
+from pipeline.outputs.manifest import sha256
 from pipeline.render.camera import CameraPath, CameraSpec, camera_paths
 from pipeline.render.job import Figure, RenderJob
 from pipeline.render.settings import RenderSettings

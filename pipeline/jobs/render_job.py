@@ -538,7 +538,8 @@ def cpu_split(result: RunResult) -> dict[str, float]:
 
 
 def _manifest(plan: Plan, out_dir: Path, choice, key: str, result: RunResult) -> Path:
-    from pipeline.outputs.manifest import file_entry, package_versions, write_manifest
+    from pipeline.machine import package_versions
+    from pipeline.outputs.manifest import file_entry, write_manifest
 
     t = result.timings
     data = {

@@ -38,7 +38,7 @@ print(320 * 96 * 8 / best)
 
 
 def _key(choice: VariantChoice) -> str:
-    from pipeline.outputs.manifest import package_versions
+    from pipeline.machine import package_versions
 
     who = pixel_identity(choice.variant, choice.llvm_version, package_versions())
     return json.dumps({**who, "cores": os.cpu_count()}, sort_keys=True)

@@ -4,16 +4,10 @@ from __future__ import annotations
 
 import hashlib
 import json
-import platform
 import sys
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from pipeline import atomic
-
-PACKAGES = ("mocap-pipeline", "mitsuba", "drjit", "numpy", "scipy", "OpenImageIO", "av", "Pillow", "matplotlib",
-            "pydantic", "ruamel.yaml", "click", "rich", "mitsuba-oidn", "isal")
-
 
 def sha256(path: str | Path) -> str:
     h = hashlib.sha256()
@@ -22,15 +16,6 @@ def sha256(path: str | Path) -> str:
             h.update(chunk)
     return h.hexdigest()
 
-
-def package_versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for name in PACKAGES:
-        try:
-            out[name] = version(name)
-        except PackageNotFoundError:
-            pass
-    return out
 
 
 def file_entry(path: Path, root: Path) -> dict:

@@ -9,7 +9,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from pipeline.outputs.images import FONT_BOLD, draw_text, label_panel, resize_uint8, text_size
+from pipeline.raster.compose import resize_uint8
+
+from pipeline.raster.text import FONT_BOLD, draw_text, label_panel, text_size
 
 Box = tuple[int, int, int, int]  # x0, x1, y0, y1 in a panel's pixels
 

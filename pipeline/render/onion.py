@@ -11,7 +11,9 @@ from numpy.typing import NDArray
 
 from pipeline.clock import Spent, now
 from pipeline.geometry.capsules import mesh_bounds, rig_mesh
-from pipeline.outputs.images import hstack, label_panel, linear_to_srgb8
+from pipeline.raster.compose import hstack
+from pipeline.raster.srgb import linear_to_srgb8
+from pipeline.raster.text import label_panel
 from pipeline.render.camera import CameraSpec, camera_paths
 from pipeline.render.denoise import denoise
 from pipeline.render.job import RenderJob

@@ -96,7 +96,7 @@ def cache_dir() -> Path:
 def _probe_key(path: str) -> str:
     """What decides a probe's outcome: the library file (real path, size, mtime), the Mitsuba and
     Dr.Jit builds and this Python."""
-    from pipeline.outputs.manifest import package_versions
+    from pipeline.machine import package_versions
 
     real = os.path.realpath(path)
     st = os.stat(real)

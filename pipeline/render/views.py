@@ -20,7 +20,9 @@ from numpy.typing import NDArray
 from pipeline.clock import Spent, now, timed
 from pipeline.colors import linear_to_srgb
 from pipeline.geometry.capsules import rig_mesh
-from pipeline.outputs.images import FONT_BOLD, draw_text, hstack, label_metrics, label_panel, linear_to_srgb8, text_size
+from pipeline.raster.compose import hstack
+from pipeline.raster.srgb import linear_to_srgb8
+from pipeline.raster.text import FONT_BOLD, draw_text, label_metrics, label_panel, text_size
 from pipeline.render.denoise import denoise
 from pipeline.render.job import Figure, RenderJob
 from pipeline.render.renderer import SceneRenderer
