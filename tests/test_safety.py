@@ -4,7 +4,9 @@ NaN passes an image check, every name goes through one check."""
 from __future__ import annotations
 
 import json
+import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -178,22 +180,22 @@ def test_a_second_run_into_the_same_folder_stops_at_once_naming_the_first(tmp_pa
     cfg.write_text(SLOW)
     out = tmp_path / "out"
     first = subprocess.Popen([sys.executable, "-m", "pipeline", "render", str(cfg), "--out-dir", str(out),
-                              "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                              "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             start_new_session=True)
     try:
         frames = out / "busy" / "frames"
         deadline = time.monotonic() + 120
         while not list(frames.glob("frame_*.png")) and time.monotonic() < deadline:
             time.sleep(0.02)
+        os.killpg(first.pid, signal.SIGSTOP)  # held mid-run, lock and all, however fast this machine is
         second = subprocess.run([sys.executable, "-m", "pipeline", "render", str(cfg), "--out-dir", str(out),
                                  "--no-progress"], capture_output=True, text=True, timeout=60)
         assert second.returncode == 3, second.stderr
         assert second.stderr.strip() == (f"error: {out / 'busy'}: another run (PID {first.pid}) is rendering into "
                                          "this folder: wait for it to finish, or choose another --out-dir or name")
-        first.kill()  # the lock goes with the process, however it ends
-        first.wait()
     finally:
-        if first.poll() is None:
-            first.kill()
+        os.killpg(first.pid, signal.SIGKILL)  # the lock goes with the process, however it ends
+        first.wait()
     again = subprocess.run([sys.executable, "-m", "pipeline", "-q", "render", str(cfg), "--out-dir", str(out),
                             "--no-progress"], capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
