@@ -543,3 +543,15 @@ def test_the_dry_runs_estimate_comes_from_this_machine_measured_once(tmp_path, m
     monkeypatch.setattr(throughput.subprocess, "run", None)  # a second measurement would fail here
     assert throughput.samples_per_second(variant) == rate
     assert json.loads((tmp_path / "throughput.json").read_text()) == {throughput._key(variant): rate}
+
+
+def test_set_reaches_into_a_section_switched_off_with_false(tmp_path):
+    """``onion_skin: false`` is the shorthand for ``{enabled: false}``; ``--set`` into it sets the key
+    and leaves it off, where it said "'onion_skin' is not a section"."""
+    from pipeline.config.load import load_config
+
+    cfg = write_config(tmp_path, "outputs: {onion_skin: false}\n", "off.yaml")
+    o = load_config(cfg, ["outputs.onion_skin.spp=2"]).config.outputs.onion_skin
+    assert (o.enabled, o.spp) == (False, 2)
+    o = load_config(cfg, ["outputs.onion_skin.enabled=true"]).config.outputs.onion_skin
+    assert o.enabled

@@ -74,6 +74,8 @@ def apply_sets(data: dict, sets: list[str], doc: YamlDoc) -> dict:
             raise InputError(f"expected --set KEY.PATH=VALUE with a dotted key, got {item!r}")
         node = data
         for p in parts[:-1]:
+            if isinstance(node.get(p), bool):  # the shorthand 'onion_skin: false' for {enabled: false}
+                node[p] = {"enabled": node[p]}
             if not isinstance(node.get(p, {}), dict):
                 raise InputError(f"--set {key}: {p!r} is not a section")
             node = node.setdefault(p, {})
