@@ -160,7 +160,7 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
     if not todo:
         click.echo("estimate:   nothing to render (every frame is there; --force renders them again)")
     elif est is not None:
-        click.echo(f"estimate:   about {est:.0f} s of rendering ({rate / 1e6:.1f} M samples/s measured on this machine)")
+        click.echo(f"estimate:   about {est:.0f} s of rendering ({rate / 1e6:.1f} M samples/s on this machine)")
     click.echo(f"outputs:    frames, {', '.join(wanted)}, manifest")
     n_gif, gif_bytes = render_job.gif_frames_bytes(plan)
     if n_gif:

@@ -420,15 +420,13 @@ def _run(plan: Plan, choice, out_dir: Path, n_workers: int | None, force: bool, 
             if not plots_first:  # this process rendered: now it is free
                 made += _plots(plan, out_dir / "figures")
     except KeyboardInterrupt as exc:
-        _stop(pool, writer, sink)
-        atomic.remove_partials(*run_folders(out_dir))
+        _stop(pool, writer, sink, out_dir)
         raise Interrupted(len(done_frames(plan, files, key)), len(order), out_dir, stop_signal(exc)) from None
     except (WorkerDied, OSError) as exc:  # a dead worker; a full disk, a path that cannot be written
-        _stop(pool, writer, sink)
-        atomic.remove_partials(*run_folders(out_dir))
+        _stop(pool, writer, sink, out_dir)
         raise RunFailed(_why(exc), len(done_frames(plan, files, key)), len(order), out_dir) from None
     except BaseException:
-        _stop(pool, writer, sink)
+        _stop(pool, writer, sink, out_dir)
         raise
     timings["frames_s"] = time.perf_counter() - t0
 
@@ -449,12 +447,10 @@ def _run(plan: Plan, choice, out_dir: Path, n_workers: int | None, force: bool, 
         result.timings = timings
         _manifest(plan, out_dir, choice, key, result)
     except KeyboardInterrupt as exc:  # every frame is in: only the files made from them are lost
-        _stop(pool, None, sink)
-        atomic.remove_partials(*run_folders(out_dir))
+        _stop(pool, None, sink, out_dir)
         raise Interrupted(len(order), len(order), out_dir, stop_signal(exc)) from None
     except OSError as exc:
-        _stop(pool, None, sink)
-        atomic.remove_partials(*run_folders(out_dir))
+        _stop(pool, None, sink, out_dir)
         raise RunFailed(_why(exc), len(order), len(order), out_dir) from None
     return result
 
@@ -478,14 +474,16 @@ def _why(exc: BaseException) -> str:
     return os_error_line(exc) if isinstance(exc, OSError) and exc.strerror else str(exc)
 
 
-def _stop(pool: RenderPool | None, writer: FrameWriter | None, sink: FrameSink | None) -> None:
-    """Stop the workers, the writer thread and the MP4, dropping what is not written."""
+def _stop(pool: RenderPool | None, writer: FrameWriter | None, sink: FrameSink | None, out_dir: Path) -> None:
+    """Stop the workers, the writer thread and the MP4, dropping what is not written, and remove
+    the run's unfinished files."""
     if pool is not None:
         pool.close()
     if writer is not None:
         writer.abort()
     if sink is not None:
         sink.abort()
+    atomic.remove_partials(*run_folders(out_dir))
 
 
 def _warp_files(plan: Plan, out_dir: Path) -> list[Path]:

@@ -1,9 +1,9 @@
 """How many samples a second this machine renders, for ``--dry-run``'s estimate.
 
-Measured here, not assumed: a child process renders the built-in demo's first frame, small, a
+Found on this machine, not assumed: a child process renders the built-in demo's first frame, small, a
 few times, and the answer is kept in the same cache as the libLLVM probe under what decides it
 (the CPU, its SIMD extensions, the variant, libLLVM, Mitsuba, Dr.Jit and the cores), so only
-the first dry run on a machine pays for it (a few seconds). Measured while other work loads the
+the first dry run on a machine pays for it (a few seconds). Taken while other work loads the
 machine, the rate is low and so is every estimate after it: delete ``throughput.json`` in the
 cache folder (``$MOCAP_CACHE_DIR``, else ``~/.cache/mocap-pipeline``) to measure again.
 """

@@ -18,7 +18,7 @@ FONT_BOLD = "DroidSans-Bold"
 
 @functools.lru_cache(maxsize=1024)
 def text_size(text: str, size: int, font: str = FONT) -> tuple[int, int]:
-    """Width and height in pixels of ``text`` at ``size`` (kept: titles are measured every frame)."""
+    """Width and height in pixels of ``text`` at ``size`` (kept: titles are sized every frame)."""
     roi = oiio.ImageBufAlgo.text_size(text, size, font)
     return roi.width, roi.height
 
