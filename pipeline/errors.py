@@ -13,7 +13,7 @@ import signal
 from pathlib import Path
 
 
-class InputError(Exception):
+class InputError(ValueError):
     """Bad input, located as precisely as we know.
 
     Parameters

@@ -145,11 +145,13 @@ def test_the_srgb_table_matches_the_formula_and_clamps():
 
 
 def test_scene_templates_take_hex_colours_too():
-    from pipeline.render.templates import load_template
+    from pipeline.config.scene_template import load_template
+    from pipeline.jobs.plan import to_look
 
     t = load_template("studio", {"ground": {"colors": ["#ffffff", 0.25]}, "background": "#000000"})
     assert t.ground.colors == [(1.0, 1.0, 1.0), (0.25, 0.25, 0.25)]
-    assert t.background_color() == (0.0, 0.0, 0.0)
+    assert to_look(t).background_color() == (0.0, 0.0, 0.0)
+    assert to_look(t).ground.colors == ((1.0, 1.0, 1.0), (0.25, 0.25, 0.25))
 
 
 @pytest.mark.parametrize("font", ["DroidSans", "DroidSans-Bold"])

@@ -154,7 +154,7 @@ def test_a_recoloured_scene_renders_as_one_built_in_that_colour(renderer_of):
     pos, nrm = rig_mesh(plan.rig, poses[[20]])
 
     def scene(color):
-        return SceneRenderer(plan.job.template, [MeshSpec("fig", plan.rig.faces, plan.rig.n_vertices, color)],
+        return SceneRenderer(plan.job.look, [MeshSpec("fig", plan.rig.faces, plan.rig.n_vertices, color)],
                              plan.settings, plan.job.ground, cam.fov, cam.orthographic)
 
     def shot(r):

@@ -71,7 +71,7 @@ def test_tiny_render_makes_every_output_and_an_honest_manifest(tmp_path, variant
 
     from pipeline.config.load import load_config
     from pipeline.jobs.plan import make_plan
-    from pipeline.jobs.render_job import gif_frames_bytes, gif_palette_frames
+    from pipeline.jobs.sink import gif_frames_bytes, gif_palette_frames
 
     gif = Image.open(run / "tiny.gif")
     plan = make_plan(load_config(cfg))
@@ -121,14 +121,16 @@ def test_two_workers_render_the_same_bytes(tmp_path, variant):
     assert json.loads((a / "tiny" / "manifest.json").read_text())["worker_start"] == "none"
     assert 0 < t["mitsuba_render_s"] and 0 < t["mitsuba_update_s"] and 0 < t["worker_setup_s"]
     assert t["mitsuba_render_s"] + t["mitsuba_update_s"] <= t["worker_busy_s"] + 1e-3
-    assert 0 <= m["outside_mitsuba_share"] <= m["outside_render_share"] <= 1
+    from pipeline.bench.accounting import cpu_split, outside_render_share
+
+    assert 0 <= outside_render_share(t, 2, with_updates=True) <= outside_render_share(t, 2) <= 1
     # CPU time, measured in the workers around Mitsuba's calls and for whole processes here
     assert 0 < t["mitsuba_render_cpu_s"] and 0 < t["mitsuba_update_cpu_s"] and 0 < t["worker_setup_cpu_s"]
     assert t["cpu_workers_s"] >= t["mitsuba_render_cpu_s"] + t["mitsuba_update_cpu_s"] + t["worker_setup_cpu_s"]
     assert t["cpu_this_process_s"] > 0
     # ... shared out over every core of the run: the four parts add up to all of it
     for manifest in (m, json.loads((a / "tiny" / "manifest.json").read_text())):
-        split = manifest["cpu_split"]
+        split = cpu_split(manifest["timings_s"])
         assert set(split) == {"render", "mitsuba_other", "pipeline", "idle"}
         assert all(v >= 0 for v in split.values()) and sum(split.values()) == pytest.approx(1, abs=1e-3)
         assert split["render"] > 0 and split["mitsuba_other"] > 0 and split["pipeline"] > 0
@@ -475,7 +477,7 @@ def test_a_stopped_writer_keeps_every_frame_that_finished(tmp_path):
 
     import numpy as np
 
-    from pipeline.jobs.render_job import FrameWriter
+    from pipeline.jobs.writer import FrameWriter
     from pipeline.jobs.workers import RENDER_KEY_ATTR, FrameFiles
     from pipeline.outputs.images import read_metadata
 
@@ -509,9 +511,9 @@ def test_a_stopped_writer_keeps_every_frame_that_finished(tmp_path):
 
 
 def test_a_gif_too_large_for_memory_is_warned_about(tmp_path, variant, monkeypatch, capsys):
-    from pipeline.jobs import render_job
+    from pipeline.jobs import prepare
 
-    monkeypatch.setattr(render_job, "GIF_MEMORY_WARNING", 1000)  # bytes: the tiny GIF's 2 frames exceed it
+    monkeypatch.setattr(prepare, "GIF_MEMORY_WARNING", 1000)  # bytes: the tiny GIF's 2 frames exceed it
     cfg = write_config(tmp_path, TINY.replace("frames: {stop: 8}", "frames: {stop: 4}"))  # every 2nd in the GIF
     assert main(["render", str(cfg), "--out-dir", str(tmp_path / "out"), "--workers", "1", "--no-progress"]) == 0
     err = capsys.readouterr().err
@@ -521,15 +523,15 @@ def test_a_gif_too_large_for_memory_is_warned_about(tmp_path, variant, monkeypat
 def test_the_cpu_split_shares_out_every_core_of_the_run(monkeypatch):
     """Four parts that add up to cores x wall time: Mitsuba's renders, its other work, ours
     (with the cores left idle while this process runs alone at the start and the end), idle."""
-    from pipeline.jobs.render_job import RunResult, cpu_split
+    from pipeline.bench.accounting import cpu_split
 
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
     t = {"total_s": 10.0, "startup_s": 0.1, "finish_s": 0.2, "mitsuba_render_cpu_s": 14.0,
          "mitsuba_update_cpu_s": 1.0, "worker_setup_cpu_s": 1.0, "cpu_this_process_s": 1.5, "cpu_workers_s": 17.0}
-    split = cpu_split(RunResult(Path("."), 10, 10, 0, workers=2, timings=t))
+    split = cpu_split(t)
     # 20 CPU-s: 14 render, 2 Mitsuba's other, 18.5 - 16 = 2.5 ours + 0.3 s alone on 1 spare core, 1.2 idle
     assert split == pytest.approx({"render": 0.70, "mitsuba_other": 0.10, "pipeline": 0.14, "idle": 0.06})
-    assert all(v != v for v in cpu_split(RunResult(Path("."), 0, 0, 0)).values())  # no run, no shares: NaN
+    assert all(v != v for v in cpu_split({}).values())  # no run, no shares: NaN
 
 
 def test_the_dry_runs_estimate_comes_from_this_machine_measured_once(tmp_path, monkeypatch, variant):

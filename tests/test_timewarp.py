@@ -19,7 +19,8 @@ from pipeline.mocap.motion import Motion
 from pipeline.rotations import euler_to_quat, quat_angle, slerp
 from pipeline.timewarp.dtw import align
 from pipeline.timewarp.resample import resample
-from pipeline.timewarp.spec import WarpSpec, warp_motion
+from pipeline.config.warp_model import warp_spec
+from pipeline.timewarp.spec import warp_motion
 from pipeline.timewarp.timemap import from_keys, identity, parse_key
 
 
@@ -140,7 +141,7 @@ def test_identity_returns_the_input_exactly(demo):
 
 
 def test_key_pose_lands_exactly_and_last_frame_is_reached(demo):
-    out, tm = warp_motion(demo, WarpSpec(keys=((120, 90),), curve="smooth"))
+    out, tm = warp_motion(demo, warp_spec(keys=((120, 90),), curve="smooth"))
     a, b = forward_kinematics(demo), forward_kinematics(out)
     np.testing.assert_array_equal(b.end[90], a.end[120])
     np.testing.assert_array_equal(out.channels[-1], demo.channels[-1])
@@ -165,10 +166,10 @@ def test_in_between_frames_interpolate(demo):
 
 
 def test_speed_two_halves_and_rate_keeps_every_fourth_pose(demo):
-    half, _ = warp_motion(demo, WarpSpec(speed=2.0))
+    half, _ = warp_motion(demo, warp_spec(speed=2.0))
     assert half.n_frames == 150
     np.testing.assert_array_equal(half.channels, demo.channels[::2])
-    thirty, tm = warp_motion(demo, WarpSpec(fps=30.0))
+    thirty, tm = warp_motion(demo, warp_spec(fps=30.0))
     assert thirty.fps == 30.0 and thirty.n_frames == 75
     np.testing.assert_array_equal(thirty.channels, demo.channels[::4])
 
@@ -194,7 +195,7 @@ def test_unwrapped_angles_stay_on_their_turn(mocap_dir):
     skel = read_asf(mocap_dir / "usc_csci520_starter/135-martialArts.asf")
     m = read_amc(mocap_dir / "usc_csci520_starter/135_06-martialArts.amc", skel)
     assert np.rad2deg(m.bone_channels("root")[:, 3]).max() > 1000
-    out, tm = warp_motion(m, WarpSpec(keys=((1600, 1500),), curve="smooth"))
+    out, tm = warp_motion(m, warp_spec(keys=((1600, 1500),), curve="smooth"))
     i0 = np.floor(tm.times).astype(int)
     gap = np.rad2deg(np.abs(out.bone_channels("root")[:, 3:] - m.bone_channels("root")[i0, 3:]))
     assert gap.max() < 90  # a value on another turn would be 360 degrees off
@@ -237,7 +238,7 @@ def _course_reference(motion: Motion, old: int, new: int):
 @pytest.mark.realdata
 @pytest.mark.parametrize("old, new", [(160, 150), (175, 135), (200, 100)])
 def test_grader_cases_match_the_course_formula(punch_kick, old, new):
-    out, tm = warp_motion(punch_kick, WarpSpec(keys=((old, new),)))
+    out, tm = warp_motion(punch_kick, warp_spec(keys=((old, new),)))
     rot, pos = _course_reference(punch_kick, old, new)
     assert np.all(quat_angle(motion_quats(out), rot) < 1e-3)  # the grader's tolerance
     np.testing.assert_allclose(out.root_translation_m(), pos, atol=1e-12)
@@ -251,7 +252,7 @@ def test_grader_cases_match_the_course_formula(punch_kick, old, new):
 def test_seed_case_median_to_180(punch_kick):
     n = punch_kick.n_frames
     median = n // 2
-    out, tm = warp_motion(punch_kick, WarpSpec(keys=((median, 180),)))
+    out, tm = warp_motion(punch_kick, warp_spec(keys=((median, 180),)))
     assert tm.times[180] == median and tm.times[-1] == n - 1
     assert np.count_nonzero(tm.times % 1) > 0.85 * n  # it interpolates (the seed never did)
     np.testing.assert_array_equal(forward_kinematics(out).end[180], forward_kinematics(punch_kick).end[median])
@@ -260,7 +261,7 @@ def test_seed_case_median_to_180(punch_kick):
 
 @pytest.mark.realdata
 def test_written_amc_round_trips(punch_kick, tmp_path):
-    out, _ = warp_motion(punch_kick, WarpSpec(keys=((160, 130), (300, 320)), curve="smooth"))
+    out, _ = warp_motion(punch_kick, warp_spec(keys=((160, 130), (300, 320)), curve="smooth"))
     back = parse_amc(format_amc(out), punch_kick.skeleton)
     np.testing.assert_array_equal(back.frame_ids, out.frame_ids)
     err = np.abs(forward_kinematics(back).end - forward_kinematics(out).end).max()
@@ -287,10 +288,10 @@ def test_dtw_of_a_motion_with_itself_is_the_identity(demo):
 
 
 def test_dtw_handles_different_lengths_and_rejects_impossible_ones(demo):
-    short, _ = warp_motion(demo, WarpSpec(speed=1.5))
+    short, _ = warp_motion(demo, warp_spec(speed=1.5))
     found = align(demo, short)
     assert found.timemap.n_output == short.n_frames
-    tiny, _ = warp_motion(demo, WarpSpec(speed=4.0))
+    tiny, _ = warp_motion(demo, warp_spec(speed=4.0))
     with pytest.raises(InputError, match="lengths differ more than 2 times"):
         align(demo, tiny)
 
@@ -335,7 +336,7 @@ def test_warp_spec_yaml_with_align_to(tmp_path):
 
     asf_path, amc_path = demo_paths()
     skel, m = load_demo()
-    slower, _ = warp_motion(m, WarpSpec(keys=((150, 190),)))
+    slower, _ = warp_motion(m, warp_spec(keys=((150, 190),)))
     (tmp_path / "ref.amc").write_text(format_amc(slower))
     (tmp_path / "spec.yaml").write_text("warp:\n  align_to: ref.amc\n  dtw: {max_slope: 3}\n")
     out = tmp_path / "aligned.amc"

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pipeline.bench.accounting import cpu_split, outside_render_share
 from pipeline.bench.timing import Result, parallel_ceiling
 from pipeline.config.load import load_config
 from pipeline.jobs.plan import make_plan
@@ -102,7 +103,7 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
 
 def _writer(folder: Path):
     """The job's frame writer (a thread writing each frame's PNG while the next renders) into ``folder``."""
-    from pipeline.jobs.render_job import FrameWriter
+    from pipeline.jobs.writer import FrameWriter
     from pipeline.jobs.workers import FrameFiles
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -193,7 +194,7 @@ def bench_e2e(variant: str, runs: int = 3, sets: tuple[str, ...] = ()) -> Result
 
     The target, outside rendering <= 10 %, is judged on the stages that are not rendering
     (parse, FK, warp, geometry, encoding, figures): the pipeline's share of the machine's CPU
-    time (:func:`~pipeline.jobs.render_job.cpu_split`). Mitsuba's scene updates and set-up, and
+    time (:func:`~pipeline.bench.accounting.cpu_split`). Mitsuba's scene updates and set-up, and
     idle cores, are printed beside it, as is the strictest reading (each worker's wall time
     outside its ``mi.render`` calls)."""
     out = Path(tempfile.mkdtemp(prefix="mocap-e2e-"))
@@ -202,8 +203,9 @@ def bench_e2e(variant: str, runs: int = 3, sets: tuple[str, ...] = ()) -> Result
     finally:
         shutil.rmtree(out, ignore_errors=True)
     wall, m = done[len(done) // 2]
-    t, n, split = m["timings_s"], m["workers"], m["cpu_split"]
-    strict, loose = m["outside_render_share"], m["outside_mitsuba_share"]
+    t, n = m["timings_s"], m["workers"]
+    split = cpu_split(t)
+    strict, loose = outside_render_share(t, n), outside_render_share(t, n, with_updates=True)
     setup = t.get("worker_setup_s", 0.0) / max(n, 1)
     cpu_s = (os.cpu_count() or 1) * t["total_s"]
     note = (f"{m['frames']['count']} frames in {t['total_s']:.1f} s with {n} {m['worker_start']}ed worker(s) "
@@ -220,8 +222,8 @@ def bench_e2e(variant: str, runs: int = 3, sets: tuple[str, ...] = ()) -> Result
             vals = sorted(get(r[1]) for r in done)
             return f"{vals[0]:{fmt}}-{vals[-1]:{fmt}}"
         note = (f"median of {runs} runs: " + note + f"; over the runs: {span(lambda m: m['timings_s']['total_s'], '.1f')} s, "
-                f"pipeline {span(lambda m: 100 * m['cpu_split']['pipeline'], '.1f')}%, "
-                f"outside mi.render {span(lambda m: 100 * m['outside_render_share'])}%")
+                f"pipeline {span(lambda m: 100 * cpu_split(m['timings_s'])['pipeline'], '.1f')}%, "
+                f"outside mi.render {span(lambda m: 100 * outside_render_share(m['timings_s'], m['workers']))}%")
     return Result("e2e", f"configs/demo.yaml, {m['frames']['count']} frames", t["total_s"], None, "s",
                   "pipeline <= 10% of CPU", split["pipeline"] <= 0.10, note,
                   {"split": split, "outside": strict, "outside_mitsuba": loose, "command_s": wall,

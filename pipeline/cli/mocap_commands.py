@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
+import typing
 from pathlib import Path
 
 import click
+from pydantic import ValidationError
+
 from pipeline import atomic
 from pipeline.config.paths import data_root
-from pipeline.config.warp_model import spec_from_file
+from pipeline.config.base import validation_error
+from pipeline.config.warp_model import WarpConfig, spec_from_config, spec_from_file
 from pipeline.errors import InputError
 from pipeline.mocap.amc import read_amc
 from pipeline.mocap.amc_writer import write_amc
@@ -23,17 +28,28 @@ _file = click.Path(path_type=Path, dir_okay=False)
 _positive = click.FloatRange(min=0, min_open=True)
 
 
+def _about(key: str) -> str:
+    """The help of a warp flag: the config key's own description and default (one schema)."""
+    info = WarpConfig.model_fields[key]
+    default = "" if info.default is None else f" [default: {info.default}]"
+    return f"{info.description}{default} (warp.{key} in a config)"
+
+
+def _choices(key: str) -> click.Choice:
+    return click.Choice(typing.get_args(WarpConfig.model_fields[key].annotation))
+
+
+# Each flag sets one key of the config's warp section and is validated by its model; unset flags
+# (None) leave the model's defaults.
 _WARP_OPTIONS = (
     click.option("--warp", "keys", multiple=True, metavar="OLD:NEW",
-                 help="Show input frame OLD at output frame NEW (0-based rows); repeatable."),
-    click.option("--frames", type=click.IntRange(min=2), help="Output length in frames (at the input rate)."),
-    click.option("--curve", type=click.Choice(["linear", "smooth"]), default="linear", show_default=True,
-                 help="Time curve between keys: piecewise linear or monotone cubic."),
-    click.option("--speed", type=_positive, default=1.0, show_default=True, help="Global playback speed."),
-    click.option("--fps-out", type=_positive, help="Output frame rate (default: the input's)."),
-    click.option("--no-pin-ends", is_flag=True, help="Do not pin first->first and last->last."),
-    click.option("--interpolation", type=click.Choice(["linear", "cubic"]), default="linear", show_default=True,
-                 help="slerp + lerp, or squad + Catmull-Rom."),
+                 help="Show input frame OLD at output frame NEW (0-based rows); repeatable (warp.keys in a config)."),
+    click.option("--frames", type=int, help=_about("frames")),
+    click.option("--curve", type=_choices("curve"), help=_about("curve")),
+    click.option("--speed", type=float, help=_about("speed")),
+    click.option("--fps-out", type=float, help=_about("fps")),
+    click.option("--no-pin-ends", is_flag=True, default=None, help="Do not pin first->first and last->last (warp.pin_ends: false)."),
+    click.option("--interpolation", type=_choices("interpolation"), help=_about("interpolation")),
     click.option("--spec", type=_file, help="A YAML warp spec (a 'warp:' section or its contents) instead of the flags."),
     click.option("--data-root", type=click.Path(path_type=Path, file_okay=False),
                  help="Where 'data:' paths in a spec point (default: $MOCAP_DATA)."),
@@ -67,15 +83,26 @@ def _load(skeleton: Path, motion: Path, fps: float) -> Motion:
     return read_amc(motion, read_asf(skeleton), fps=fps)
 
 
+_FLAG_OF = {"keys": "--warp", "frames": "--frames", "curve": "--curve", "speed": "--speed", "fps": "--fps-out",
+            "pin_ends": "--no-pin-ends", "interpolation": "--interpolation"}
+
+
 def _spec(motion: Motion, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec, data_root_dir) -> WarpSpec:
-    flags_given = bool(keys) or frames is not None or curve != "linear" or speed != 1.0 or fps_out is not None \
-        or no_pin_ends or interpolation != "linear"
+    """The warp the flags (or ``--spec``) describe, validated by the config's warp model."""
+    given = {"keys": list(keys) or None, "frames": frames, "curve": curve, "speed": speed, "fps": fps_out,
+             "pin_ends": False if no_pin_ends else None, "interpolation": interpolation}
+    given = {k: v for k, v in given.items() if v is not None}
     if spec is not None:
-        if flags_given:
+        if given:
             raise click.UsageError("give either --spec or warp flags, not both")
         return spec_from_file(spec, motion, data_root(data_root_dir))
-    return WarpSpec(keys=tuple(keys), curve=curve, frames=frames, speed=speed, fps=fps_out,
-                    pin_ends=not no_pin_ends, interpolation=interpolation)
+    try:
+        cfg = WarpConfig.model_validate(given)
+    except ValidationError as exc:
+        err = validation_error(exc, None)
+        flag = _FLAG_OF.get((err.key or "").split(".")[0].split("[")[0], "a warp flag")
+        raise InputError(f"{flag}: {err.message}") from None
+    return spec_from_config(cfg, motion, None, None)
 
 
 def write_timemap(tm: TimeMap, path: Path) -> Path:
@@ -148,7 +175,7 @@ def warp(skeleton, motion, output, map_path, fps, align_to, align_skeleton, keys
             raise click.UsageError("give either --align-to or keys/--frames, not both")
         ref_skel = read_asf(align_skeleton) if align_skeleton else mot.skeleton
         reference = read_amc(align_to, ref_skel, fps=fps)
-        ws = WarpSpec(speed=ws.speed, fps=ws.fps, interpolation=ws.interpolation, align_to=reference)
+        ws = dataclasses.replace(ws, align_to=reference)
     warped, tm = warp_motion(mot, ws)
     write_amc(warped, output, comment=f"warped by mocap-pipeline from {motion.name}: {_describe(tm)}")
     click.echo(f"wrote {output}: {_describe(tm)}")

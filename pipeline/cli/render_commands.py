@@ -127,13 +127,15 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
 
     from pipeline.jobs import render_job
     from pipeline.jobs.plan import make_plan
+    from pipeline.jobs.prepare import done_frames, frame_key
+    from pipeline.jobs.sink import GIF_MEMORY_WARNING, gif_frames_bytes
     from pipeline.jobs.workers import FrameFiles
-    from pipeline.render.variant import choose_variant
+    from pipeline.jobs.plan import choose_variant_of
 
     plan = make_plan(loaded)
-    choice = choose_variant(loaded.config.render.variant)
+    choice = choose_variant_of(loaded)
     files = FrameFiles(out_dir / plan.name / "frames", loaded.config.outputs.frames.exr)
-    done = set() if force else render_job.done_frames(plan, files, render_job.frame_key(plan, choice.variant))
+    done = set() if force else done_frames(plan, files, frame_key(plan, choice.variant))
     buf = io.StringIO()
     yaml = YAML()
     yaml.default_flow_style = None
@@ -162,9 +164,9 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
     elif est is not None:
         click.echo(f"estimate:   about {est:.0f} s of rendering ({rate / 1e6:.1f} M samples/s on this machine)")
     click.echo(f"outputs:    frames, {', '.join(wanted)}, manifest")
-    n_gif, gif_bytes = render_job.gif_frames_bytes(plan)
+    n_gif, gif_bytes = gif_frames_bytes(plan)
     if n_gif:
-        note = "  (large: see outputs.gif)" if gif_bytes > render_job.GIF_MEMORY_WARNING else ""
+        note = "  (large: see outputs.gif)" if gif_bytes > GIF_MEMORY_WARNING else ""
         click.echo(f"memory:     the GIF holds {n_gif} frames, at most {gif_bytes / 1e6:.0f} MB, until it is written{note}")
 
 

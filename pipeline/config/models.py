@@ -6,9 +6,10 @@ Every section is optional (defaults in the field descriptions); unknown keys are
 
 from __future__ import annotations
 
+import copy
 from typing import Annotated, Literal
 
-from pydantic import AfterValidator, Field, PositiveFloat, field_validator, model_validator
+from pydantic import AfterValidator, Field, PositiveFloat, create_model, field_validator, model_validator
 
 from pipeline import limits
 from pipeline.colors import RGB, parse_color
@@ -89,20 +90,41 @@ class ViewConfig(Model):
     joint_scale: float = Field(1.15, ge=0, le=3, description="Joint spheres relative to the thickest bone meeting there; 0 for none.")
 
 
-class CameraConfig(Model):
-    """The camera. A preset (scenes/cameras.yaml) gives the defaults; any field overrides it."""
+class Camera(Model):
+    """A camera, whole: the one place its defaults and ranges live. A preset of
+    scenes/cameras.yaml is a partial one; ``camera:`` in a config picks a preset and overrides it."""
 
-    preset: str = Field("three_quarter", description="A preset of scenes/cameras.yaml: front, three_quarter, side, top, follow, follow_side, turntable, blueprint.")
-    mode: Literal["fixed", "track", "orbit"] | None = Field(None, description="fixed: frames the whole clip; track: follows the root (smoothed); orbit: circles it.")
-    projection: Literal["perspective", "orthographic"] | None = Field(None, description="Perspective, or orthographic (the view height then fits the subject times margin).")
-    fov: float | None = Field(None, ge=1, le=120, description="Vertical field of view, degrees.")
-    azimuth: float | None = Field(None, description="Degrees around the up axis, 0 = from +Z (the front of a CMU figure), 90 = from +X.")
-    elevation: float | None = Field(None, ge=-10, le=90, description="Degrees above the horizon.")
+    mode: Literal["fixed", "track", "orbit"] = Field("fixed", description="fixed: frames the whole clip; track: follows the root (smoothed); orbit: circles it.")
+    projection: Literal["perspective", "orthographic"] = Field("perspective", description="Perspective, or orthographic (the view height then fits the subject times margin).")
+    fov: float = Field(30.0, ge=1, le=120, description="Vertical field of view, degrees.")
+    azimuth: float = Field(35.0, description="Degrees around the up axis, 0 = from +Z (the front of a CMU figure), 90 = from +X.")
+    elevation: float = Field(12.0, ge=-10, le=90, description="Degrees above the horizon.")
     distance: PositiveFloat | None = Field(None, description="Metres from the target; default: what frames the subject.")
-    smoothing: float | None = Field(None, ge=0, description="track: Gaussian smoothing of the followed root, seconds.")
-    orbit: float | None = Field(None, description="orbit: degrees turned over the clip.")
-    margin: float | None = Field(None, ge=1, le=5, description="Framing margin (1 = tight).")
+    smoothing: float = Field(0.5, ge=0, description="track: Gaussian smoothing of the followed root, seconds.")
+    orbit: float = Field(360.0, description="orbit: degrees turned over the clip.")
+    margin: float = Field(1.08, ge=1, le=5, description="Framing margin (1 = tight).")
     target_height: float | None = Field(None, description="Height the camera looks at, metres; default: the subject's centre.")
+
+
+def _overrides_of(model: type[Model]) -> dict:
+    """Every field of ``model`` as an optional override: the same type and range, default None."""
+    fields = {}
+    for name, info in model.model_fields.items():
+        override = copy.copy(info)
+        override.default = None
+        override.annotation = info.annotation | None
+        fallback = "its own default" if info.default is None else repr(info.default)
+        override.description = f"{info.description} Unset: the preset's value, else {fallback}."
+        fields[name] = (override.annotation, override)
+    return fields
+
+
+CameraConfig = create_model(
+    "CameraConfig", __base__=Model, __doc__="The camera. A preset (scenes/cameras.yaml) gives the defaults; any "
+    "field overrides it.",
+    preset=(str, Field("three_quarter", description="A preset of scenes/cameras.yaml: front, three_quarter, side, "
+                       "top, follow, follow_side, turntable, blueprint.")),
+    **_overrides_of(Camera))
 
 
 class SceneConfig(Model):

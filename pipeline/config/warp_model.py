@@ -86,6 +86,17 @@ class WarpConfig(Model):
         return self.align_to
 
 
+def warp_spec(motion: Motion | None = None, base: Path | None = None, root: Path | None = None, **fields) -> WarpSpec:
+    """A :class:`WarpSpec` from the keys of a config's ``warp`` section, validated, the rest at
+    their defaults: ``warp_spec(keys=["110:80"], curve="smooth", fps=30)``. ``motion`` is needed
+    only with ``align_to`` (its skeleton and rate), ``base``/``root`` for its relative paths."""
+    try:
+        cfg = WarpConfig.model_validate(fields)
+    except ValidationError as exc:
+        raise validation_error(exc, None, ("warp",)) from None
+    return spec_from_config(cfg, motion, base, root)
+
+
 def spec_from_file(path: Path, motion: Motion, root: Path | None) -> WarpSpec:
     """A :class:`WarpSpec` from a YAML file holding a ``warp:`` section or a bare warp mapping."""
     doc = read_yaml(path)

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.config.load import LoadedConfig, config_hash, where
+from pipeline.config.models import Camera
 from pipeline.config.paths import resolve_input
 from pipeline.config.warp_model import spec_from_config
 from pipeline.errors import InputError
@@ -35,8 +36,11 @@ from pipeline.machine import package_versions
 from pipeline.outputs.manifest import sha256
 from pipeline.render.camera import CameraPath, CameraSpec, camera_paths
 from pipeline.render.job import Figure, RenderJob
+from pipeline.render.denoise import NO_DENOISER, denoiser_installed
 from pipeline.render.settings import RenderSettings
-from pipeline.render.templates import SceneTemplate, camera_presets, load_template
+from pipeline.render.variant import VariantChoice, choose_variant
+from pipeline.config.scene_template import SceneTemplate, camera_presets, load_template
+from pipeline.render import look
 from pipeline.timewarp.resample import resample
 from pipeline.timewarp.spec import WarpSpec, warp_motion
 from pipeline.timewarp.timemap import TimeMap, from_keys
@@ -115,16 +119,23 @@ def _hold(poses: Poses, n: int) -> Poses:
 
 
 def camera_spec(loaded: LoadedConfig) -> CameraSpec:
+    """The config's camera: its preset, overridden by the fields the config sets."""
     cam = loaded.config.camera
     presets = camera_presets()
     if cam.preset not in presets:
         raise InputError(f"unknown camera preset {cam.preset!r}; expected one of {', '.join(presets)}",
                          **where(loaded, "camera", "preset"))
-    values = dict(presets[cam.preset])
-    for k, v in cam.model_dump(exclude={"preset"}).items():
-        if v is not None:
-            values[k] = v
-    return CameraSpec(**values)
+    values = presets[cam.preset] | cam.model_dump(exclude={"preset"}, exclude_none=True)
+    return CameraSpec(**Camera.model_validate(values).model_dump())
+
+
+def choose_variant_of(loaded: LoadedConfig) -> VariantChoice:
+    """The Mitsuba variant the config asks for, decided here (probing libLLVM once); an error
+    points at ``render.variant``."""
+    try:
+        return choose_variant(loaded.config.render.variant)
+    except InputError as exc:
+        raise InputError(exc.message, **where(loaded, "render", "variant")) from None
 
 
 def load_motions(loaded: LoadedConfig) -> tuple[Skeleton, Motion, dict[str, str]]:
@@ -157,78 +168,99 @@ def make_plan(loaded: LoadedConfig) -> Plan:
     skel, original, inputs = load_motions(loaded)
     spec, extra = warp_spec(loaded, original)
     inputs.update(extra)
+    warped, tm = _warp(loaded, original, spec)
+    fps = tm.fps_out
+    shown_original = resample(original, from_keys([], original.n_frames, fps_in=original.fps, fps_out=fps))
+    n_output = max(warped.n_frames, shown_original.n_frames)
+    frames = _frame_selection(loaded, n_output)
+    _check_references(loaded, skel, n_output)
+    if cfg.render.denoise and not denoiser_installed():
+        raise InputError(NO_DENOISER, **where(loaded, "render", "denoise"))
+
+    scale = 1.0 if cfg.motion.units == "auto" else float(cfg.motion.units) / skel.unit_m
+    up = cfg.motion.up
+    poses = {"original": _hold(_to_display(forward_kinematics(shown_original), scale, up), n_output),
+             "warped": _hold(_to_display(forward_kinematics(warped), scale, up), n_output)}
+    j = np.arange(n_output)
+    shown = {"warped": tm.times[np.minimum(j, tm.n_output - 1)],
+             "original": np.minimum(j * original.fps / fps, original.n_frames - 1)}
+    scenes = _scenes(cfg.view, poses, shown)
+    radii = bone_radii(skel, cfg.view.radii, cfg.view.radius_scale, up_axis=2 if up == "z" else 1) * scale
+    # capsule ends buried in joints are left open unless a figure is drawn see-through
+    rig = build_rig(skel, radii, cfg.view.joint_scale, see_through=any(p.opacity < 1.0 for sc in scenes for p in sc))
+    settings = _settings(loaded, len(scenes))
+    ground, cameras = _cameras(loaded, poses, scenes, rig, fps, settings)
+    job = RenderJob(scenes, rig, ground, cameras, _look(loaded), settings, fps, n_output, frames,
+                    tuple(float(at) for _, at in tm.key_frames()), cfg.render.seed, cfg.render.denoise,
+                    cfg.view.labels.counter)
+    return Plan(loaded, skel, original, warped, tm, spec, fps, n_output, frames, job, tuple(cfg.render.resolution),
+                inputs, _render_key(loaded, inputs))
+
+
+def _warp(loaded: LoadedConfig, original: Motion, spec: WarpSpec) -> tuple[Motion, TimeMap]:
+    """The warped motion and its time map; a bad warp key's error points at its line."""
     try:
-        warped, tm = warp_motion(original, spec)
+        return warp_motion(original, spec)
     except InputError as exc:
         if exc.path is None:
-            raise InputError(exc.message, **where(loaded, *_warp_key_of(exc.message, cfg.warp.keys))) from None
+            raise InputError(exc.message, **where(loaded, *_warp_key_of(exc.message, loaded.config.warp.keys))) from None
         raise
-    fps = tm.fps_out
-    shown = resample(original, from_keys([], original.n_frames, fps_in=original.fps, fps_out=fps))
-    n_output = max(warped.n_frames, shown.n_frames)
 
-    f = cfg.frames
+
+def _frame_selection(loaded: LoadedConfig, n_output: int) -> NDArray[np.int64]:
+    """The output frames the config's ``frames`` range picks."""
+    f = loaded.config.frames
     stop = n_output if f.stop is None else f.stop
     if f.start >= n_output:
         raise InputError(f"frames.start {f.start} is past the last output frame ({n_output - 1})", **where(loaded, "frames", "start"))
     if stop > n_output:
         raise InputError(f"frames.stop {stop} is past the end of the output ({n_output} frames)", **where(loaded, "frames", "stop"))
-    frames = np.arange(f.start, stop, f.stride, dtype=np.int64)
-    _check_references(loaded, skel, n_output)
+    return np.arange(f.start, stop, f.stride, dtype=np.int64)
 
-    scale = 1.0 if cfg.motion.units == "auto" else float(cfg.motion.units) / skel.unit_m
-    radii = bone_radii(skel, cfg.view.radii, cfg.view.radius_scale, up_axis=2 if cfg.motion.up == "z" else 1) * scale
-    poses = {
-        "original": _hold(_to_display(forward_kinematics(shown), scale, cfg.motion.up), n_output),
-        "warped": _hold(_to_display(forward_kinematics(warped), scale, cfg.motion.up), n_output),
-    }
-    v = cfg.view
-    j = np.arange(n_output)
-    shown = {"warped": tm.times[np.minimum(j, tm.n_output - 1)],
-             "original": np.minimum(j * original.fps / fps, original.n_frames - 1)}
 
-    def panel(key: str, opacity: float = 1.0) -> Figure:
-        return Figure(key, getattr(v.labels, key), getattr(v.colors, key), opacity, poses[key], shown[key])
+def _scenes(view, poses: dict[str, Poses], shown: dict[str, np.ndarray]) -> list[list[Figure]]:
+    """The layout's scenes: side by side, two of one figure; overlay, one of two; single, one of one."""
+    def figure(key: str, opacity: float = 1.0) -> Figure:
+        return Figure(key, getattr(view.labels, key), getattr(view.colors, key), opacity, poses[key], shown[key])
 
-    if v.layout == "side_by_side":
-        scenes = [[panel("original")], [panel("warped")]]
-    elif v.layout == "overlay":
-        scenes = [[panel("original", v.overlay_opacity), panel("warped")]]
-    else:
-        scenes = [[panel(v.show)]]
-    # capsule ends buried in joints are left open unless a figure is drawn see-through
-    rig = build_rig(skel, radii, v.joint_scale, see_through=any(p.opacity < 1.0 for sc in scenes for p in sc))
+    if view.layout == "side_by_side":
+        return [[figure("original")], [figure("warped")]]
+    if view.layout == "overlay":
+        return [[figure("original", view.overlay_opacity), figure("warped")]]
+    return [[figure(view.show)]]
 
-    w, h = cfg.render.resolution
-    panel_w = w // len(scenes)
+
+def _settings(loaded: LoadedConfig, n_scenes: int) -> RenderSettings:
+    """Render settings of one scene: the frame's width shared out between the scenes."""
+    r = loaded.config.render
+    w, h = r.resolution
+    panel_w = w // n_scenes
     if panel_w % 2:
         raise InputError(f"render.resolution width {w} splits into panels of odd width {panel_w}; use a multiple of 4",
                          **where(loaded, "render", "resolution"))
-    settings = RenderSettings(panel_w, h, cfg.render.spp, cfg.render.integrator, cfg.render.max_depth, cfg.render.sampler)
+    return RenderSettings(panel_w, h, r.spp, r.integrator, r.max_depth, r.sampler)
 
-    bounds_all = {k: mesh_bounds(rig, p) for k, p in poses.items()}
-    ground = float(min(b[0][1] for b in bounds_all.values()))  # the display is Y-up (_to_display)
-    cam = camera_spec(loaded)
-    roots, bounds = [], []
-    for sc in scenes:
-        rs = [p.poses.root_position for p in sc]
-        roots.append(np.mean(rs, axis=0))
-        lo = np.min([bounds_all[p.key][0] for p in sc], axis=0)
-        hi = np.max([bounds_all[p.key][1] for p in sc], axis=0)
-        bounds.append((lo, hi))
+
+def _cameras(loaded: LoadedConfig, poses: dict[str, Poses], scenes: list[list[Figure]], rig: CapsuleRig, fps: float,
+             settings: RenderSettings) -> tuple[float, list[CameraPath]]:
+    """The floor's height and a camera path per scene. The floor is under the lowest point of
+    either motion, shown or not, so that showing the other one does not move it."""
+    bounds_of = {k: mesh_bounds(rig, p) for k, p in poses.items()}
+    ground = float(min(b[0][1] for b in bounds_of.values()))  # the display is Y-up (_to_display)
+    roots = [np.mean([p.poses.root_position for p in sc], axis=0) for sc in scenes]
+    bounds = [(np.min([bounds_of[p.key][0] for p in sc], axis=0), np.max([bounds_of[p.key][1] for p in sc], axis=0))
+              for sc in scenes]
     reach = max(_reach(p.poses, rig) for sc in scenes for p in sc)
-    cameras = camera_paths(cam, roots, bounds, reach, fps, panel_w / h, shared=len(scenes) > 1)
-    template = _template(loaded)
+    return ground, camera_paths(camera_spec(loaded), roots, bounds, reach, fps, settings.width / settings.height,
+                                shared=len(scenes) > 1)
 
-    # what decides the pixels of a frame: not the outputs, the checks, the name or which frames are picked
+
+def _render_key(loaded: LoadedConfig, inputs: dict[str, str]) -> str:
+    """What decides the pixels of a frame: not the outputs, the checks, the name or which frames are picked."""
     key_data = {k: val for k, val in loaded.resolved().items() if k not in ("outputs", "check", "name", "frames")}
     key_data["inputs"] = sorted(inputs.values())
     key_data["versions"] = _versions()
-    render_key = config_hash(key_data)
-    job = RenderJob(scenes, rig, ground, cameras, template, settings, fps, n_output, frames,
-                    tuple(float(at) for _, at in tm.key_frames()), cfg.render.seed, cfg.render.denoise,
-                    v.labels.counter)
-    return Plan(loaded, skel, original, warped, tm, spec, fps, n_output, frames, job, (w, h), inputs, render_key)
+    return config_hash(key_data)
 
 
 def _warp_key_of(message: str, keys) -> tuple:
@@ -243,15 +275,25 @@ def _warp_key_of(message: str, keys) -> tuple:
     return ("warp",)
 
 
-def _template(loaded: LoadedConfig) -> SceneTemplate:
+def _look(loaded: LoadedConfig) -> look.Look:
     """The scene template with its overrides; an error in an override points at its line."""
     scene = loaded.config.scene
     try:
-        return load_template(scene.template, scene.overrides, loaded.base)
+        return to_look(load_template(scene.template, scene.overrides, loaded.base))
     except InputError as exc:
         if exc.path is not None or not (exc.key or "").startswith("scene."):
             raise
         raise InputError(exc.message, **where(loaded, *_key_path(exc.key))) from None
+
+
+def to_look(t: SceneTemplate) -> look.Look:
+    """The renderer's frozen description of a validated template."""
+    env, g = t.environment, t.ground
+    return look.Look(
+        environment=look.Environment(look.Sky(**env.sky.model_dump()), look.Sun(**env.sun.model_dump()), env.exposure),
+        ground=look.Ground(g.pattern, tuple(g.colors), g.tile, g.line_width, g.size),
+        material=look.Material(**t.material.model_dump()),
+        background=t.background)
 
 
 def _key_path(dotted: str) -> tuple:

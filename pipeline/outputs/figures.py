@@ -71,7 +71,7 @@ def fastest_hand(poses: Poses) -> str:
 def joint_speed_figure(original: Poses, warped: Poses, bone: str, tm: TimeMap, labels=("original", "warped")) -> Figure:
     """Speed of ``bone`` over time in the original and the warped motion, keys marked."""
     if bone not in original.skeleton.index:
-        raise InputError(f"unknown bone {bone!r} for the joint-speed plot", key="outputs.joint_speed.joint")
+        raise InputError(f"unknown bone {bone!r} for the joint-speed plot")
     fig = Figure(figsize=(7.0, 3.6))
     ax = fig.subplots()
     so, sw = joint_speed(original, bone), joint_speed(warped, bone)

@@ -20,7 +20,6 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pipeline.errors import InputError
 
 MODES = ("fixed", "track", "orbit")
 PROJECTIONS = ("perspective", "orthographic")
@@ -28,25 +27,24 @@ PROJECTIONS = ("perspective", "orthographic")
 
 @dataclass(frozen=True)
 class CameraSpec:
-    mode: str = "fixed"
-    projection: str = "perspective"
-    fov: float = 30.0
-    azimuth: float = 35.0
-    elevation: float = 12.0
-    distance: float | None = None
-    smoothing: float = 0.5
-    orbit: float = 360.0
-    margin: float = 1.08
-    target_height: float | None = None
+    """How a camera frames its scene (see the module docstring); the config's ``Camera`` model
+    holds the defaults and the ranges."""
+
+    mode: str  # one of MODES
+    projection: str  # one of PROJECTIONS
+    fov: float  # vertical, degrees
+    azimuth: float  # degrees
+    elevation: float  # degrees
+    distance: float | None  # metres; None: what frames the subject
+    smoothing: float  # track: seconds
+    orbit: float  # orbit: degrees over the clip
+    margin: float  # framing margin, >= 1
+    target_height: float | None  # metres; None: the subject's centre
 
     def __post_init__(self) -> None:
-        if self.mode not in MODES:
-            raise InputError(f"expected camera mode {', '.join(MODES)}, got {self.mode!r}", key="camera.mode")
-        if self.projection not in PROJECTIONS:
-            raise InputError(f"expected camera projection {' or '.join(PROJECTIONS)}, got {self.projection!r}",
-                             key="camera.projection")
-        if not 1.0 <= self.fov <= 120.0:
-            raise InputError(f"expected a field of view between 1 and 120 degrees, got {self.fov}", key="camera.fov")
+        if self.mode not in MODES or self.projection not in PROJECTIONS:
+            raise ValueError(f"expected a mode of {MODES} and a projection of {PROJECTIONS}, "
+                             f"got {self.mode!r} and {self.projection!r}")
 
 
 @dataclass(frozen=True)

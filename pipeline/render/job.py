@@ -14,9 +14,9 @@ from numpy.typing import NDArray
 
 from pipeline.geometry.capsules import CapsuleRig
 from pipeline.kinematics.fk import Poses
-from pipeline.render.camera import CameraPath
+from pipeline.render.camera import CameraPath, project
 from pipeline.render.settings import RenderSettings
-from pipeline.render.templates import SceneTemplate
+from pipeline.render.look import Look
 
 RGB = tuple[float, float, float]
 
@@ -45,7 +45,7 @@ class RenderJob:
     rig: CapsuleRig
     ground: float  # height of the floor, metres
     cameras: list[CameraPath]  # one per scene
-    template: SceneTemplate
+    look: Look
     settings: RenderSettings  # of one scene (a panel's width in side by side)
     fps: float  # output frames per second
     n_output: int
@@ -54,3 +54,22 @@ class RenderJob:
     seed: int
     denoise: bool
     counter: bool  # draw a frame counter
+
+
+def subject_box(job: RenderJob, frames, margin: float = 0.12) -> tuple[int, int, int, int]:
+    """The part of a panel, ``(x0, x1, y0, y1)`` in pixels, that the figures occupy in output
+    ``frames`` (their projected joints with a margin), clear of the title and the counter: the
+    crop of a contact sheet's cells."""
+    w, h = job.settings.width, job.settings.height
+    pts = []
+    for scene, cam in zip(job.scenes, job.cameras):
+        for p in scene:
+            for j in frames:
+                pts.append(project(cam, int(j), np.concatenate([p.poses.start[j], p.poses.end[j]]), w, h))
+    pts = np.concatenate(pts)
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    (x0, y0), (x1, y1) = pts.min(axis=0), pts.max(axis=0)
+    pad = margin * max(x1 - x0, y1 - y0) + 0.08 * h
+    x0, x1 = int(max(0, x0 - pad)), int(min(w, x1 + pad))
+    y0, y1 = int(max(0.1 * h, y0 - pad)), int(min(0.92 * h, y1 + pad))
+    return (x0, x1, y0, y1) if x1 - x0 > 8 and y1 - y0 > 8 else (0, w, 0, h)

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.render.camera import view_direction
-from pipeline.render.templates import Environment
+from pipeline.render.look import Environment
 
 _LUMA = np.array([0.2126, 0.7152, 0.0722])
 
@@ -37,7 +37,7 @@ def sun_directions(azimuth: float, elevation: float, lights: int, spread: float)
 
 
 def emitters(env: Environment) -> dict[str, dict]:
-    """Mitsuba emitter descriptions for the template's sky and sun, exposure applied."""
+    """Mitsuba emitter descriptions for the look's sky and sun, exposure applied."""
     sky = np.array(env.sky.color) * env.sky.intensity
     sun = env.sun
     dirs = sun_directions(sun.azimuth, sun.elevation, sun.lights, sun.spread)

@@ -6,6 +6,8 @@ sideways (a strobe figure) so its poses do not pile up."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -77,8 +79,7 @@ def onion_skin(job: RenderJob, n_poses: int, resolution: tuple[int, int], spp: i
     posed = {p.key: _shifted(p.poses[frames], shift) for p in panels}
     rig = job.rig.closed() if fade == "transparent" else job.rig  # see-through poses show their insides
     bounds = [mesh_bounds(rig, posed[p.key]) for p in panels]
-    spec = CameraSpec(mode="fixed", projection=camera.projection, fov=camera.fov, azimuth=camera.azimuth,
-                      elevation=camera.elevation, margin=camera.margin)
+    spec = dataclasses.replace(camera, mode="fixed", distance=None, target_height=None)
     roots = [posed[p.key].root_position for p in panels]
     cams = camera_paths(spec, roots, bounds, 1.0, job.fps, pw / h, shared=True)
     images, linear, r = [], [], None
@@ -89,7 +90,7 @@ def onion_skin(job: RenderJob, n_poses: int, resolution: tuple[int, int], spp: i
         if r is None:  # one scene for every panel: the next one only recolours and moves the poses
             meshes = [MeshSpec(f"pose{k}", rig.faces, rig.n_vertices, colors[k], float(opacity[k]))
                       for k in range(len(frames))]
-            r = SceneRenderer(job.template, meshes, settings, job.ground, cam.fov, cam.orthographic)
+            r = SceneRenderer(job.look, meshes, settings, job.ground, cam.fov, cam.orthographic)
         else:
             r.set_colors(colors)
         pos, nrm = rig_mesh(rig, posed[p.key])

@@ -24,7 +24,7 @@ from pipeline.render.scene import (
     sensor_transform,
 )
 from pipeline.render.settings import RenderSettings, effective_spp
-from pipeline.render.templates import SceneTemplate
+from pipeline.render.look import Look
 
 
 class SceneRenderer:
@@ -32,7 +32,7 @@ class SceneRenderer:
 
     Parameters
     ----------
-    template : SceneTemplate
+    look : Look
     meshes : list of MeshSpec
     settings : RenderSettings
     ground_height : float
@@ -42,17 +42,17 @@ class SceneRenderer:
     orthographic : bool
     """
 
-    def __init__(self, template: SceneTemplate, meshes: list[MeshSpec], settings: RenderSettings,
+    def __init__(self, look: Look, meshes: list[MeshSpec], settings: RenderSettings,
                  ground_height: float, fov: float = 30.0, orthographic: bool = False) -> None:
         self.settings = settings
         self.orthographic = orthographic
         self.aspect = settings.width / settings.height
         self.specs = list(meshes)
-        objects = {m.name: make_mesh(m, template) for m in self.specs}
+        objects = {m.name: make_mesh(m, look) for m in self.specs}
         start = sensor_transform([0, 1, 5], [0, 1, 0], [0, 1, 0], orthographic, 1.0, self.aspect)
-        self.scene = mi.load_dict(scene_dict(template, objects, settings, ground_height, start, fov, orthographic))
+        self.scene = mi.load_dict(scene_dict(look, objects, settings, ground_height, start, fov, orthographic))
         self.params = mi.traverse(self.scene)
-        bg = template.background_color()
+        bg = look.background_color()
         self.background = None if bg is None else np.asarray(bg, dtype=np.float32)
 
     def update(self, vertices: list[tuple[NDArray[np.float32], NDArray[np.float32]]], origin, target, up,
@@ -92,7 +92,7 @@ class SceneRenderer:
         return img
 
     def fill_background(self, rgba) -> NDArray[np.float32]:
-        """``(H, W, 3)`` of ``rgba`` (Mitsuba's tensor or an ``(H, W, 4)`` array): the template's
+        """``(H, W, 3)`` of ``rgba`` (Mitsuba's tensor or an ``(H, W, 4)`` array): the look's
         flat background where the scene does not cover a pixel.
 
         Emitters are hidden from camera rays, so alpha is what the scene covers. A JIT variant's

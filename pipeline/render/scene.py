@@ -1,4 +1,4 @@
-"""Mitsuba scene descriptions: the template's floor and light, the skeleton meshes, the camera.
+"""Mitsuba scene descriptions: the look's floor and light, the skeleton meshes, the camera.
 
 Every name a renderer updates per frame lives here (``PARAM_*``), so a Mitsuba upgrade that
 renames scene parameters touches one module. Requires a variant to be set (see ``variant``).
@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 from pipeline.render.lights import emitters
 from pipeline.render.settings import SAMPLERS, RenderSettings
-from pipeline.render.templates import Ground, Material, SceneTemplate
+from pipeline.render.look import Ground, Look, Material
 
 RGB = tuple[float, float, float]
 PARAM_POSITIONS = "{mesh}.vertex_positions"
@@ -60,7 +60,7 @@ def _grid_image(ground: Ground, px: int = 256) -> NDArray[np.float32]:
 
 
 def ground_shape(ground: Ground, height: float) -> dict:
-    """A large square floor at ``y = height`` with the template's pattern."""
+    """A large square floor at ``y = height`` with the look's pattern."""
     half = ground.size / 2
     to_world = (mi.ScalarTransform4f().translate([0.0, height, 0.0])
                 @ mi.ScalarTransform4f().rotate([1, 0, 0], -90)
@@ -88,10 +88,10 @@ def sensor_transform(origin, target, up, orthographic: bool, half_height: float,
     return t
 
 
-def make_mesh(spec: MeshSpec, template: SceneTemplate) -> mi.Mesh:
+def make_mesh(spec: MeshSpec, look: Look) -> mi.Mesh:
     """A Mitsuba mesh with the spec's faces and placeholder vertices (updated per frame)."""
     props = mi.Properties()
-    props["bsdf"] = mi.load_dict(material(template.material, spec.color, spec.opacity))
+    props["bsdf"] = mi.load_dict(material(look.material, spec.color, spec.opacity))
     mesh = mi.Mesh(spec.name, spec.n_vertices, len(spec.faces), props=props, has_vertex_normals=True)
     p = mi.traverse(mesh)
     p[PARAM_FACES] = type(p[PARAM_FACES])(np.ascontiguousarray(spec.faces, dtype=np.uint32).ravel())
@@ -105,7 +105,7 @@ def make_mesh(spec: MeshSpec, template: SceneTemplate) -> mi.Mesh:
 
 
 def scene_dict(
-    template: SceneTemplate,
+    look: Look,
     meshes: dict[str, mi.Mesh],
     settings: RenderSettings,
     ground_height: float,
@@ -116,7 +116,7 @@ def scene_dict(
     """The whole scene for ``mi.load_dict``."""
     if settings.sampler not in SAMPLERS:
         raise ValueError(f"unknown sampler {settings.sampler!r}")
-    backdrop = template.background_color() is not None
+    backdrop = look.background_color() is not None
     integrator = {"type": settings.integrator, "hide_emitters": backdrop}
     if settings.integrator == "path":
         integrator["max_depth"] = int(settings.max_depth)
@@ -133,8 +133,8 @@ def scene_dict(
         "type": "scene",
         "integrator": integrator,
         "sensor": sensor,
-        "ground": ground_shape(template.ground, ground_height),
+        "ground": ground_shape(look.ground, ground_height),
     }
-    scene.update(emitters(template.environment))
+    scene.update(emitters(look.environment))
     scene.update(meshes)
     return scene

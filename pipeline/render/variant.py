@@ -146,7 +146,7 @@ def probe_llvm(path: str, timeout: float = 120.0) -> tuple[bool, str]:
 def choose_variant(requested: str = "auto") -> VariantChoice:
     """Decide the variant without setting it (see the module docstring)."""
     if requested not in VARIANTS:
-        raise InputError(f"expected render.variant auto, llvm_ad_rgb or scalar_rgb, got {requested!r}", key="render.variant")
+        raise InputError(f"expected a Mitsuba variant auto, llvm_ad_rgb or scalar_rgb, got {requested!r}")
     if requested == "scalar_rgb":
         return VariantChoice("scalar_rgb", None, None, "requested")
     user = os.environ.get("DRJIT_LIBLLVM_PATH")
@@ -160,8 +160,8 @@ def choose_variant(requested: str = "auto") -> VariantChoice:
         failures.append(f"{path}: {why}")
     reason = ("no libLLVM >= 16 found" if not candidates else "no libLLVM worked (" + "; ".join(failures) + ")")
     if requested == "llvm_ad_rgb":
-        raise InputError(f"render.variant llvm_ad_rgb needs a working libLLVM >= {MIN_LLVM}: {reason}. "
-                         "On Debian: apt-get install libllvm19 (scripts/setup.sh does this as root)", key="render.variant")
+        raise InputError(f"the variant llvm_ad_rgb needs a working libLLVM >= {MIN_LLVM}: {reason}. "
+                         "On Debian: apt-get install libllvm19 (scripts/setup.sh does this as root)")
     return VariantChoice("scalar_rgb", None, None, f"fallback: {reason}")
 
 

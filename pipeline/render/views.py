@@ -58,7 +58,7 @@ class FrameRenderer:
         for scene, cam in zip(job.scenes, job.cameras):
             meshes = [MeshSpec(f"skeleton{i}", job.rig.faces, job.rig.n_vertices, p.color, p.opacity)
                       for i, p in enumerate(scene)]
-            self.scenes.append(SceneRenderer(job.template, meshes, job.settings, job.ground, cam.fov, cam.orthographic))
+            self.scenes.append(SceneRenderer(job.look, meshes, job.settings, job.ground, cam.fov, cam.orthographic))
         self.build = Spent.since(mark)  # the scenes' mi.load_dict
         # an overlay's titles are drawn in their skeletons' colours, as sRGB in [0, 1]
         self._title_colors = [[tuple(float(c) for c in linear_to_srgb(np.array(p.color, dtype=np.float32)))

@@ -7,7 +7,7 @@ rate) or a reference motion to align to by DTW (then speed and rate apply on top
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -20,7 +20,8 @@ from pipeline.timewarp.timemap import CURVES, TimeMap, from_keys, parse_key, uni
 
 @dataclass(frozen=True)
 class WarpSpec:
-    """How to retime a motion.
+    """How to retime a motion: valid values, every field given. The config's warp model holds
+    the defaults and ranges; :func:`pipeline.config.warp_model.warp_spec` builds one from them.
 
     Attributes
     ----------
@@ -43,18 +44,18 @@ class WarpSpec:
         DTW options, see :func:`pipeline.timewarp.dtw.align`.
     """
 
-    keys: tuple[tuple[int, int], ...] = ()
-    curve: str = "linear"
-    frames: int | None = None
-    speed: float = 1.0
-    fps: float | None = None
-    pin_ends: bool = True
-    interpolation: str = "linear"
-    align_to: Motion | None = None
-    band: int | None = None
-    max_slope: int = 2
-    weights: dict[str, float] = field(default_factory=dict)
-    heading_invariant: bool = False
+    keys: tuple[tuple[int, int], ...]
+    curve: str
+    frames: int | None
+    speed: float
+    fps: float | None
+    pin_ends: bool
+    interpolation: str
+    align_to: Motion | None
+    band: int | None
+    max_slope: int
+    weights: dict[str, float]
+    heading_invariant: bool
 
     def __post_init__(self) -> None:
         keys = tuple(parse_key(k) if isinstance(k, str) else (int(k[0]), int(k[1])) for k in self.keys)

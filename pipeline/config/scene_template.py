@@ -1,4 +1,4 @@
-"""Scene templates (``scenes/*.yaml``): environment light, floor and material, validated.
+"""Scene templates (``scenes/*.yaml``): the schema of a look, its defaults and ranges, and loading.
 
 A template names a look; a run config picks one by name (or path) and overrides any field::
 
@@ -18,9 +18,11 @@ from pydantic import Field, ValidationError, field_validator
 
 from pipeline.colors import RGB, parse_color
 from pipeline.config.base import Model, validation_error
+from pipeline.config.models import Camera
 from pipeline.config.yaml_source import read_yaml
 from pipeline.errors import InputError
 from pipeline.resources import scenes_dir
+
 
 class Sky(Model):
     """A uniform sky: soft light from every direction above the floor, and the background."""
@@ -95,15 +97,6 @@ class SceneTemplate(Model):
     def _bg(cls, v):
         return v if v in ("auto", "sky") else parse_color(v)
 
-    def background_color(self) -> RGB | None:
-        """Linear RGB to composite behind the scene, or ``None`` to show the sky itself."""
-        if self.background == "sky":
-            return None
-        if self.background == "auto":
-            mean = [sum(c[i] for c in self.ground.colors) / len(self.ground.colors) for i in range(3)]
-            return tuple(self.environment.exposure * m for m in mean)
-        return self.background
-
 
 def available_templates() -> list[str]:
     return sorted(p.stem for p in scenes_dir().glob("*.yaml") if p.stem != "cameras")
@@ -146,5 +139,13 @@ def load_template(name: str = "studio", overrides: dict | None = None, base: Pat
 
 
 def camera_presets() -> dict[str, dict]:
-    """The named camera presets of ``scenes/cameras.yaml``."""
-    return read_yaml(scenes_dir() / "cameras.yaml").data or {}
+    """The named camera presets of ``scenes/cameras.yaml``: each the fields it sets, checked
+    against the :class:`~pipeline.config.models.Camera` model."""
+    doc = read_yaml(scenes_dir() / "cameras.yaml")
+    presets = doc.data or {}
+    for name, values in presets.items():
+        try:
+            Camera.model_validate(values)
+        except ValidationError as exc:
+            raise validation_error(exc, doc, (name,)) from None
+    return {name: dict(values) for name, values in presets.items()}

@@ -1,0 +1,90 @@
+"""Phase 3 of a run: the files made from the whole run, once its frames are in.
+
+The plots (drawn while the workers start up, or after the last frame when this process
+rendered), the warp's own files, and ``manifest.json`` last: a manifest means a finished run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from pipeline import atomic
+from pipeline.jobs.plan import Plan
+from pipeline.kinematics.fk import forward_kinematics
+from pipeline.machine import package_versions
+from pipeline.mocap.amc_writer import write_amc
+from pipeline.outputs.manifest import file_entry, write_manifest
+from pipeline.render.variant import VariantChoice
+from pipeline.timewarp.resample import resample
+from pipeline.timewarp.spec import build_timemap, retime
+from pipeline.timewarp.timemap import TimeMap
+
+
+def plots(plan: Plan, fig_dir: Path) -> list[Path]:
+    """The warp curve and the joint-speed plot."""
+    from pipeline.outputs import figures  # matplotlib's import is over a second; only plots need it
+
+    out = plan.config.outputs
+    formats = list(dict.fromkeys(out.figure_formats))
+    made = []
+    if out.warp_curve.enabled:
+        made += figures.write_figure(figures.warp_curve_figure(plan.timemap, f"{plan.name}: time warp"),
+                                     fig_dir / "warp_curve", formats)
+    if out.joint_speed.enabled:
+        po, pw = forward_kinematics(plan.original), forward_kinematics(_fine_warped(plan))
+        bone = out.joint_speed.joint or figures.fastest_hand(po)
+        labels = plan.config.view.labels
+        made += figures.write_figure(
+            figures.joint_speed_figure(po, pw, bone, plan.timemap, (labels.original, labels.warped)),
+            fig_dir / "joint_speed", formats)
+    return made
+
+
+def _fine_warped(plan: Plan):
+    """The warped motion at the input's rate, so its speed curve is as smooth as the original's."""
+    if plan.timemap.fps_out >= plan.original.fps:
+        return plan.warped
+    spec = dataclasses.replace(plan.warp_spec, fps=None)
+    timemap: TimeMap = (build_timemap(spec, plan.original) if spec.align_to is None
+                        else retime(plan.timemap, 1.0, plan.original.fps))
+    return resample(plan.original, timemap, spec.interpolation)
+
+
+def warp_files(plan: Plan, out_dir: Path) -> list[Path]:
+    """The time map as CSV and the warped motion as AMC."""
+    warp_dir = out_dir / "warp"
+    atomic.write_text(warp_dir / "timemap.csv", plan.timemap.to_csv())
+    amc = write_amc(plan.warped, warp_dir / "warped.amc", comment=f"{plan.name}: the warped motion (mocap-pipeline)")
+    return [warp_dir / "timemap.csv", amc]
+
+
+def write_run_manifest(plan: Plan, out_dir: Path, choice: VariantChoice, key: str, result) -> Path:
+    """``manifest.json``: the resolved config, inputs, versions, frames, time map, timings, outputs."""
+    t = result.timings
+    data = {
+        "name": plan.name,
+        "config": plan.loaded.resolved(),
+        "config_file": None if plan.loaded.path is None else str(plan.loaded.path),
+        "config_hash": plan.loaded.hash(),
+        "render_key": key,
+        "inputs": [{"path": p, "sha256": h} for p, h in plan.inputs.items()],
+        "versions": package_versions(),
+        "variant": choice.as_dict(),
+        "workers": result.workers,
+        "worker_start": result.worker_start,
+        "frames": _frames_entry(plan, out_dir, result),
+        "timemap": {"n_input": plan.timemap.n_input, "n_output": plan.timemap.n_output, "curve": plan.timemap.curve,
+                    "keys": plan.timemap.keys.tolist()},
+        "timings_s": {k: round(v, 4) for k, v in t.items()},
+        "seconds_per_frame": round(t["frames_s"] / result.frames_rendered, 4) if result.frames_rendered else None,
+        "outputs": [file_entry(p, out_dir) for p in result.outputs],
+    }
+    return write_manifest(out_dir / "manifest.json", data)
+
+
+def _frames_entry(plan: Plan, out_dir: Path, result) -> dict:
+    return {"count": len(plan.frames), "rendered": result.frames_rendered, "reused": result.frames_skipped,
+            "output_length": plan.n_output, "fps": plan.fps, "video_fps": plan.video_fps,
+            "resolution": list(plan.resolution), "spp": plan.settings.spp,
+            "files": [file_entry(out_dir / "frames" / f"frame_{int(j):05d}.png", out_dir) for j in plan.frames]}
