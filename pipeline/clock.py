@@ -12,6 +12,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TypeVar
+import resource
 
 T = TypeVar("T")
 
@@ -43,7 +44,6 @@ def now() -> tuple[float, float]:
 def cpu_seconds() -> tuple[float, float]:
     """CPU seconds (user + system) of this process, all its threads, and of its ended child
     processes (render workers, once joined)."""
-    import resource
 
     me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
     return me.ru_utime + me.ru_stime, kids.ru_utime + kids.ru_stime

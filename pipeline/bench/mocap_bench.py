@@ -15,6 +15,14 @@ from pipeline.bench.timing import Result, interleaved, median
 from pipeline.kinematics.fk import forward_kinematics
 from pipeline.mocap.amc import parse_amc
 from pipeline.mocap.asf import read_asf
+from pipeline.timewarp.resample import resample
+from pipeline.timewarp.timemap import from_keys
+import re
+import os
+import subprocess
+import sys
+import tempfile
+import time
 
 PARSE_TARGET_MBS = 45.0
 FK_TARGET_BFS = 3e6
@@ -58,8 +66,6 @@ def bench_warp(asf: Path, amc: Path, repeat: int = 5) -> Result:
 
     The ratio column is warp / FK (the target: warping costs less than FK itself).
     """
-    from pipeline.timewarp.resample import resample
-    from pipeline.timewarp.timemap import from_keys
 
     skel = read_asf(asf)
     motion = parse_amc(Path(amc).read_bytes(), skel)
@@ -82,7 +88,6 @@ EXPORT_MEMORY_TARGET = 3.0  # peak RSS of parse + FK + export, in file sizes
 
 def long_amc(amc: Path, size_mb: float, out: Path) -> Path:
     """An AMC of about ``size_mb`` MB: ``amc``'s frames over and over, renumbered."""
-    import re
 
     data = Path(amc).read_bytes()
     first = re.search(rb"(?m)^[ \t]*1[ \t]*\r?$", data)
@@ -104,11 +109,6 @@ def bench_export_memory(asf: Path, amc: Path, size_mb: float = 300.0) -> Result:
     """Peak RSS of ``mocap export`` (parse, FK, .npz) of a long AMC, in multiples of its size;
     the child's own peak (``wait4``), so nothing this process did counts. The baseline column
     note names the peak of the same command on the original clip (Python, numpy, the imports)."""
-    import os
-    import subprocess
-    import sys
-    import tempfile
-    import time
 
     def peak(motion: Path, folder: Path) -> tuple[int, float]:
         t0 = time.perf_counter()

@@ -28,6 +28,13 @@ from pipeline.bench.timing import Result, parallel_ceiling
 from pipeline.config.load import load_config
 from pipeline.jobs.plan import make_plan
 from pipeline.colors import linear_to_srgb
+from pipeline.checks.compare import compare
+from pipeline.jobs.writer import FrameWriter
+from pipeline.jobs.workers import FrameFiles
+from pipeline.jobs.workers import RenderPool
+import json
+import subprocess
+import sys
 
 CYCLES_PANEL_S = 0.27  # Blender Cycles on the same scene, 2 threads, ~42 dB (docs/rendering-notes)
 TARGET_FPS = 4.0
@@ -44,7 +51,6 @@ def _rss_mb() -> float:
 
 def psnr(a: np.ndarray, b: np.ndarray) -> float:
     """PSNR in dB of two linear images, compared as sRGB in [0, 1] (the golden checks' metric)."""
-    from pipeline.checks.compare import compare
 
     return compare(linear_to_srgb(a), linear_to_srgb(b)).psnr
 
@@ -57,7 +63,7 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
                  reference_spp: int = 1024, workers: int = 2) -> list[Result]:
     """End-to-end side-by-side frames, in-place updates vs load_dict per frame; and the job's
     ``workers`` processes in steady state on twice the frames."""
-    from pipeline.render.views import FrameRenderer
+    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
 
     plan = _plan(sets)
     frames = np.linspace(0, plan.n_output - 1, n_frames).astype(int)
@@ -103,8 +109,6 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
 
 def _writer(folder: Path):
     """The job's frame writer (a thread writing each frame's PNG while the next renders) into ``folder``."""
-    from pipeline.jobs.writer import FrameWriter
-    from pipeline.jobs.workers import FrameFiles
 
     folder.mkdir(parents=True, exist_ok=True)
     return FrameWriter(FrameFiles(folder, exr=False), "bench", sink=None)
@@ -127,7 +131,6 @@ def _steady_state(plan, choice, frames: np.ndarray, workers: int, tmp: Path) -> 
     """Seconds per frame of ``workers`` render processes (one thread each) with this process
     writing the PNGs, as the job does, from the moment every worker has delivered its first
     frame (start-up over, the e2e case measures it) to the last frame."""
-    from pipeline.jobs.workers import RenderPool
 
     arrived, writer = [], _writer(tmp / "job")
     with RenderPool(plan, choice, workers, False, [int(j) for j in frames], threads=1) as pool:
@@ -141,7 +144,7 @@ def _steady_state(plan, choice, frames: np.ndarray, workers: int, tmp: Path) -> 
 
 def bench_memory(n_frames: int = 1000, baseline_frames: int = 100) -> Result:
     """Resident memory growth over many frames: update in place vs load_dict per frame."""
-    from pipeline.render.views import FrameRenderer
+    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
 
     plan = _plan(["render.resolution=[160,90]", "render.spp=1"])
     fr = FrameRenderer(plan.job)
@@ -172,9 +175,6 @@ def _cli_render(out: Path, variant: str, sets=(), *args: str) -> tuple[float, di
     """``mocap render`` (the demo with ``sets`` overrides, ``args`` added) as a user runs it, in
     a process of its own (which has not loaded Mitsuba, so its workers start as they do for a
     user): its wall seconds and its manifest."""
-    import json
-    import subprocess
-    import sys
 
     cmd = [sys.executable, "-m", "pipeline", "-q", "render", "--out-dir", str(out), "--force", "--no-progress",
            *[a for s in (f"render.variant={variant}", *sets) for a in ("--set", s)], *args]

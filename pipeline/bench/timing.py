@@ -9,6 +9,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from pipeline.clock import cpu_seconds
+import multiprocessing
 
 
 @dataclass
@@ -106,7 +107,6 @@ def parallel_ceiling(processes: int = 2, n: int = 6_000_000, rounds: int = 3) ->
     on this machine (``processes`` when the CPUs are truly independent; less where they share a
     physical core or the host throttles). The yardstick for the render workers' speed-up.
     Alternating rounds, the fastest of each kind."""
-    import multiprocessing
 
     ones, boths = [], []
     with multiprocessing.get_context("spawn").Pool(processes) as pool:

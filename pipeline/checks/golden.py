@@ -27,6 +27,9 @@ from pipeline.checks.report import Summary, diff_images
 from pipeline.config.load import LoadedConfig, load_config, where
 from pipeline.errors import InputError
 from pipeline.outputs.images import read_image, write_png
+from pipeline.jobs.plan import make_plan
+from pipeline.render.variant import select_variant
+from pipeline.machine import package_versions
 
 UPDATE_ENV = "MOCAP_UPDATE_GOLDENS"
 META = "golden.json"
@@ -61,9 +64,7 @@ def check_settings(loaded: LoadedConfig) -> LoadedConfig:
 
 def render_check(loaded: LoadedConfig) -> tuple[str, dict[str, np.ndarray], dict]:
     """``(name, {file name: (H, W, 3) uint8}, metadata)`` of the config's check frames."""
-    from pipeline.jobs.plan import make_plan
-    from pipeline.render.variant import select_variant
-    from pipeline.render.views import FrameRenderer
+    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the variant is set
 
     checked = check_settings(loaded)
     plan = make_plan(checked)
@@ -77,7 +78,6 @@ def render_check(loaded: LoadedConfig) -> tuple[str, dict[str, np.ndarray], dict
     choice = select_variant(checked.config.render.variant)
     renderer = FrameRenderer(plan.job, denoise=False)
     images = {f"frame_{j:05d}.png": renderer.frame(int(j), labels=False).image for j in frames}
-    from pipeline.machine import package_versions
 
     v = package_versions()
     meta = {"config": loaded.name, "frames": list(map(int, frames)), "resolution": list(plan.resolution),

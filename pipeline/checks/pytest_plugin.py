@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 
 from pipeline.checks.golden import update_requested
+import numpy as np
 
 
 def pytest_addoption(parser) -> None:
@@ -38,9 +39,8 @@ class GoldenChecker:
     def check(self, name: str, image, thresholds=None) -> None:
         """Compare an ``(H, W, 3)`` image (uint8 or float in [0, 1]) or an image file with
         ``<golden_dir>/<name>.png``."""
-        import numpy as np
 
-        from pipeline.checks.report import diff_images
+        from pipeline.checks.report import diff_images  # a plugin loads in every pytest session of the venv: its imports wait for use
         from pipeline.config.models import Thresholds
         from pipeline.outputs.images import read_image, write_png
         from pipeline.raster.srgb import to_uint8
@@ -65,7 +65,7 @@ class GoldenChecker:
 
     def check_config(self, config, sets=(), data_root=None) -> None:
         """Render a config's ``check`` frames and compare them with ``<golden_dir>/<name>/``."""
-        from pipeline.checks.golden import run_check
+        from pipeline.checks.golden import run_check  # a plugin loads in every pytest session of the venv: its imports wait for use
         from pipeline.config.load import load_config
 
         loaded = load_config(config, list(sets), data_root)

@@ -21,6 +21,8 @@ import click
 
 from pipeline import __version__
 from pipeline.errors import InputError, Terminated, os_error_line, stop_signal
+import tempfile
+import traceback
 
 
 class ExitStatus(enum.IntEnum):
@@ -56,7 +58,7 @@ def cli(verbose: int, quiet: bool) -> None:
 
 
 def _register() -> None:
-    from pipeline.cli import bench_command, check_commands, mocap_commands, render_commands
+    from pipeline.cli import bench_command, check_commands, mocap_commands, render_commands  # each imports its stage when run, so --help and validate start fast
 
     cli.add_command(mocap_commands.export)
     cli.add_command(mocap_commands.warp)
@@ -115,8 +117,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _internal_error(exc: Exception) -> int:
-    import tempfile
-    import traceback
 
     try:
         fd, path = tempfile.mkstemp(prefix="mocap-error-", suffix=".txt")

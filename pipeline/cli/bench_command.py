@@ -9,20 +9,20 @@ from pathlib import Path
 import click
 
 from pipeline.bench.timing import CpuLoad, Result
+from pipeline.config.paths import data_root
+from pipeline.mocap.demo import demo_paths
 
 CASES = ("parse", "fk", "warp", "export-memory", "render", "memory", "e2e", "workers")
 
 
 def _default_pair() -> tuple[Path, Path]:
     """walk_fwd_circle (the issue's reference clip) when the shared data is there, else the demo."""
-    from pipeline.config.paths import data_root
 
     data = data_root()
     if data is not None:
         asf, amc = data / "nycu_ca2024_lab3" / "walker.ASF", data / "nycu_ca2024_lab3" / "walk_fwd_circle.AMC"
         if asf.exists() and amc.exists():
             return asf, amc
-    from pipeline.mocap.demo import demo_paths
 
     return demo_paths()
 
@@ -65,7 +65,7 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
     config from scratch, as `mocap render`; the median of up to 3 runs, --repeat 1 for one),
     workers (1 vs 2 render processes).
     """
-    from pipeline.bench import mocap_bench
+    from pipeline.bench import mocap_bench  # a stage's imports wait until its command runs (fast --help)
 
     if (skeleton is None) != (motion is None):
         raise click.UsageError("give both --skeleton and --motion, or neither")
@@ -84,7 +84,7 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
         if "export-memory" in cases:
             results.append(mocap_bench.bench_export_memory(asf, amc))
         if {"render", "memory", "e2e", "workers"} & set(cases):
-            from pipeline.bench import render_bench
+            from pipeline.bench import render_bench  # a stage's imports wait until its command runs (fast --help)
             from pipeline.render.variant import select_variant
 
             choice = select_variant(variant)

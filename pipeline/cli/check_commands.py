@@ -12,7 +12,7 @@ _path = click.Path(path_type=Path)
 
 
 def _thresholds(fail, failpercent, psnr):
-    from pipeline.config.models import Thresholds
+    from pipeline.config.models import Thresholds  # pydantic's models wait until a command runs (fast --help)
 
     given = {"fail": fail, "failpercent": failpercent, "psnr": psnr}
     return Thresholds(**{k: v for k, v in given.items() if v is not None})
@@ -42,7 +42,7 @@ def diff(reference, candidate, fail, failpercent, psnr, report_dir):
     Exit status: 0 all match, 1 some differ (see the report), 2 bad input (a missing file or
     frame, different sizes, an unreadable image).
     """
-    from pipeline.checks.report import diff_paths
+    from pipeline.checks.report import diff_paths  # a stage's imports wait until its command runs (fast --help)
 
     summary = diff_paths(reference, candidate, _thresholds(fail, failpercent, psnr), report_dir)
     _print(summary)
@@ -59,7 +59,7 @@ def diff(reference, candidate, fail, failpercent, psnr, report_dir):
               help="Folder for the report (default: outputs/<name>/check-report).")
 def check(config, sets, data_root, skeleton_file, motion_file, warp_keys, golden_dir, update, report_dir):
     """Render CONFIG's check frames and compare them with its goldens (exit 1 when they differ)."""
-    from pipeline.checks.golden import run_check, update_requested
+    from pipeline.checks.golden import run_check, update_requested  # a stage's imports wait until its command runs (fast --help)
 
     loaded = load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys)
     report_dir = report_dir or Path("outputs") / loaded.name / "check-report"

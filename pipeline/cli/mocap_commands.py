@@ -12,7 +12,8 @@ from pydantic import ValidationError
 from pipeline import atomic
 from pipeline.config.paths import data_root
 from pipeline.config.base import validation_error
-from pipeline.config.warp_model import WarpConfig, spec_from_config, spec_from_file
+from pipeline.config.warp_model import WarpConfig, to_spec
+from pipeline.jobs.inputs import warp_from_file
 from pipeline.errors import InputError
 from pipeline.mocap.amc import read_amc
 from pipeline.mocap.amc_writer import write_amc
@@ -95,14 +96,14 @@ def _spec(motion: Motion, keys, frames, curve, speed, fps_out, no_pin_ends, inte
     if spec is not None:
         if given:
             raise click.UsageError("give either --spec or warp flags, not both")
-        return spec_from_file(spec, motion, data_root(data_root_dir))
+        return warp_from_file(spec, motion, data_root(data_root_dir))
     try:
         cfg = WarpConfig.model_validate(given)
     except ValidationError as exc:
         err = validation_error(exc, None)
         flag = _FLAG_OF.get((err.key or "").split(".")[0].split("[")[0], "a warp flag")
         raise InputError(f"{flag}: {err.message}") from None
-    return spec_from_config(cfg, motion, None, None)
+    return to_spec(cfg, None)
 
 
 def write_timemap(tm: TimeMap, path: Path) -> Path:

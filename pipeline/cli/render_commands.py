@@ -11,6 +11,8 @@ import click
 
 from pipeline.config.load import load_config
 from pipeline.errors import InputError
+import io
+import json
 
 log = logging.getLogger(__name__)
 _file = click.Path(path_type=Path, dir_okay=False)
@@ -49,7 +51,7 @@ def load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys
 @click.option("--no-labels", is_flag=True, help="Leave out titles and frame counters.")
 def render_frame(config, sets, data_root, skeleton_file, motion_file, warp_keys, frame_index, output, no_labels):
     """Render one output frame of CONFIG (default: the built-in demo) to an image, for a quick look."""
-    from pipeline.jobs.plan import make_plan
+    from pipeline.jobs.plan import make_plan  # a stage's imports wait until its command runs (fast --help)
     from pipeline.outputs.images import write_exr, write_png
     from pipeline.render.variant import select_variant
 
@@ -61,7 +63,7 @@ def render_frame(config, sets, data_root, skeleton_file, motion_file, warp_keys,
     if frame_index >= plan.n_output:
         raise InputError(f"--frame {frame_index} is past the last output frame ({plan.n_output - 1})")
     choice = select_variant(loaded.config.render.variant)
-    from pipeline.render.views import FrameRenderer
+    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the variant is set
 
     t0 = time.perf_counter()
     frame = FrameRenderer(plan.job).frame(frame_index, labels=not no_labels)
@@ -94,8 +96,8 @@ def render(config, sets, data_root, skeleton_file, motion_file, warp_keys, out_d
     Writes frames/, <name>.mp4, <name>.gif, figures/ and manifest.json. Frames already rendered
     for the same resolved config are reused, so an interrupted run resumes where it stopped.
     """
-    from pipeline.cli.app import ExitStatus
-    from pipeline.jobs import render_job
+    from pipeline.cli.app import ExitStatus  # app imports this module: a cycle at import time
+    from pipeline.jobs import render_job  # a stage's imports wait until its command runs (fast --help)
 
     loaded = load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys)
     if dry_run:
@@ -121,12 +123,11 @@ def render(config, sets, data_root, skeleton_file, motion_file, warp_keys, out_d
 
 
 def _dry_run(loaded, out_dir: Path, workers, force) -> None:
-    import io
 
-    from ruamel.yaml import YAML
+    from ruamel.yaml import YAML  # only --dry-run prints YAML
 
-    from pipeline.jobs import render_job
-    from pipeline.jobs.plan import make_plan
+    from pipeline.jobs import render_job  # a stage's imports wait until its command runs (fast --help)
+    from pipeline.jobs.plan import make_plan  # a stage's imports wait until its command runs (fast --help)
     from pipeline.jobs.prepare import done_frames, frame_key
     from pipeline.jobs.sink import GIF_MEMORY_WARNING, gif_frames_bytes
     from pipeline.jobs.workers import FrameFiles
@@ -174,7 +175,7 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
 @config_options
 def validate(config, sets, data_root, skeleton_file, motion_file, warp_keys):
     """Check CONFIG without rendering: keys, types, files, warp and frame range."""
-    from pipeline.jobs.plan import make_plan
+    from pipeline.jobs.plan import make_plan  # a stage's imports wait until its command runs (fast --help)
 
     loaded = load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys)
     plan = make_plan(loaded)
@@ -186,9 +187,8 @@ def validate(config, sets, data_root, skeleton_file, motion_file, warp_keys):
 @click.option("--markdown", is_flag=True, help="A Markdown table of every key instead (the config reference in docs/configs.md).")
 def schema(markdown: bool):
     """Print the JSON Schema of run configs (point your editor's YAML support at it)."""
-    import json
 
-    from pipeline.config.models import Config
+    from pipeline.config.models import Config  # pydantic's models wait until a command runs (fast --help)
 
     if markdown:
         from pipeline.config.reference import markdown_reference

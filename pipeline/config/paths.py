@@ -12,6 +12,7 @@ import os
 from pathlib import Path
 
 from pipeline.errors import InputError
+from pipeline.mocap.demo import demo_paths
 
 DATA_PREFIX = "data:"
 BUILTIN_PREFIX = "builtin:"
@@ -34,7 +35,6 @@ def resolve_input(value: str, kind: str, base: Path | None, root: Path | None, w
         name = text[len(BUILTIN_PREFIX):]
         if name != "demo":
             raise InputError(f"unknown built-in motion {name!r}; expected builtin:demo", **where)
-        from pipeline.mocap.demo import demo_paths
 
         asf, amc = demo_paths()
         return asf if kind == "asf" else amc

@@ -9,11 +9,8 @@ from pydantic import AfterValidator, BeforeValidator, Field, PositiveFloat, Vali
 
 from pipeline import limits
 from pipeline.config.base import Model, validation_error
-from pipeline.config.paths import resolve_input
-from pipeline.config.yaml_source import read_yaml
+from pipeline.config.yaml_source import KeyPath, YamlDoc, read_yaml
 from pipeline.errors import InputError
-from pipeline.mocap.amc import read_amc
-from pipeline.mocap.asf import read_asf
 from pipeline.mocap.motion import Motion
 from pipeline.timewarp.spec import WarpSpec
 from pipeline.timewarp.timemap import parse_key
@@ -86,40 +83,35 @@ class WarpConfig(Model):
         return self.align_to
 
 
-def warp_spec(motion: Motion | None = None, base: Path | None = None, root: Path | None = None, **fields) -> WarpSpec:
+def warp_spec(reference: Motion | None = None, **fields) -> WarpSpec:
     """A :class:`WarpSpec` from the keys of a config's ``warp`` section, validated, the rest at
-    their defaults: ``warp_spec(keys=["110:80"], curve="smooth", fps=30)``. ``motion`` is needed
-    only with ``align_to`` (its skeleton and rate), ``base``/``root`` for its relative paths."""
+    their defaults: ``warp_spec(keys=["110:80"], curve="smooth", fps=30)``. With ``align_to``,
+    pass the reference motion itself as ``reference`` (this module reads no motion files)."""
     try:
         cfg = WarpConfig.model_validate(fields)
     except ValidationError as exc:
         raise validation_error(exc, None, ("warp",)) from None
-    return spec_from_config(cfg, motion, base, root)
+    return to_spec(cfg, reference)
 
 
-def spec_from_file(path: Path, motion: Motion, root: Path | None) -> WarpSpec:
-    """A :class:`WarpSpec` from a YAML file holding a ``warp:`` section or a bare warp mapping."""
+def read_warp_file(path: Path) -> tuple[WarpConfig, YamlDoc, KeyPath]:
+    """The warp of a YAML file holding a ``warp:`` section or a bare warp mapping, validated;
+    with the document and the key path of the section, for errors that point at a line."""
     doc = read_yaml(path)
     data, prefix = doc.data, ()
     if isinstance(data, dict) and "warp" in data:
         data, prefix = data["warp"], ("warp",)
     try:
-        cfg = WarpConfig.model_validate(data)
+        return WarpConfig.model_validate(data), doc, prefix
     except ValidationError as exc:
         raise validation_error(exc, doc, prefix) from None
-    return spec_from_config(cfg, motion, path.parent, root, doc, prefix)
 
 
-def spec_from_config(cfg: WarpConfig, motion: Motion, base: Path | None, root: Path | None, doc=None, prefix=()) -> WarpSpec:
-    """Turn a validated ``warp`` section into a :class:`WarpSpec` (loading any reference motion)."""
-    reference = None
-    if cfg.align is not None:
-        key = prefix + ("align_to",)
-        where = {"path": doc.path if doc else None, "line": doc.line_of(key) if doc else None, "key": ".".join(map(str, key))}
-        skel = motion.skeleton
-        if cfg.align.asf:
-            skel = read_asf(resolve_input(cfg.align.asf, "asf", base, root, where))
-        reference = read_amc(resolve_input(cfg.align.amc, "amc", base, root, where), skel, fps=cfg.align.fps or motion.fps)
+def to_spec(cfg: WarpConfig, reference: Motion | None) -> WarpSpec:
+    """A validated ``warp`` section as the core's :class:`WarpSpec`; ``reference`` is the
+    motion ``align_to`` names, read by the caller."""
+    if (cfg.align is None) != (reference is None):
+        raise ValueError("a reference motion goes with align_to, and only with it")
     return WarpSpec(
         keys=tuple(cfg.keys), curve=cfg.curve, frames=cfg.frames, speed=cfg.speed, fps=cfg.fps,
         pin_ends=cfg.pin_ends, interpolation=cfg.interpolation, align_to=reference, band=cfg.dtw.band,

@@ -22,18 +22,14 @@ from numpy.typing import NDArray
 
 from pipeline.config.load import LoadedConfig, config_hash, where
 from pipeline.config.models import Camera
-from pipeline.config.paths import resolve_input
-from pipeline.config.warp_model import spec_from_config
 from pipeline.errors import InputError
 from pipeline.geometry.capsules import CapsuleRig, build_rig, mesh_bounds
 from pipeline.geometry.radii import bone_radii
+from pipeline.jobs.inputs import load_motions, warp_of
 from pipeline.kinematics.fk import Poses, forward_kinematics
-from pipeline.mocap.amc import read_amc
-from pipeline.mocap.asf import read_asf
 from pipeline.mocap.motion import Motion
 from pipeline.mocap.skeleton import Skeleton
 from pipeline.machine import package_versions
-from pipeline.outputs.manifest import sha256
 from pipeline.render.camera import CameraPath, CameraSpec, camera_paths
 from pipeline.render.job import Figure, RenderJob
 from pipeline.render.denoise import NO_DENOISER, denoiser_installed
@@ -44,6 +40,7 @@ from pipeline.render import look
 from pipeline.timewarp.resample import resample
 from pipeline.timewarp.spec import WarpSpec, warp_motion
 from pipeline.timewarp.timemap import TimeMap, from_keys
+from pipeline.rotations import matrix_to_quat, quat_multiply
 
 log = logging.getLogger(__name__)
 
@@ -106,7 +103,6 @@ def _to_display(poses: Poses, scale: float, up: str) -> Poses:
     if up == "z":
         r = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # (x, y, z) -> (x, z, -y)
         start, end = start @ r.T, end @ r.T
-        from pipeline.rotations import matrix_to_quat, quat_multiply
 
         q = quat_multiply(matrix_to_quat(r), q)
     return Poses(poses.skeleton, start, end, q, poses.fps, poses.frame_ids)
@@ -138,35 +134,11 @@ def choose_variant_of(loaded: LoadedConfig) -> VariantChoice:
         raise InputError(exc.message, **where(loaded, "render", "variant")) from None
 
 
-def load_motions(loaded: LoadedConfig) -> tuple[Skeleton, Motion, dict[str, str]]:
-    """The config's skeleton and motion, and the SHA-256 of their files."""
-    m = loaded.config.motion
-    asf = resolve_input(m.asf, "asf", loaded.base, loaded.data_root, where(loaded, "motion", "asf"))
-    amc = resolve_input(m.amc, "amc", loaded.base, loaded.data_root, where(loaded, "motion", "amc"))
-    skel = read_asf(asf)
-    motion = read_amc(amc, skel, fps=m.fps)
-    if motion.n_frames < 2:
-        raise InputError(f"the motion has {motion.n_frames} frame(s); expected at least 2 to render", amc)
-    return skel, motion, {str(asf): sha256(asf), str(amc): sha256(amc)}
-
-
-def warp_spec(loaded: LoadedConfig, motion: Motion) -> tuple[WarpSpec, dict[str, str]]:
-    cfg = loaded.config.warp
-    extra = {}
-    if cfg.align is not None:
-        for kind in ("amc", "asf"):
-            value = getattr(cfg.align, kind)
-            if value:
-                p = resolve_input(value, kind, loaded.base, loaded.data_root, where(loaded, "warp", "align_to"))
-                extra[str(p)] = sha256(p)
-    return spec_from_config(cfg, motion, loaded.base, loaded.data_root, loaded.doc, ("warp",)), extra
-
-
 def make_plan(loaded: LoadedConfig) -> Plan:
     """Everything a render of ``loaded`` needs (see the module docstring)."""
     cfg = loaded.config
     skel, original, inputs = load_motions(loaded)
-    spec, extra = warp_spec(loaded, original)
+    spec, extra = warp_of(loaded, original)
     inputs.update(extra)
     warped, tm = _warp(loaded, original, spec)
     fps = tm.fps_out

@@ -24,7 +24,7 @@ class Progress:
 
     def __enter__(self) -> Progress:
         if self.tty:
-            from rich.console import Console
+            from rich.console import Console  # rich takes a twentieth of a second; only a terminal shows a bar
             from rich.progress import BarColumn, MofNCompleteColumn, Progress as RichProgress, TextColumn, \
                 TimeElapsedColumn, TimeRemainingColumn
 

@@ -19,6 +19,7 @@ import sys
 from pipeline import atomic
 from pipeline.machine import pixel_identity
 from pipeline.render.variant import VariantChoice, cache_dir
+from pipeline.machine import package_versions
 
 log = logging.getLogger(__name__)
 
@@ -38,7 +39,6 @@ print(320 * 96 * 8 / best)
 
 
 def _key(choice: VariantChoice) -> str:
-    from pipeline.machine import package_versions
 
     who = pixel_identity(choice.variant, choice.llvm_version, package_versions())
     return json.dumps({**who, "cores": os.cpu_count()}, sort_keys=True)

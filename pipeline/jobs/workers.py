@@ -21,6 +21,10 @@ from numpy.typing import NDArray
 
 from pipeline.clock import Spent, now
 from pipeline.jobs.pool import WorkerDied, WorkerPool, start_method
+from pipeline.outputs.images import read_metadata
+from pipeline.outputs.integrity import is_whole
+from pipeline.render.variant import apply_variant
+from pipeline.jobs.plan import camera_spec
 
 __all__ = ["ONION", "RENDER_KEY_ATTR", "FrameFiles", "RenderPool", "Rendered", "WorkerDied", "carries_key", "init",
            "start_method", "work"]
@@ -32,8 +36,6 @@ ONION = -1  # the task number of the onion-skin still
 def carries_key(path: Path, key: str) -> bool:
     """Whether the image file at ``path`` exists, was written with render key ``key`` and is
     whole (its checksums hold), so that it can be reused; a damaged one is rendered again."""
-    from pipeline.outputs.images import read_metadata
-    from pipeline.outputs.integrity import is_whole
 
     return path.is_file() and read_metadata(path, RENDER_KEY_ATTR) == key and is_whole(path)
 
@@ -62,10 +64,9 @@ _worker: dict = {}  # this worker process's plan, renderer and targets (set once
 def init(plan, choice, threads: int, want_linear: bool) -> None:
     """Set up a worker (or the parent, for one worker): variant, threads, the plan."""
     mark = now()
-    from pipeline.render.variant import apply_variant
 
     apply_variant(choice)
-    import drjit as dr
+    import drjit as dr  # Dr.Jit starts threads: a parent that forks workers must not load it
 
     if threads:
         dr.set_thread_count(int(threads))
@@ -93,13 +94,12 @@ def work(j: int) -> Rendered:
     mark = now()
     plan = _worker["plan"]
     if j == ONION:
-        from pipeline.jobs.plan import camera_spec
-        from pipeline.render.onion import onion_skin
+        from pipeline.render.onion import onion_skin  # Mitsuba loads in the worker, never in the forking parent
 
         o = plan.config.outputs.onion_skin
         still = onion_skin(plan.job, o.poses, tuple(o.resolution), o.spp, camera_spec(plan.loaded), o.fade)
         return Rendered(ONION, still.image, None, still.render, still.update, Spent.since(mark))
-    from pipeline.render.views import FrameRenderer
+    from pipeline.render.views import FrameRenderer  # Mitsuba loads in the worker, never in the forking parent
 
     setup = Spent()
     if _worker["renderer"] is None:

@@ -17,6 +17,9 @@ from pipeline import atomic
 from pipeline.errors import InputError
 from pipeline.raster.buffers import image_buf, pixels
 from pipeline.raster.srgb import to_uint8
+import struct
+import zlib
+from isal import isal_zlib
 
 def write_png(path: str | Path, srgb: NDArray, metadata: dict[str, str] | None = None, fast: bool = False) -> Path:
     """An 8-bit sRGB PNG (input sRGB float in [0, 1], or uint8), written atomically.
@@ -59,10 +62,6 @@ def png_bytes(img: NDArray[np.uint8], metadata: dict[str, str] | None = None) ->
     and PNG readers take differently), tagged sRGB, with ``metadata`` as
     ``tEXt`` chunks (Latin-1 keys and values, as OpenImageIO reads them back), rows unfiltered,
     compressed with ISA-L's deflate at level 1 (faster than zlib's level 1, and a little smaller)."""
-    import struct
-    import zlib
-
-    from isal import isal_zlib
 
     h, w, c = img.shape
     if c not in _PNG_COLOR_TYPE:

@@ -7,6 +7,7 @@ import OpenImageIO as oiio
 from numpy.typing import NDArray
 
 from pipeline.raster.buffers import image_buf, pixels
+from PIL import Image
 
 def hstack(panels: list[NDArray]) -> NDArray:
     """Panels of equal height side by side."""
@@ -18,7 +19,6 @@ def hstack(panels: list[NDArray]) -> NDArray:
 def resize_uint8(img: NDArray[np.uint8], width: int, height: int) -> NDArray[np.uint8]:
     """8-bit ``(H, W, 3)`` pixels resized with a Lanczos filter (Pillow's: an order of magnitude
     cheaper than OpenImageIO's lanczos3 for a contact-sheet thumbnail)."""
-    from PIL import Image
 
     return np.asarray(Image.fromarray(np.ascontiguousarray(img)).resize((width, height), Image.Resampling.LANCZOS))
 

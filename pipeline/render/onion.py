@@ -23,6 +23,7 @@ from pipeline.render.renderer import SceneRenderer
 from pipeline.render.scene import MeshSpec
 from pipeline.render.settings import RenderSettings
 from pipeline.render.views import Frame
+from pipeline.kinematics.fk import Poses
 
 
 def strobe_offsets(job: RenderJob, frames: NDArray[np.int64], camera: CameraSpec) -> NDArray[np.float64]:
@@ -41,7 +42,6 @@ def strobe_offsets(job: RenderJob, frames: NDArray[np.int64], camera: CameraSpec
 
 
 def _shifted(poses, shift):
-    from pipeline.kinematics.fk import Poses
 
     return Poses(poses.skeleton, poses.start + shift[:, None], poses.end + shift[:, None], poses.orientation,
                  poses.fps, poses.frame_ids)

@@ -27,6 +27,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from pipeline.errors import InputError
+from pipeline.machine import package_versions
+from pipeline import atomic
 
 log = logging.getLogger(__name__)
 
@@ -96,7 +98,6 @@ def cache_dir() -> Path:
 def _probe_key(path: str) -> str:
     """What decides a probe's outcome: the library file (real path, size, mtime), the Mitsuba and
     Dr.Jit builds and this Python."""
-    from pipeline.machine import package_versions
 
     real = os.path.realpath(path)
     st = os.stat(real)
@@ -112,7 +113,6 @@ def probe_llvm(path: str, timeout: float = 120.0) -> tuple[bool, str]:
     so later commands skip the child process; a new libLLVM, Mitsuba or Python probes again. Time-outs
     are not kept.
     """
-    from pipeline import atomic
 
     store = cache_dir() / "llvm-probe.json"
     try:
@@ -176,7 +176,7 @@ def apply_variant(choice: VariantChoice) -> None:
     """Set a variant chosen before (e.g. by a parent process)."""
     if choice.llvm_path:
         os.environ["DRJIT_LIBLLVM_PATH"] = choice.llvm_path
-    import mitsuba as mi
+    import mitsuba as mi  # Mitsuba loads only once the variant is decided
 
     if mi.variant() != choice.variant:
         mi.set_variant(choice.variant)

@@ -10,6 +10,8 @@ from pathlib import Path
 
 from pipeline.mocap.motion import DEFAULT_FPS, Motion
 from pipeline.mocap.skeleton import Skeleton
+from pipeline.mocap.amc import read_amc
+from pipeline.mocap.asf import read_asf
 
 
 def demo_paths() -> tuple[Path, Path]:
@@ -20,8 +22,6 @@ def demo_paths() -> tuple[Path, Path]:
 
 def load_demo(fps: float = DEFAULT_FPS) -> tuple[Skeleton, Motion]:
     """The demo skeleton and its 300-frame (2.5 s at 120 Hz) punch."""
-    from pipeline.mocap.amc import read_amc
-    from pipeline.mocap.asf import read_asf
 
     asf, amc = demo_paths()
     skeleton = read_asf(asf)

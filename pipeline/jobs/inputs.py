@@ -1,0 +1,62 @@
+"""Reading the motion files a config or a warp spec names: the motion, and the reference a
+DTW warp aligns to. Config models only describe them; this module reads them, and records the
+SHA-256 of every file read (they are part of the render key)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pipeline.config.load import LoadedConfig, where
+from pipeline.config.paths import resolve_input
+from pipeline.config.warp_model import AlignTo, read_warp_file, to_spec
+from pipeline.errors import InputError
+from pipeline.mocap.amc import read_amc
+from pipeline.mocap.asf import read_asf
+from pipeline.mocap.motion import Motion
+from pipeline.mocap.skeleton import Skeleton
+from pipeline.outputs.manifest import sha256
+from pipeline.timewarp.spec import WarpSpec
+
+
+def load_motions(loaded: LoadedConfig) -> tuple[Skeleton, Motion, dict[str, str]]:
+    """The config's skeleton and motion, and the SHA-256 of their files."""
+    m = loaded.config.motion
+    asf = resolve_input(m.asf, "asf", loaded.base, loaded.data_root, where(loaded, "motion", "asf"))
+    amc = resolve_input(m.amc, "amc", loaded.base, loaded.data_root, where(loaded, "motion", "amc"))
+    skel = read_asf(asf)
+    motion = read_amc(amc, skel, fps=m.fps)
+    if motion.n_frames < 2:
+        raise InputError(f"the motion has {motion.n_frames} frame(s); expected at least 2 to render", amc)
+    return skel, motion, {str(asf): sha256(asf), str(amc): sha256(amc)}
+
+
+def read_reference(align: AlignTo, motion: Motion, base: Path | None, root: Path | None,
+                   located: dict) -> tuple[Motion, dict[str, str]]:
+    """The motion ``align_to`` names (with ``motion``'s skeleton and rate unless it names its
+    own) and the SHA-256 of its files; ``located``: where an error about it points."""
+    skel, hashes = motion.skeleton, {}
+    if align.asf:
+        asf = resolve_input(align.asf, "asf", base, root, located)
+        skel, hashes[str(asf)] = read_asf(asf), sha256(asf)
+    amc = resolve_input(align.amc, "amc", base, root, located)
+    hashes[str(amc)] = sha256(amc)
+    return read_amc(amc, skel, fps=align.fps or motion.fps), hashes
+
+
+def warp_of(loaded: LoadedConfig, motion: Motion) -> tuple[WarpSpec, dict[str, str]]:
+    """The config's warp of ``motion``, and the SHA-256 of any reference motion it reads."""
+    cfg = loaded.config.warp
+    if cfg.align is None:
+        return to_spec(cfg, None), {}
+    ref, hashes = read_reference(cfg.align, motion, loaded.base, loaded.data_root, where(loaded, "warp", "align_to"))
+    return to_spec(cfg, ref), hashes
+
+
+def warp_from_file(path: Path, motion: Motion, root: Path | None) -> WarpSpec:
+    """The warp of a YAML file (``mocap warp --spec``); its relative paths are from its folder."""
+    cfg, doc, prefix = read_warp_file(path)
+    if cfg.align is None:
+        return to_spec(cfg, None)
+    key = prefix + ("align_to",)
+    located = {"path": doc.path, "line": doc.line_of(key), "key": ".".join(map(str, key))}
+    return to_spec(cfg, read_reference(cfg.align, motion, path.parent, root, located)[0])
