@@ -74,6 +74,9 @@ class Skeleton:
         ASF bone ids (0 for the root).
     source : str
         Where it was read from, for messages.
+    bvh : BvhLayout, optional
+        For a skeleton read from BVH: the file's joint names, channels and offsets
+        (:mod:`pipeline.mocap.bvh`).
     """
 
     bone_names: tuple[str, ...]
@@ -95,6 +98,7 @@ class Skeleton:
     ids: NDArray[np.int64] | None = None
     source: str = "<memory>"
     units: dict[str, str] = field(default_factory=dict)
+    bvh: object | None = None  # a BvhLayout for a skeleton read from BVH (how its joints map back)
 
     def __post_init__(self) -> None:
         n = len(self.bone_names)
