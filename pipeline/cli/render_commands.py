@@ -22,7 +22,7 @@ def config_options(fn):
     """CONFIG argument plus --set / --data-root / quick motion and warp overrides."""
     fn = click.option("--warp", "warp_keys", multiple=True, metavar="OLD:NEW",
                       help="Shorthand for --set warp.keys=[...]; repeatable.")(fn)
-    fn = click.option("--motion", "motion_file", type=_file, help="Shorthand for --set motion.amc=PATH.")(fn)
+    fn = click.option("--motion", "motion_file", type=_file, help="Shorthand for --set motion.amc=PATH; a .bvh replaces the config's motion (skeleton and rate too).")(fn)
     fn = click.option("--skeleton", "skeleton_file", type=_file, help="Shorthand for --set motion.asf=PATH.")(fn)
     fn = click.option("--data-root", type=click.Path(path_type=Path, file_okay=False),
                       help="Folder that 'data:' paths point into (default: $MOCAP_DATA).")(fn)
@@ -36,7 +36,12 @@ def load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys
     extra = list(sets)
     if skeleton_file:
         extra.append(f"motion.asf={skeleton_file.resolve()}")
-    if motion_file:
+    if motion_file and motion_file.suffix.lower() == ".bvh" and not skeleton_file:
+        # a BVH replaces the config's motion whole: its skeleton, its rate (the file's own) and so
+        # the bone the joint-speed plot follows (the fastest hand, unless --set names one)
+        extra[:0] = [f"motion.bvh={motion_file.resolve()}", "motion.asf=null", "motion.amc=null", "motion.fps=null",
+                     "outputs.joint_speed.joint=null"]
+    elif motion_file:
         extra.append(f"motion.amc={motion_file.resolve()}")
     if warp_keys:
         extra.append("warp.keys=[" + ", ".join(f'"{k}"' for k in warp_keys) + "]")

@@ -15,6 +15,7 @@ from pipeline import limits
 from pipeline.colors import RGB, parse_color
 from pipeline.config.base import Model
 from pipeline.config.warp_model import WarpConfig
+from pipeline.mocap.bvh import UNITS_M
 from pipeline.names import check_name
 
 def _even_size(v: tuple[int, int]) -> tuple[int, int]:
@@ -48,13 +49,35 @@ def _enabled(v):
 
 
 class MotionConfig(Model):
-    """The motion to show: an ASF skeleton and an AMC motion."""
+    """The motion to show: a BVH file, or an ASF skeleton and an AMC motion."""
 
-    asf: str = Field("builtin:demo", description="Skeleton file: a path relative to the config, 'data:REL' under the data root, or 'builtin:demo'.")
-    amc: str = Field("builtin:demo", description="Motion file, same forms as asf.")
-    fps: PositiveFloat = Field(120.0, description="Frame rate of the AMC (the file does not say; CMU records at 120 Hz).")
-    units: Literal["auto"] | PositiveFloat = Field("auto", description="Metres per ASF length unit; 'auto' reads the ASF's :units (CMU: 0.056444).")
-    up: Literal["y", "z"] = Field("y", description="The motion's up axis (CMU and BioVision: y).")
+    bvh: str | None = Field(None, description="BVH file (skeleton and motion in one), in the same forms as asf; leave asf and amc unset.")
+    asf: str | None = Field(None, description="Skeleton file: a path relative to the config, 'data:REL' under the data root, or 'builtin:demo' (the default without bvh).")
+    amc: str | None = Field(None, description="Motion file, same forms as asf; a .bvh here with no asf is read as bvh.")
+    fps: PositiveFloat | None = Field(None, description="Frame rate. AMC files do not say (default: 120, CMU's rate); a BVH's Frame Time gives it unless this is set.")
+    units: Literal[("auto", *UNITS_M)] | PositiveFloat = Field("auto", description="Metres per length unit, or a unit's name (cmu: 1/0.45 in). auto reads the ASF's :units, or guesses a BVH's from the rest pose's size (the log and the manifest say what it guessed).")
+    up: Literal["auto", "y", "z"] = Field("auto", description="The motion's up axis; auto: y for ASF/AMC (the Acclaim convention), guessed from the frames for BVH.")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _one_source(cls, data):
+        """bvh, or asf and amc (each builtin:demo unless given); a .bvh as amc alone is bvh."""
+        if not isinstance(data, dict):
+            return data
+        d = dict(data)
+        if d.get("bvh") is None and d.get("asf") is None and str(d.get("amc") or "").lower().endswith(".bvh"):
+            d["bvh"], d["amc"] = d["amc"], None
+        if d.get("bvh") is not None:
+            if d.get("asf") is not None or d.get("amc") is not None:
+                raise ValueError("give bvh, or asf and amc, not both (on the command line, --motion FILE.bvh "
+                                 "replaces them, or --set motion.asf=null --set motion.amc=null)")
+        else:
+            d["asf"], d["amc"] = d.get("asf") or "builtin:demo", d.get("amc") or "builtin:demo"
+        return d
+
+    @property
+    def is_bvh(self) -> bool:
+        return self.bvh is not None
 
 
 class Labels(Model):

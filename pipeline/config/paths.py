@@ -29,13 +29,16 @@ def data_root(cli_value: str | Path | None = None) -> Path | None:
 
 def resolve_input(value: str, kind: str, base: Path | None, root: Path | None, where: dict) -> Path:
     """The file a config value names; raises :class:`InputError` (with ``where``: path, line, key)
-    when it does not exist. ``kind`` is ``"asf"`` or ``"amc"`` (for ``builtin:``)."""
+    when it does not exist. ``kind`` is ``"asf"``, ``"amc"`` or ``"bvh"`` (for ``builtin:``)."""
     text = str(value)
     if text.startswith(BUILTIN_PREFIX):
         name = text[len(BUILTIN_PREFIX):]
         if name != "demo":
             raise InputError(f"unknown built-in motion {name!r}; expected builtin:demo", **where)
 
+        if kind not in ("asf", "amc"):
+            raise InputError(f"builtin:demo is an ASF/AMC pair: expected it as motion.asf and motion.amc, not {kind}",
+                             **where)
         asf, amc = demo_paths()
         return asf if kind == "asf" else amc
     if text.startswith(DATA_PREFIX):

@@ -83,7 +83,7 @@ class WarpConfig(Model):
         return self.align_to
 
 
-def warp_spec(reference: Motion | None = None, **fields) -> WarpSpec:
+def warp_spec(reference: Motion | None = None, up_axis: int = 1, **fields) -> WarpSpec:
     """A :class:`WarpSpec` from the keys of a config's ``warp`` section, validated, the rest at
     their defaults: ``warp_spec(keys=["110:80"], curve="smooth", fps=30)``. With ``align_to``,
     pass the reference motion itself as ``reference`` (this module reads no motion files)."""
@@ -91,7 +91,7 @@ def warp_spec(reference: Motion | None = None, **fields) -> WarpSpec:
         cfg = WarpConfig.model_validate(fields)
     except ValidationError as exc:
         raise validation_error(exc, None, ("warp",)) from None
-    return to_spec(cfg, reference)
+    return to_spec(cfg, reference, up_axis)
 
 
 def read_warp_file(path: Path) -> tuple[WarpConfig, YamlDoc, KeyPath]:
@@ -107,13 +107,14 @@ def read_warp_file(path: Path) -> tuple[WarpConfig, YamlDoc, KeyPath]:
         raise validation_error(exc, doc, prefix) from None
 
 
-def to_spec(cfg: WarpConfig, reference: Motion | None) -> WarpSpec:
+def to_spec(cfg: WarpConfig, reference: Motion | None, up_axis: int = 1) -> WarpSpec:
     """A validated ``warp`` section as the core's :class:`WarpSpec`; ``reference`` is the
-    motion ``align_to`` names, read by the caller."""
+    motion ``align_to`` names, read by the caller; ``up_axis`` the motions' up (1: Y, 2: Z)."""
     if (cfg.align is None) != (reference is None):
         raise ValueError("a reference motion goes with align_to, and only with it")
     return WarpSpec(
         keys=tuple(cfg.keys), curve=cfg.curve, frames=cfg.frames, speed=cfg.speed, fps=cfg.fps,
         pin_ends=cfg.pin_ends, interpolation=cfg.interpolation, align_to=reference, band=cfg.dtw.band,
         max_slope=cfg.dtw.max_slope, weights=dict(cfg.dtw.weights), heading_invariant=cfg.dtw.heading_invariant,
+        up_axis=up_axis,
     )

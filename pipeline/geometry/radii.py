@@ -38,13 +38,17 @@ DEFAULT_FRACTION = 0.020
 
 
 def standing_height(skeleton: Skeleton, up_axis: int = 1) -> float:
-    """Extent of the rest pose along the up axis, metres (at least 1 cm)."""
+    """Extent of the rest pose along the up axis, metres (at least 1 cm). A BVH rest pose need
+    not stand (Bandai Namco's lies along +X), so there it is the largest extent along any axis."""
     rest = forward_kinematics(Motion.rest(skeleton)).end[0]
+    if skeleton.bvh is not None:
+        return float(max(np.ptp(rest, axis=0).max(), 0.01))
     return float(max(np.ptp(rest[:, up_axis]), np.ptp(rest, axis=0).max() * 0.25, 0.01))
 
 
 def default_radius_fraction(name: str) -> float:
-    low = name.lower()
+    """The fraction for a bone name; a BVH segment bone (``"LeftUpLeg>LeftLeg"``) is its joint's limb."""
+    low = name.split(">")[0].lower()
     for pattern, fraction in DEFAULT_FRACTIONS:
         if re.search(pattern, low):
             return fraction

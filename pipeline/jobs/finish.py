@@ -14,6 +14,7 @@ from pipeline.jobs.plan import Plan
 from pipeline.kinematics.fk import forward_kinematics
 from pipeline.machine import package_versions
 from pipeline.mocap.amc_writer import write_amc
+from pipeline.outputs.bvh import write_bvh
 from pipeline.outputs.manifest import file_entry, write_manifest
 from pipeline.render.variant import VariantChoice
 from pipeline.timewarp.resample import resample
@@ -52,11 +53,14 @@ def _fine_warped(plan: Plan):
 
 
 def warp_files(plan: Plan, out_dir: Path) -> list[Path]:
-    """The time map as CSV and the warped motion as AMC."""
+    """The time map as CSV and the warped motion in its own format (AMC, or BVH)."""
     warp_dir = out_dir / "warp"
     atomic.write_text(warp_dir / "timemap.csv", plan.timemap.to_csv())
-    amc = write_amc(plan.warped, warp_dir / "warped.amc", comment=f"{plan.name}: the warped motion (mocap-pipeline)")
-    return [warp_dir / "timemap.csv", amc]
+    if plan.skeleton.bvh is not None:
+        motion = write_bvh(plan.warped, warp_dir / "warped.bvh")
+    else:
+        motion = write_amc(plan.warped, warp_dir / "warped.amc", comment=f"{plan.name}: the warped motion (mocap-pipeline)")
+    return [warp_dir / "timemap.csv", motion]
 
 
 def write_run_manifest(plan: Plan, out_dir: Path, choice: VariantChoice, key: str, result) -> Path:
@@ -73,6 +77,7 @@ def write_run_manifest(plan: Plan, out_dir: Path, choice: VariantChoice, key: st
         "variant": choice.as_dict(),
         "workers": result.workers,
         "worker_start": result.worker_start,
+        "motion": _motion_entry(plan),
         "frames": _frames_entry(plan, out_dir, result),
         "timemap": {"n_input": plan.timemap.n_input, "n_output": plan.timemap.n_output, "curve": plan.timemap.curve,
                     "keys": plan.timemap.keys.tolist()},
@@ -81,6 +86,12 @@ def write_run_manifest(plan: Plan, out_dir: Path, choice: VariantChoice, key: st
         "outputs": [file_entry(p, out_dir) for p in result.outputs],
     }
     return write_manifest(out_dir / "manifest.json", data)
+
+
+def _motion_entry(plan: Plan) -> dict:
+    skel = plan.skeleton
+    return {"format": "bvh" if skel.bvh is not None else "asf/amc", "frames": plan.original.n_frames,
+            "fps": plan.original.fps, "metres_per_unit": skel.unit_m, "up": plan.up, "notes": list(plan.motion_notes)}
 
 
 def _frames_entry(plan: Plan, out_dir: Path, result) -> dict:

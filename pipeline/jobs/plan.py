@@ -25,7 +25,8 @@ from pipeline.config.models import Camera
 from pipeline.errors import InputError
 from pipeline.geometry.capsules import CapsuleRig, build_rig, mesh_bounds
 from pipeline.geometry.radii import bone_radii
-from pipeline.jobs.inputs import load_motions, warp_of
+from pipeline.jobs.inputs import display_scale, load_motions, up_axis, warp_of
+from pipeline.kinematics.up import UP_AXES
 from pipeline.kinematics.fk import Poses, forward_kinematics
 from pipeline.mocap.motion import Motion
 from pipeline.mocap.skeleton import Skeleton
@@ -60,6 +61,8 @@ class Plan:
     resolution: tuple[int, int]
     inputs: dict[str, str]
     render_key: str
+    up: str = "y"  # the motion's up axis, y or z
+    motion_notes: tuple[str, ...] = ()  # how units and up were decided, for the log and the manifest
 
     @property
     def scenes(self) -> list[list[Figure]]:
@@ -138,7 +141,8 @@ def make_plan(loaded: LoadedConfig) -> Plan:
     """Everything a render of ``loaded`` needs (see the module docstring)."""
     cfg = loaded.config
     skel, original, inputs = load_motions(loaded)
-    spec, extra = warp_of(loaded, original)
+    up, up_note = up_axis(loaded, original)
+    spec, extra = warp_of(loaded, original, UP_AXES[up])
     inputs.update(extra)
     warped, tm = _warp(loaded, original, spec)
     fps = tm.fps_out
@@ -149,15 +153,14 @@ def make_plan(loaded: LoadedConfig) -> Plan:
     if cfg.render.denoise and not denoiser_installed():
         raise InputError(NO_DENOISER, **where(loaded, "render", "denoise"))
 
-    scale = 1.0 if cfg.motion.units == "auto" else float(cfg.motion.units) / skel.unit_m
-    up = cfg.motion.up
+    scale = display_scale(loaded, skel)
     poses = {"original": _hold(_to_display(forward_kinematics(shown_original), scale, up), n_output),
              "warped": _hold(_to_display(forward_kinematics(warped), scale, up), n_output)}
     j = np.arange(n_output)
     shown = {"warped": tm.times[np.minimum(j, tm.n_output - 1)],
              "original": np.minimum(j * original.fps / fps, original.n_frames - 1)}
     scenes = _scenes(cfg.view, poses, shown)
-    radii = bone_radii(skel, cfg.view.radii, cfg.view.radius_scale, up_axis=2 if up == "z" else 1) * scale
+    radii = bone_radii(skel, cfg.view.radii, cfg.view.radius_scale, up_axis=UP_AXES[up]) * scale
     # capsule ends buried in joints are left open unless a figure is drawn see-through
     rig = build_rig(skel, radii, cfg.view.joint_scale, see_through=any(p.opacity < 1.0 for sc in scenes for p in sc))
     settings = _settings(loaded, len(scenes))
@@ -166,7 +169,7 @@ def make_plan(loaded: LoadedConfig) -> Plan:
                     tuple(float(at) for _, at in tm.key_frames()), cfg.render.seed, cfg.render.denoise,
                     cfg.view.labels.counter)
     return Plan(loaded, skel, original, warped, tm, spec, fps, n_output, frames, job, tuple(cfg.render.resolution),
-                inputs, _render_key(loaded, inputs))
+                inputs, _render_key(loaded, inputs), up, _notes(skel, up_note))
 
 
 def _warp(loaded: LoadedConfig, original: Motion, spec: WarpSpec) -> tuple[Motion, TimeMap]:
@@ -225,6 +228,11 @@ def _cameras(loaded: LoadedConfig, poses: dict[str, Poses], scenes: list[list[Fi
     reach = max(_reach(p.poses, rig) for sc in scenes for p in sc)
     return ground, camera_paths(camera_spec(loaded), roots, bounds, reach, fps, settings.width / settings.height,
                                 shared=len(scenes) > 1)
+
+
+def _notes(skel: Skeleton, up_note: str) -> tuple[str, ...]:
+    """What was guessed about the motion (a BVH's unit, its up axis)."""
+    return tuple(n for n in (skel.bvh.unit_note if skel.bvh is not None else "", up_note) if n)
 
 
 def _render_key(loaded: LoadedConfig, inputs: dict[str, str]) -> str:

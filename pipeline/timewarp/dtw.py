@@ -27,6 +27,8 @@ from numpy.typing import NDArray
 from pipeline.errors import InputError
 from pipeline.kinematics.fk import Poses, forward_kinematics
 from pipeline.mocap.motion import Motion
+from pipeline.mocap.skeleton import Skeleton
+from pipeline.rotations import quat_to_matrix
 from pipeline.timewarp.timemap import TimeMap
 
 log = logging.getLogger(__name__)
@@ -56,6 +58,7 @@ def pose_features(
     weights: dict[str, float] | None = None,
     heading_invariant: bool = False,
     up_axis: int = 1,
+    forward_axis: int | None = None,
 ) -> NDArray[np.float64]:
     """``(F, 3 J)`` root-relative bone end points in metres, one row per frame.
 
@@ -70,11 +73,14 @@ def pose_features(
         the same walk in another direction).
     up_axis : int
         0, 1 or 2; CMU data is Y-up (1).
+    forward_axis : int, optional
+        The root's local axis whose direction on the ground is its heading (default:
+        :func:`heading_axis` of the skeleton). Two motions compared must use the same one.
     """
     rel = poses.end - poses.root_position[:, None]
     if heading_invariant:
-        # heading: the root's local forward (+z for Y-up, +y for Z-up) projected on the ground
-        fwd_axis = 2 if up_axis == 1 else 1
+        # heading: the root's local forward projected on the ground
+        fwd_axis = heading_axis(poses.skeleton, up_axis) if forward_axis is None else forward_axis
         fwd = poses.rotation[:, 0, :, fwd_axis]
         a, b = [ax for ax in range(3) if ax != up_axis]
         yaw = np.arctan2(fwd[:, a], fwd[:, b])
@@ -90,6 +96,15 @@ def pose_features(
         w = np.array([np.sqrt(max(weights.get(n, 1.0), 0.0)) for n in poses.skeleton.bone_names])
         rel = rel * w[None, :, None]
     return rel.reshape(len(rel), -1)
+
+
+def heading_axis(skeleton: Skeleton, up_axis: int) -> int:
+    """The root's local axis (1: y, 2: z) that gives its heading: of the two that are not the
+    figure's side (x, in the Acclaim and BioVision conventions alike), the one more horizontal in
+    the rest pose. A Y-up CMU root faces +z, a Z-up BVH root +y; a copy of either turned to
+    another up axis keeps its own local axes, and so its heading."""
+    rest = quat_to_matrix(skeleton.axis_quats[0])  # (3, 3): its columns are the root's local axes
+    return 1 if abs(rest[up_axis, 1]) < abs(rest[up_axis, 2]) else 2
 
 
 def default_band(m: int, n: int, max_slope: int) -> int:
@@ -135,7 +150,7 @@ def dtw_path(ref: NDArray, mot: NDArray, band: int | None = None, max_slope: int
         raise InputError(f"expected motions of at least 2 frames to align, got {m} and {n}")
     if not (n - 1 <= s * (m - 1) and m - 1 <= s * (n - 1)):
         raise InputError(f"cannot align {n} frames to {m} with a slope limit of {s}: the lengths differ "
-                         f"more than {s} times; raise align.max_slope")
+                         f"more than {s} times; raise the slope limit (max_slope)")
     band = default_band(m, n, s) if band is None else int(band)
     if band < 1:
         raise InputError(f"expected a DTW band of at least 1 frame, got {band}")
@@ -180,7 +195,7 @@ def dtw_path(ref: NDArray, mot: NDArray, band: int | None = None, max_slope: int
         choice[i] = pick
     total = d_rows[0, pad + n - 1]
     if not np.isfinite(total) or n - 1 < lo[-1] or n - 1 >= lo[-1] + width:
-        raise InputError(f"no alignment fits a band of {band} frames with slope limit {s}; widen align.band")
+        raise InputError(f"no alignment fits a band of {band} frames with slope limit {s}; widen the band")
 
     # backtrack from (m-1, n-1)
     path = [(m - 1, n - 1)]
@@ -215,6 +230,7 @@ def align(
     max_slope: int = 2,
     weights: dict[str, float] | None = None,
     heading_invariant: bool = False,
+    up_axis: int = 1,
 ) -> Alignment:
     """The time map that plays ``motion`` in step with ``reference``.
 
@@ -235,14 +251,17 @@ def align(
         Per-bone weights of the pose feature.
     heading_invariant : bool
         Compare poses in the root's heading frame.
+    up_axis : int
+        The motions' up axis, 1 (Y) or 2 (Z): the heading is a turn about it.
     """
     if set(motion.skeleton.bone_names) != set(reference.skeleton.bone_names):
         raise InputError("cannot align motions whose skeletons name different bones")
     order = [motion.skeleton.index[n] for n in reference.skeleton.bone_names]
     mot_poses = forward_kinematics(motion)
     ref_poses = forward_kinematics(reference)
-    f_ref = pose_features(ref_poses, weights, heading_invariant)
-    f_mot = pose_features(mot_poses, weights, heading_invariant).reshape(motion.n_frames, -1, 3)[:, order].reshape(motion.n_frames, -1)
+    forward = heading_axis(reference.skeleton, up_axis)
+    f_ref = pose_features(ref_poses, weights, heading_invariant, up_axis, forward)
+    f_mot = pose_features(mot_poses, weights, heading_invariant, up_axis, forward).reshape(motion.n_frames, -1, 3)[:, order].reshape(motion.n_frames, -1)
     m, n = len(f_ref), len(f_mot)
     if band is not None:
         path, mean_cost = dtw_path(f_ref, f_mot, band, max_slope)

@@ -40,7 +40,7 @@ class WarpSpec:
         slerp/lerp, or squad/Catmull-Rom.
     align_to : Motion, optional
         Reference motion for DTW (instead of keys); the output has its frame count and rate.
-    band, max_slope, weights, heading_invariant :
+    band, max_slope, weights, heading_invariant, up_axis :
         DTW options, see :func:`pipeline.timewarp.dtw.align`.
     """
 
@@ -56,6 +56,7 @@ class WarpSpec:
     max_slope: int
     weights: dict[str, float]
     heading_invariant: bool
+    up_axis: int  # the motion's up axis for DTW's heading: 1 (Y) or 2 (Z)
 
     def __post_init__(self) -> None:
         keys = tuple(parse_key(k) if isinstance(k, str) else (int(k[0]), int(k[1])) for k in self.keys)
@@ -78,7 +79,8 @@ def build_timemap(spec: WarpSpec, motion: Motion) -> TimeMap:
     if spec.align_to is None:
         return from_keys(spec.keys, motion.n_frames, spec.frames, spec.curve, spec.pin_ends, spec.speed,
                          motion.fps, spec.fps)
-    tm = align(motion, spec.align_to, spec.band, spec.max_slope, spec.weights, spec.heading_invariant).timemap
+    tm = align(motion, spec.align_to, spec.band, spec.max_slope, spec.weights, spec.heading_invariant,
+               spec.up_axis).timemap
     return retime(tm, spec.speed, spec.fps)
 
 
