@@ -4,6 +4,7 @@ the commands listed exist, the links lead somewhere, and the configs they point 
 from __future__ import annotations
 
 import re
+import shlex
 import sys
 from pathlib import Path
 
@@ -98,3 +99,27 @@ def test_python_api_example_runs(tmp_path, monkeypatch):
     rest = ns["mp"].forward_kinematics(ns["mp"].Motion.rest(ns["skel"]))
     w_last = rest.orientation[0, 1:, 3]  # bones under the root at rest: scalar part last, as the README says
     assert np.all(np.abs(w_last) > 0.5)
+
+
+QUICK = ["--set", "frames.stop=2", "--set", "render.spp=1", "--set", "render.resolution=[64,32]",
+         "--set", "outputs.gif=false", "--set", "outputs.onion_skin=false", "--workers", "1", "--no-progress"]
+
+
+def test_every_mocap_command_in_the_readme_runs(tmp_path, monkeypatch, request, variant, capsys):
+    """The README's shell blocks, run as written from a scratch folder: its example files are
+    the real clips they stand for, and renders are cut to two tiny frames."""
+    mocap_dir = request.getfixturevalue("mocap_dir")
+    files = {"02.asf": mocap_dir / "cmu_02/02.asf", "02_01.amc": mocap_dir / "cmu_02/02_01.amc",
+             "walk.bvh": mocap_dir / "bvh/pymo/AV_8Walk_Meredith_HVHA_Rep1.bvh", "../shared/mocap": mocap_dir,
+             "configs/bvh_walk.yaml": ROOT / "configs/bvh_walk.yaml"}
+    yaml_block = re.search(r"```yaml\n# my_walk\.yaml\n(.*?)```", README, flags=re.S).group(1)
+    (tmp_path / "my_walk.yaml").write_text(yaml_block)
+    monkeypatch.chdir(tmp_path)
+    blocks = re.findall(r"```bash\n(.*?)```", README, flags=re.S)
+    commands = [line.split("  #")[0].strip() for b in blocks for line in b.splitlines() if line.startswith("mocap ")]
+    assert len(commands) >= 6
+    for command in commands:
+        args = [str(files.get(a, a)) for a in shlex.split(command)[1:]]
+        if args[0] == "render":
+            args += ["--out-dir", str(tmp_path / "out"), *QUICK]
+        assert main(args) == 0, f"{command}: {capsys.readouterr().err}"

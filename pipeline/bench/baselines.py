@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from pipeline.mocap import bvh
 from pipeline.mocap.amc import KNOWN_KEYWORDS, _three_dof_layouts
 from pipeline.mocap.motion import Motion
 from pipeline.mocap.skeleton import Skeleton
@@ -82,3 +83,17 @@ def fk_per_frame(motion: Motion, frames: np.ndarray | None = None) -> np.ndarray
     return out
 
 
+
+
+def parse_bvh_per_line(data: bytes) -> np.ndarray:
+    """``(F, C)`` channel values of a BVH file read a line at a time with ``float()``: the
+    straightforward reader the bulk parser is measured against (the hierarchy is shared)."""
+    lines = data.splitlines()
+    motion_at = next(i for i, line in enumerate(lines) if line.strip() == b"MOTION")
+    joints = bvh._hierarchy(lines[:motion_at], "<bench>")
+    n_frames, _, first = bvh._motion_header(lines, motion_at + 1, "<bench>")
+    rows = [[float(w) for w in line.split()] for line in lines[first:] if line.strip()]
+    values = np.array(rows, dtype=np.float64)
+    if values.shape != (n_frames, sum(len(j.channels) for j in joints)):
+        raise ValueError("frame lines do not match the hierarchy")
+    return values

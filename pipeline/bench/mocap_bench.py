@@ -1,4 +1,4 @@
-"""Benchmarks of the motion stages: AMC parsing and forward kinematics.
+"""Benchmarks of the motion stages: AMC and BVH parsing, forward kinematics, warps, export memory.
 
 Each figure is printed beside a simple implementation (:mod:`pipeline.bench.baselines`)
 measured in the same run, interleaved round by round.
@@ -10,14 +10,16 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.bench.baselines import fk_per_frame, parse_amc_per_line
+from pipeline.bench.baselines import fk_per_frame, parse_amc_per_line, parse_bvh_per_line
 from pipeline.bench.timing import Result, interleaved, median
 from pipeline.kinematics.fk import forward_kinematics
 from pipeline.mocap.amc import parse_amc
 from pipeline.mocap.asf import read_asf
+from pipeline.mocap.bvh import parse_bvh
 from pipeline.timewarp.resample import resample
 from pipeline.timewarp.timemap import from_keys
 import re
+from importlib import metadata
 import os
 import subprocess
 import sys
@@ -130,3 +132,29 @@ def bench_export_memory(asf: Path, amc: Path, size_mb: float = 300.0) -> Result:
                   "MB peak", f"<= {EXPORT_MEMORY_TARGET:g}x the file", ratio <= EXPORT_MEMORY_TARGET,
                   note=f"{ratio:.2f}x the file; {seconds:.1f} s; the same command on {Path(amc).name}: "
                        f"{base / 1e6:.0f} MB")
+
+
+def largest_bvh(root: Path | None) -> Path | None:
+    """The largest BVH file under ``root`` (the data root's ``bvh/``), if any."""
+    files = sorted((root / "bvh").rglob("*.bvh"), key=lambda p: p.stat().st_size) if root else []
+    return files[-1] if files else None
+
+
+def bench_bvh_parse(path: Path, repeat: int = 5) -> Result:
+    """BVH parse throughput in MB/s (file read included): ours vs a per-line reader, and beside
+    them the bvhio package (a test and bench dependency), when installed."""
+    size_mb = path.stat().st_size / 1e6
+    fns = {"ours": lambda: parse_bvh(path.read_bytes(), path), "baseline": lambda: parse_bvh_per_line(path.read_bytes())}
+    times = interleaved(fns, repeat=repeat)
+    ours, base = size_mb / median(times["ours"]), size_mb / median(times["baseline"])
+    note = "bvhio is not installed (pip install bvhio)"
+    try:
+        import bvhio  # optional: only this case compares against it
+    except ImportError:
+        pass
+    else:
+        peer = interleaved({"bvhio": lambda: bvhio.readAsHierarchy(str(path))}, repeat=min(repeat, 3), warmup=0)
+        peer_mbs = size_mb / median(peer["bvhio"])
+        note = f"bvhio {metadata.version('bvhio')}: {peer_mbs:.2f} MB/s, {ours / peer_mbs:.0f}x slower than ours"
+    return Result("bvh-parse", f"BVH parse ({path.name}, {size_mb:.1f} MB)", ours, base, "MB/s",
+                  f">= {PARSE_TARGET_MBS:g} MB/s", ours >= PARSE_TARGET_MBS, note)

@@ -63,6 +63,7 @@ def _register() -> None:
     cli.add_command(mocap_commands.export)
     cli.add_command(mocap_commands.warp)
     cli.add_command(mocap_commands.align)
+    cli.add_command(mocap_commands.convert)
     cli.add_command(render_commands.render)
     cli.add_command(render_commands.render_frame)
     cli.add_command(render_commands.validate)

@@ -12,7 +12,7 @@ from pipeline.bench.timing import CpuLoad, Result
 from pipeline.config.paths import data_root
 from pipeline.mocap.demo import demo_paths
 
-CASES = ("parse", "fk", "warp", "export-memory", "render", "memory", "e2e", "workers")
+CASES = ("parse", "bvh-parse", "fk", "warp", "export-memory", "render", "memory", "e2e", "workers")
 
 
 def _default_pair() -> tuple[Path, Path]:
@@ -60,6 +60,7 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
     """Measure speed against baselines in the same run; print ratios and targets.
 
     Cases: parse, fk, warp (motion stages, on walk_fwd_circle when the data root, $MOCAP_DATA, holds it),
+    bvh-parse (the largest BVH file under the data root's bvh/, against a per-line reader and bvhio),
     export-memory (peak RSS of exporting a 300 MB AMC made of that clip),
     render (side-by-side frames of the demo and punch_kick), memory (1000 frames), e2e (the demo
     config from scratch, as `mocap render`; the median of up to 3 runs, --repeat 1 for one),
@@ -77,6 +78,12 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
     with CpuLoad() as load:
         if "parse" in cases:
             results.append(mocap_bench.bench_parse(asf, amc, repeat))
+        if "bvh-parse" in cases:
+            bvh_file = mocap_bench.largest_bvh(data_root())
+            if bvh_file is None:
+                click.echo("bvh-parse: no BVH files under the data root's bvh/ ($MOCAP_DATA); skipped")
+            else:
+                results.append(mocap_bench.bench_bvh_parse(bvh_file, repeat))
         if "fk" in cases:
             results.append(mocap_bench.bench_fk(asf, amc, repeat))
         if "warp" in cases:

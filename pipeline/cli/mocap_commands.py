@@ -18,8 +18,12 @@ from pipeline.errors import InputError
 from pipeline.mocap.amc import read_amc
 from pipeline.mocap.amc_writer import write_amc
 from pipeline.mocap.asf import read_asf
+from pipeline.mocap.bvh import UNITS_M, read_bvh
+from pipeline.kinematics.fk import forward_kinematics
+from pipeline.kinematics.up import UP_AXES, guess_up
 from pipeline.mocap.motion import DEFAULT_FPS, Motion
-from pipeline.outputs.joints import UNITS, write_joints
+from pipeline.outputs.bvh import write_bvh
+from pipeline.outputs.joints import UNITS, joint_layout, write_joints
 from pipeline.timewarp.dtw import align as dtw_align
 from pipeline.timewarp.resample import resample
 from pipeline.timewarp.spec import WarpSpec, warp_motion
@@ -80,8 +84,49 @@ def _warp_options(fn):
     return fn
 
 
-def _load(skeleton: Path, motion: Path, fps: float) -> Motion:
-    return read_amc(motion, read_asf(skeleton), fps=fps)
+_MOTION_FILES = "SKELETON.asf MOTION.amc | MOTION.bvh"
+_bvh_units = click.option(
+    "--bvh-units", default="auto", show_default=True, metavar="UNIT",
+    help=f"A BVH file's length unit: auto (guessed from its size), {', '.join(n for n in UNITS_M)} or metres per unit.")
+_fps = click.option("--fps", type=_positive, help=f"Frame rate of the motion (default: {DEFAULT_FPS:g} for AMC, which "
+                    "carries none; a BVH's Frame Time).")
+
+
+def _unit(text: str) -> str | float:
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _load_motion(files: tuple[Path, ...], fps: float | None, bvh_units: str = "auto") -> Motion:
+    """A motion from ``MOTION.bvh`` or ``SKELETON.asf MOTION.amc``."""
+    if len(files) == 1 and files[0].suffix.lower() == ".bvh":
+        return read_bvh(files[0], _unit(bvh_units), fps)
+    if len(files) == 2:
+        return read_amc(files[1], read_asf(files[0]), fps=fps or DEFAULT_FPS)
+    raise click.UsageError(f"expected {_MOTION_FILES}, got {' '.join(map(str, files)) or 'nothing'}")
+
+
+def _named(files: tuple[Path, ...], names: tuple[str, ...] = ("SKELETON", "MOTION")) -> dict[str, Path]:
+    """The input files by the names the usage line gives them (the last ones when fewer)."""
+    return dict(zip(names[len(names) - len(files):] if len(files) <= len(names) else
+                    [f"FILE {i + 1}" for i in range(len(files))], files))
+
+
+def _up_axis(motion: Motion) -> int:
+    """The motion's up axis for DTW: Y for ASF/AMC, guessed for BVH."""
+    return 1 if motion.skeleton.bvh is None else UP_AXES[guess_up(forward_kinematics(motion))[0]]
+
+
+def _write_motion(motion: Motion, path: Path, comment: str) -> None:
+    """AMC (for an ASF/AMC motion) or BVH, by the suffix."""
+    if path.suffix.lower() == ".bvh":
+        write_bvh(motion, path)
+    elif motion.skeleton.bvh is not None:
+        raise InputError(f"a motion read from BVH is written as .bvh, got {str(path)!r}")
+    else:
+        write_amc(motion, path, comment=comment)
 
 
 _FLAG_OF = {"keys": "--warp", "frames": "--frames", "curve": "--curve", "speed": "--speed", "fps": "--fps-out",
@@ -96,7 +141,7 @@ def _spec(motion: Motion, keys, frames, curve, speed, fps_out, no_pin_ends, inte
     if spec is not None:
         if given:
             raise click.UsageError("give either --spec or warp flags, not both")
-        return warp_from_file(spec, motion, data_root(data_root_dir))
+        return warp_from_file(spec, motion, data_root(data_root_dir), _up_axis(motion))
     try:
         cfg = WarpConfig.model_validate(given)
     except ValidationError as exc:
@@ -125,60 +170,62 @@ def _describe(tm: TimeMap) -> str:
 
 
 @click.command()
-@click.argument("skeleton", type=_file)
-@click.argument("motion", type=_file)
+@click.argument("files", nargs=-1, required=True, type=_file, metavar=_MOTION_FILES)
 @click.option("-o", "--output", type=_file, required=True, help="Output file, .npz or .csv.")
 @click.option("--units", type=click.Choice(UNITS), default="file", show_default=True,
-              help="Length units: the ASF's own ('file') or metres.")
-@click.option("--fps", type=_positive, default=DEFAULT_FPS, show_default=True,
-              help="Frame rate of the motion (AMC files carry none).")
+              help="Length units: the file's own ('file') or metres.")
+@_fps
+@_bvh_units
 @_warp_options
-def export(skeleton, motion, output, units, fps, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation,
+def export(files, output, units, fps, bvh_units, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation,
            spec, data_root):
-    """World position of every bone's end point (the root: its position), every frame.
+    """World position of every joint, every frame.
 
-    SKELETON is an ASF file, MOTION an AMC file that uses it. With warp options the warped
-    motion is exported instead (same layout).
+    From ASF/AMC: every bone's end point (the root: its position). From BVH: every ROOT and
+    JOINT's origin, named as in the file. With warp options the warped motion is exported
+    instead (same layout).
     """
-    check_outputs({"SKELETON": skeleton, "MOTION": motion, "--spec": spec}, {"--output": (output, (".npz", ".csv"))})
-    mot = _load(skeleton, motion, fps)
+    check_outputs({**_named(files), "--spec": spec},
+                  {"--output": (output, (".npz", ".csv"))})
+    mot = _load_motion(files, fps, bvh_units)
     warp = _spec(mot, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec, data_root)
     note = ""
     if not warp.is_identity:
         mot, tm = warp_motion(mot, warp)
         note = f", warped: {_describe(tm)}"
     path = write_joints(mot, output, units)
-    click.echo(f"wrote {path} ({mot.n_frames} frames, {mot.skeleton.n_bones} bones, units {units}{note})")
+    click.echo(f"wrote {path} ({mot.n_frames} frames, {len(joint_layout(mot.skeleton)[0])} joints, units {units}{note})")
 
 
 @click.command()
-@click.argument("skeleton", type=_file)
-@click.argument("motion", type=_file)
-@click.option("-o", "--output", type=_file, required=True, help="The warped motion, an AMC file.")
+@click.argument("files", nargs=-1, required=True, type=_file, metavar=_MOTION_FILES)
+@click.option("-o", "--output", type=_file, required=True,
+              help="The warped motion: .amc (from ASF/AMC) or .bvh (from either).")
 @click.option("--map", "map_path", type=_file, help="Also write the time map (output frame -> input time), .csv or .json.")
-@click.option("--fps", type=_positive, default=DEFAULT_FPS, show_default=True, help="Frame rate of the input motion.")
-@click.option("--align-to", type=_file, help="Align to this reference AMC by DTW instead of keys.")
+@_fps
+@_bvh_units
+@click.option("--align-to", type=_file, help="Align to this reference motion (AMC, or BVH for a BVH) by DTW instead of keys.")
 @click.option("--align-skeleton", type=_file, help="The reference's ASF, if not SKELETON.")
 @_warp_options
-def warp(skeleton, motion, output, map_path, fps, align_to, align_skeleton, keys, frames, curve, speed, fps_out,
+def warp(files, output, map_path, fps, bvh_units, align_to, align_skeleton, keys, frames, curve, speed, fps_out,
          no_pin_ends, interpolation, spec, data_root):
-    """Retime a motion and write it as AMC (rotations in each bone's own dof order).
+    """Retime a motion and write it as AMC or BVH (each joint's own channel order kept).
 
     Keys move poses in time: --warp 160:150 shows input frame 160 at output frame 150, with the
-    first and last frames pinned. The written file loads with SKELETON in any Acclaim reader.
+    first and last frames pinned. A warped AMC loads with SKELETON in any Acclaim reader.
     """
-    check_outputs({"SKELETON": skeleton, "MOTION": motion, "--align-to": align_to, "--align-skeleton": align_skeleton,
-                   "--spec": spec}, {"--output": (output, (".amc",)), "--map": (map_path, (".csv", ".json"))})
-    mot = _load(skeleton, motion, fps)
+    check_outputs({**_named(files), "--align-to": align_to,
+                   "--align-skeleton": align_skeleton, "--spec": spec},
+                  {"--output": (output, (".amc", ".bvh")), "--map": (map_path, (".csv", ".json"))})
+    mot = _load_motion(files, fps, bvh_units)
     ws = _spec(mot, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec, data_root)
     if align_to is not None:
         if ws.keys or ws.frames is not None:
             raise click.UsageError("give either --align-to or keys/--frames, not both")
-        ref_skel = read_asf(align_skeleton) if align_skeleton else mot.skeleton
-        reference = read_amc(align_to, ref_skel, fps=fps)
-        ws = dataclasses.replace(ws, align_to=reference)
+        ref_files = (align_to,) if mot.skeleton.bvh is not None else (align_skeleton or files[0], align_to)
+        ws = dataclasses.replace(ws, align_to=_load_motion(ref_files, fps or mot.fps, bvh_units), up_axis=_up_axis(mot))
     warped, tm = warp_motion(mot, ws)
-    write_amc(warped, output, comment=f"warped by mocap-pipeline from {motion.name}: {_describe(tm)}")
+    _write_motion(warped, output, f"warped by mocap-pipeline from {files[-1].name}: {_describe(tm)}")
     click.echo(f"wrote {output}: {_describe(tm)}")
     if map_path:
         write_timemap(tm, map_path)
@@ -186,23 +233,38 @@ def warp(skeleton, motion, output, map_path, fps, align_to, align_skeleton, keys
 
 
 @click.command()
-@click.argument("skeleton", type=_file)
-@click.argument("motion", type=_file)
-@click.argument("reference", type=_file)
+@click.argument("files", nargs=-1, required=True, type=_file, metavar=_MOTION_FILES)
+@click.option("-o", "--output", type=_file, required=True, help="The BVH file to write.")
+@_fps
+@_bvh_units
+def convert(files, output, fps, bvh_units):
+    """Write a motion as BVH: an ASF/AMC pair converted (one joint per bone, in the ASF's length
+    unit), or a BVH written again in this tool's layout. FK of the result equals FK of the input."""
+    check_outputs(_named(files), {"--output": (output, (".bvh",))})
+    mot = _load_motion(files, fps, bvh_units)
+    write_bvh(mot, output)
+    click.echo(f"wrote {output}: {mot.n_frames} frames at {mot.fps:g} fps, {len(joint_layout(mot.skeleton)[0])} joints")
+
+
+@click.command()
+@click.argument("files", nargs=-1, required=True, type=_file, metavar="SKELETON.asf MOTION.amc REFERENCE.amc | MOTION.bvh REFERENCE.bvh")
 @click.option("--reference-skeleton", type=_file, help="The reference's ASF, if not SKELETON.")
 @click.option("-o", "--output", type=_file, required=True, help="The time map, .csv or .json.")
 @click.option("--amc", "amc_out", type=_file, help="Also write MOTION resampled onto the reference's timing (AMC).")
-@click.option("--fps", type=_positive, default=DEFAULT_FPS, show_default=True, help="Frame rate of both motions.")
+@click.option("--bvh", "bvh_out", type=_file, help="Also write MOTION resampled onto the reference's timing (BVH).")
+@_fps
+@_bvh_units
 @click.option("--band", type=click.IntRange(min=1), help="Sakoe-Chiba radius in frames (default: automatic).")
 @click.option("--max-slope", type=click.IntRange(min=2, max=8), default=2, show_default=True,
               help="Largest local speed ratio either way.")
 @click.option("--heading-invariant", is_flag=True, help="Compare poses in the root's heading frame.")
 @click.option("--weight", "weights", multiple=True, metavar="BONE=W", help="Weight of a bone in the pose feature; repeatable.")
-def align(skeleton, motion, reference, reference_skeleton, output, amc_out, fps, band, max_slope, heading_invariant, weights):
+def align(files, reference_skeleton, output, amc_out, bvh_out, fps, bvh_units, band, max_slope, heading_invariant,
+          weights):
     """Find by dynamic time warping when each REFERENCE frame happens in MOTION.
 
-    The time map has one row per reference frame; resampling MOTION with it (--amc) plays it in
-    step with REFERENCE.
+    The time map has one row per reference frame; resampling MOTION with it (--amc, --bvh) plays
+    it in step with REFERENCE.
     """
     w = {}
     for item in weights:
@@ -211,18 +273,20 @@ def align(skeleton, motion, reference, reference_skeleton, output, amc_out, fps,
             w[name] = float(value)
         except ValueError:
             raise click.UsageError(f"expected --weight BONE=NUMBER, got {item!r}") from None
-    check_outputs({"SKELETON": skeleton, "MOTION": motion, "REFERENCE": reference,
-                   "--reference-skeleton": reference_skeleton},
-                  {"--output": (output, (".csv", ".json")), "--amc": (amc_out, (".amc",))})
-    mot = _load(skeleton, motion, fps)
-    ref = read_amc(reference, read_asf(reference_skeleton) if reference_skeleton else mot.skeleton, fps=fps)
-    result = dtw_align(mot, ref, band, max_slope, w, heading_invariant)
+    check_outputs({**_named(files, ("SKELETON", "MOTION", "REFERENCE")), "--reference-skeleton": reference_skeleton},
+                  {"--output": (output, (".csv", ".json")), "--amc": (amc_out, (".amc",)), "--bvh": (bvh_out, (".bvh",))})
+    bvh = all(f.suffix.lower() == ".bvh" for f in files)
+    if not ((bvh and len(files) == 2) or (not bvh and len(files) == 3)):
+        raise click.UsageError("expected SKELETON.asf MOTION.amc REFERENCE.amc, or MOTION.bvh REFERENCE.bvh")
+    mot = _load_motion(files[:1] if bvh else files[:2], fps, bvh_units)
+    ref = _load_motion(files[1:] if bvh else (reference_skeleton or files[0], files[2]), fps, bvh_units)
+    result = dtw_align(mot, ref, band, max_slope, w, heading_invariant, _up_axis(mot))
     write_timemap(result.timemap, output)
     click.echo(f"wrote {output}: {_describe(result.timemap)}, mean pose distance {result.cost:.4g} m")
-    if amc_out:
-        warped = resample(mot, result.timemap)  # the alignment just found, not a second DTW run
-        write_amc(warped, amc_out, comment=f"{motion.name} aligned to {reference.name} by DTW")
-        click.echo(f"wrote {amc_out}")
+    warped = resample(mot, result.timemap) if amc_out or bvh_out else None  # the alignment found, not a second run
+    for path in (p for p in (amc_out, bvh_out) if p):
+        _write_motion(warped, path, f"{files[-2].name} aligned to {files[-1].name} by DTW")
+        click.echo(f"wrote {path}")
 
 
-__all__ = ["align", "export", "warp", "write_timemap"]
+__all__ = ["align", "convert", "export", "warp", "write_timemap"]
