@@ -149,3 +149,36 @@ def test_a_mutated_config_is_read_or_refused(tmp_path_factory, data):
         assert exc.path is not None or exc.key is not None, str(exc)
         return
     assert loaded.name
+
+
+@functools.cache
+def _bvh_heads() -> dict[str, bytes]:
+    """BVH name -> its hierarchy and first 60 frame lines."""
+    root = mocap_data_dir() / "bvh"
+    out = {}
+    for p in sorted(root.rglob("*.bvh")):
+        data = p.read_bytes()
+        motion = data.find(b"MOTION")
+        head = _head(data[motion:], 63)
+        frames = head.count(b"\n") - 3
+        out[p.relative_to(root).as_posix()] = data[:motion] + re.sub(rb"Frames:\s*\d+", b"Frames: %d" % frames, head, 1)
+    return out
+
+
+@pytest.mark.realdata
+@needs_data
+@FUZZ
+@given(data=st.data())
+def test_a_mutated_bvh_is_read_or_refused_with_its_line(data):
+    from pipeline.mocap.bvh import parse_bvh, to_motion
+
+    name = data.draw(st.sampled_from(sorted(_bvh_heads())))
+    text = data.draw(mutated(_bvh_heads()[name]))
+    try:
+        bvh = parse_bvh(text, "fuzz.bvh")
+    except InputError as exc:
+        _refused_with_a_line(exc)
+        return
+    assert np.all(np.isfinite(bvh.values))
+    poses = forward_kinematics(to_motion(bvh, 0.01))
+    assert np.all(np.isfinite(poses.end)) and np.all(np.isfinite(poses.orientation))

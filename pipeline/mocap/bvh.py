@@ -103,7 +103,7 @@ class _Tokens:
     def __init__(self, lines: list[bytes], path: str) -> None:
         self.items = [(w.decode("utf-8", "replace"), i + 1) for i, line in enumerate(lines) for w in line.split()]
         self.pos, self.path = 0, path
-        self.last_line = len(lines)
+        self.last_line = max(1, len(lines))
 
     def peek(self) -> str | None:
         return self.items[self.pos][0] if self.pos < len(self.items) else None
@@ -230,7 +230,7 @@ def _motion_header(lines: list[bytes], start: int, path: str) -> tuple[int, floa
         while i < len(lines) and not lines[i].strip():
             i += 1
         if i >= len(lines):
-            raise InputError(f"the file ends early: expected {what}", path, len(lines))
+            raise InputError(f"the file ends early: expected {what}", path, max(1, len(lines)))
         found.append((_header_value(pattern, lines[i], path, i + 1, what), i + 1))
         i += 1
     (frames, frames_line), (ft, ft_line) = found
@@ -249,6 +249,8 @@ def parse_bvh(data: bytes, path: str | Path = "<string>") -> BvhFile:
     """Parse BVH text (see the module docstring); :class:`InputError` with the line otherwise."""
     path = str(path)
     data = text_bytes(data, path)
+    if not data.strip():
+        raise InputError("the file is empty: expected a BVH file (HIERARCHY ... MOTION ...)", path, 1)
     lines = data.splitlines()
     try:
         motion_at = next(i for i, line in enumerate(lines) if line.strip() == b"MOTION")
