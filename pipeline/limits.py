@@ -13,6 +13,7 @@ YAML_NODES = 10_000  # values in a config once aliases are expanded (real ones h
 YAML_DEPTH = 64  # nesting of a config's mappings and lists
 FRAMES = 1_000_000  # output frames of a run, and any frame number (9 hours at 30 fps)
 WARP_KEYS = 10_000  # keys of one warp
+SWEEP_POINTS = 1_000  # clips one config's sweep makes
 CHECK_FRAMES = 1_000  # frames of one golden check
 IMAGE_SIDE = 16_384  # pixels, either way, of a rendered or compared image
 IMAGE_PIXELS = 1 << 26  # pixels of one image (67 M: 8K UHD is 33 M)

@@ -135,7 +135,7 @@ import sys
 from pipeline.cli import app, render_commands
 def raises(*args, **kwargs):
     raise {exception}
-render_commands.load_from_cli = raises
+render_commands.load_from_cli = render_commands.expand = raises
 sys.argv = ["mocap", "validate"]
 app.run()
 """

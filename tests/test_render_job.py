@@ -439,7 +439,7 @@ def test_schema_is_json_schema_of_every_section(capsys):
     assert main(["schema"]) == 0
     schema = json.loads(capsys.readouterr().out)
     assert set(schema["properties"]) == {"name", "motion", "warp", "view", "camera", "scene", "render", "frames",
-                                         "outputs", "check"}
+                                         "outputs", "check", "sweep", "sweep_mode"}
     assert schema["additionalProperties"] is False
 
 

@@ -250,3 +250,46 @@ def bench_workers(variant: str, frames: int = 60) -> Result:
         f"this machine's 2 CPUs do {ceiling:.2f}x the work of one (2 processes of pure-Python arithmetic, before and after)"
     return Result("workers", "2 workers vs 1 (same frames)", one1 / two, None, "x faster", ">= 1.6x", one1 / two >= 1.6, note,
                   {"vs_two_threads": one2 / two, "ceiling": ceiling})
+
+
+BATCH_TARGET = 1.3
+BATCH_CONFIG = """name: batch
+warp: {{fps: 30}}
+render: {{resolution: [320, 96], spp: 2, variant: {variant}}}
+frames: {{stop: 16}}
+outputs: {{gif: false, onion_skin: false}}
+sweep:
+  warp.keys: [{keys}]
+"""
+
+
+def bench_batch(variant: str, clips: int = 8) -> Result:
+    """A sweep of ``clips`` small clips of the demo (16 frames each) as one ``mocap render``,
+    against one command per clip (each paying Python's start, the plan and the workers' start,
+    and idling cores at its ends)."""
+    keys = ", ".join(f'["{100 + 2 * i}:80"]' for i in range(clips))
+    out = Path(tempfile.mkdtemp(prefix="mocap-batch-"))
+    try:
+        sweep = out / "batch.yaml"
+        sweep.write_text(BATCH_CONFIG.format(variant=variant, keys=keys))
+        one = _timed_command([str(sweep), "--out-dir", str(out / "one")])
+        separate = 0.0
+        for i in range(clips):
+            separate += _timed_command([str(sweep), "--out-dir", str(out / "sep" / str(i)), "--set", "sweep={}",
+                                        "--set", f"warp.keys=[\"{100 + 2 * i}:80\"]"])
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+    ratio = separate / one
+    note = f"{clips} clips x 16 frames at 320x96: one command {one:.1f} s, {clips} commands {separate:.1f} s"
+    return Result("batch", f"{clips} clips as one command vs {clips}", ratio, None, "x faster",
+                  f">= {BATCH_TARGET:g}x", ratio >= BATCH_TARGET, note, {"one_s": one, "separate_s": separate})
+
+
+def _timed_command(args: list[str]) -> float:
+    """Wall seconds of ``mocap render ARGS`` in a process of its own."""
+    cmd = [sys.executable, "-m", "pipeline", "-q", "render", "--force", "--no-progress", *args]
+    t0 = time.perf_counter()
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed: {done.stderr.strip()}")
+    return time.perf_counter() - t0

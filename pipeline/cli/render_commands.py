@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import signal
 import time
@@ -10,6 +11,7 @@ from pathlib import Path
 import click
 
 from pipeline.config.load import load_config
+from pipeline.config.sweep import ClipError, expand
 from pipeline.errors import InputError
 import io
 import json
@@ -18,8 +20,9 @@ log = logging.getLogger(__name__)
 _file = click.Path(path_type=Path, dir_okay=False)
 
 
-def config_options(fn):
-    """CONFIG argument plus --set / --data-root / quick motion and warp overrides."""
+def config_options(fn, many: bool = False):
+    """CONFIG argument (CONFIGS..., with ``many``) plus --set / --data-root / quick motion and
+    warp overrides."""
     fn = click.option("--warp", "warp_keys", multiple=True, metavar="OLD:NEW",
                       help="Shorthand for --set warp.keys=[...]; repeatable.")(fn)
     fn = click.option("--motion", "motion_file", type=_file, help="Shorthand for --set motion.amc=PATH; a .bvh replaces the config's motion (skeleton and rate too).")(fn)
@@ -28,11 +31,37 @@ def config_options(fn):
                       help="Folder that 'data:' paths point into (default: $MOCAP_DATA).")(fn)
     fn = click.option("--set", "sets", multiple=True, metavar="KEY.PATH=VALUE",
                       help="Override a config value, e.g. --set render.spp=64; repeatable.")(fn)
-    fn = click.argument("config", type=_file, required=False)(fn)
+    if many:
+        fn = click.argument("configs", nargs=-1, metavar="[CONFIG]...")(fn)
+    else:
+        fn = click.argument("config", type=_file, required=False)(fn)
     return fn
 
 
+def config_files(patterns: tuple[str, ...]) -> list[Path | None]:
+    """The config files named on the command line: paths, or patterns (``'configs/*.yaml'``,
+    quoted so that the shell leaves them) expanded in sorted order; none: the built-in demo."""
+    if not patterns:
+        return [None]
+    files = []
+    for text in patterns:
+        if any(c in text for c in "*?["):
+            found = sorted(Path().glob(text)) if not Path(text).is_absolute() else \
+                sorted(Path(Path(text).anchor).glob(str(Path(text).relative_to(Path(text).anchor))))
+            if not found:
+                raise InputError(f"no config matches {text!r}")
+            files += found
+        else:
+            files.append(Path(text))
+    return list(dict.fromkeys(files))
+
+
 def load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys):
+    return load_config(config, cli_sets(sets, skeleton_file, motion_file, warp_keys), data_root)
+
+
+def cli_sets(sets, skeleton_file, motion_file, warp_keys) -> list[str]:
+    """The --set overrides, with the shorthand options turned into sets."""
     extra = list(sets)
     if skeleton_file:
         extra.append(f"motion.asf={skeleton_file.resolve()}")
@@ -45,7 +74,7 @@ def load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys
         extra.append(f"motion.amc={motion_file.resolve()}")
     if warp_keys:
         extra.append("warp.keys=[" + ", ".join(f'"{k}"' for k in warp_keys) + "]")
-    return load_config(config, extra, data_root)
+    return extra
 
 
 @click.command("render-frame")
@@ -84,7 +113,7 @@ def render_frame(config, sets, data_root, skeleton_file, motion_file, warp_keys,
 
 
 @click.command()
-@config_options
+@(lambda fn: config_options(fn, many=True))
 @click.option("--out-dir", type=click.Path(path_type=Path, file_okay=False), default=Path("outputs"), show_default=True,
               help="Where outputs/<name>/ goes.")
 @click.option("--workers", type=click.IntRange(min=1), default=None,
@@ -93,38 +122,91 @@ def render_frame(config, sets, data_root, skeleton_file, motion_file, warp_keys,
               help="Render threads per worker (default: the CPU cores shared out among the workers).")
 @click.option("--force", is_flag=True, help="Re-render frames that are already there.")
 @click.option("--dry-run", is_flag=True, help="Print the resolved config and the work plan; render nothing.")
+@click.option("--fail-fast", is_flag=True, help="In a batch: stop at the first bad config, before rendering.")
 @click.option("--no-progress", is_flag=True, help="No progress bar or progress log lines.")
-def render(config, sets, data_root, skeleton_file, motion_file, warp_keys, out_dir, workers, threads, force, dry_run,
-           no_progress):
+def render(configs, sets, data_root, skeleton_file, motion_file, warp_keys, out_dir, workers, threads, force, dry_run,
+           fail_fast, no_progress):
     """Render CONFIG (default: configs/demo.yaml, the built-in demo) to outputs/<name>/.
 
     Writes frames/, <name>.mp4, <name>.gif, figures/ and manifest.json. Frames already rendered
     for the same resolved config are reused, so an interrupted run resumes where it stopped.
+
+    Several configs (or quoted patterns: 'configs/course/*.yaml'), or a config with a sweep:,
+    render as one batch with one pool of workers, and outputs/index.json lists every clip.
     """
-    from pipeline.cli.app import ExitStatus  # app imports this module: a cycle at import time
+    clips = _clips(config_files(configs), sets, data_root, skeleton_file, motion_file, warp_keys, fail_fast)
+    if dry_run:
+        for clip in clips:
+            if not isinstance(clip, ClipError):
+                _dry_run(clip.loaded, out_dir / clip.folder, workers, force)
+        return
+    if len(clips) == 1 and not isinstance(clips[0], ClipError) and not clips[0].folder:
+        _render_one(clips[0].loaded, out_dir, workers, threads, force, no_progress)
+    else:
+        _render_batch(clips, out_dir, workers, threads, force, no_progress, fail_fast)
+
+
+def _clips(files, sets, data_root, skeleton_file, motion_file, warp_keys, fail_fast: bool) -> list:
+    """Every clip the command names, each config expanded by its sweep; with several configs a
+    bad one is a failed clip of the batch (with one, or with --fail-fast, its error)."""
+    extra = cli_sets(sets, skeleton_file, motion_file, warp_keys)
+    clips = []
+    for f in files:
+        try:
+            clips += expand(f, extra, data_root)
+        except InputError as exc:
+            if len(files) == 1 or fail_fast:
+                raise
+            clips.append(ClipError(str(f), str(exc)))
+    return clips
+
+
+def _render_one(loaded, out_dir: Path, workers, threads, force: bool, no_progress: bool) -> None:
     from pipeline.jobs import render_job  # a stage's imports wait until its command runs (fast --help)
 
-    loaded = load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys)
-    if dry_run:
-        _dry_run(loaded, out_dir, workers, force)
-        return
-    try:
+    with _stopped_runs():
         result = render_job.run(loaded, out_dir, workers, force, show_progress=not no_progress, threads=threads)
-    except render_job.Interrupted as exc:
-        how = "interrupted" if exc.signum == signal.SIGINT else f"stopped by {signal.Signals(exc.signum).name}"
-        click.echo(f"{how}: {exc.done} of {exc.total} frames are in {exc.out_dir}/frames; "
-                   "run the same command again to resume", err=True)
-        raise click.exceptions.Exit(128 + exc.signum) from None
-    except render_job.RunFailed as exc:
-        click.echo(f"error: {exc.why}. {exc.done} of {exc.total} frames are in {exc.out_dir}/frames; "
-                   "run the same command again to resume", err=True)
-        raise click.exceptions.Exit(ExitStatus.RUN_FAILED) from None
     t = result.timings
     click.echo(f"{result.out_dir}: {result.frames_total} frames ({result.frames_rendered} rendered, "
                f"{result.frames_skipped} reused) with {result.variant} in {t['total_s']:.1f} s")
     for p in result.outputs:
         click.echo(f"  {p}")
     click.echo(f"  {result.out_dir / 'manifest.json'}")
+
+
+def _render_batch(clips, out_dir: Path, workers, threads, force: bool, no_progress: bool, fail_fast: bool) -> None:
+    from pipeline.jobs.batch import run_batch  # a stage's imports wait until its command runs (fast --help)
+
+    with _stopped_runs():
+        result = run_batch(clips, out_dir, workers, force, not no_progress, threads, fail_fast)
+    for c in result.clips:
+        frames = c.frames
+        what = f"{frames.get('total', 0)} frames ({frames.get('rendered', 0)} rendered, {frames.get('reused', 0)} reused)"
+        click.echo(f"{c.status:7s} {c.name}: {c.error if c.error else what}")
+    click.echo(f"{len(result.clips) - len(result.failed)} of {len(result.clips)} clips in {result.seconds:.1f} s "
+               f"with {result.variant or 'no renders'}; {result.index}")
+    if result.failed:
+        click.echo(f"error: {len(result.failed)} clip(s) failed: {', '.join(c.name for c in result.failed)}", err=True)
+        raise click.exceptions.Exit(2)
+
+
+@contextlib.contextmanager
+def _stopped_runs():
+    """A stopped or failed run's last words, and its exit status."""
+    from pipeline.cli.app import ExitStatus  # app imports this module: a cycle at import time
+    from pipeline.jobs import render_job  # a stage's imports wait until its command runs (fast --help)
+
+    try:
+        yield
+    except render_job.Interrupted as exc:
+        how = "interrupted" if exc.signum == signal.SIGINT else f"stopped by {signal.Signals(exc.signum).name}"
+        click.echo(f"{how}: {exc.done} of {exc.total} frames are in {exc.out_dir}; "
+                   "run the same command again to resume", err=True)
+        raise click.exceptions.Exit(128 + exc.signum) from None
+    except render_job.RunFailed as exc:
+        click.echo(f"error: {exc.why}. {exc.done} of {exc.total} frames are in {exc.out_dir}; "
+                   "run the same command again to resume", err=True)
+        raise click.exceptions.Exit(ExitStatus.RUN_FAILED) from None
 
 
 def _dry_run(loaded, out_dir: Path, workers, force) -> None:
@@ -179,13 +261,15 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
 @click.command()
 @config_options
 def validate(config, sets, data_root, skeleton_file, motion_file, warp_keys):
-    """Check CONFIG without rendering: keys, types, files, warp and frame range."""
+    """Check CONFIG without rendering: keys, types, files, warp and frame range (of every point
+    of its sweep, if it has one)."""
     from pipeline.jobs.plan import make_plan  # a stage's imports wait until its command runs (fast --help)
 
-    loaded = load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys)
-    plan = make_plan(loaded)
-    click.echo(f"ok: {loaded.path or 'built-in demo'}: {plan.name}, {len(plan.frames)} frames of {plan.n_output} "
-               f"at {plan.fps:g} fps, {plan.config.view.layout} {plan.resolution[0]}x{plan.resolution[1]}")
+    for clip in expand(config, cli_sets(sets, skeleton_file, motion_file, warp_keys), data_root):
+        loaded, plan = clip.loaded, make_plan(clip.loaded)
+        name = f"{clip.folder}/{plan.name}" if clip.folder else plan.name
+        click.echo(f"ok: {loaded.path or 'built-in demo'}: {name}, {len(plan.frames)} frames of {plan.n_output} "
+                   f"at {plan.fps:g} fps, {plan.config.view.layout} {plan.resolution[0]}x{plan.resolution[1]}")
 
 
 @click.command()

@@ -303,6 +303,30 @@ class Config(Model):
     frames: FramesConfig = Field(default_factory=FramesConfig)
     outputs: OutputsConfig = Field(default_factory=OutputsConfig)
     check: CheckConfig = Field(default_factory=CheckConfig)
+    sweep: dict[str, list] = Field(default_factory=dict, description="Config keys (dotted, as for --set) -> lists of values: one clip per point, named from its values, each in outputs/<name>/<point>/.")
+    sweep_mode: Literal["product", "zip"] = Field("product", description="product: every combination of the lists; zip: their i-th values together (lists of one length).")
+
+    @field_validator("sweep")
+    @classmethod
+    def _sweep(cls, v):
+        for key, values in v.items():
+            if key.split(".")[0] in ("name", "sweep", "sweep_mode"):
+                raise ValueError(f"{key!r} cannot be swept")
+            if not values:
+                raise ValueError(f"{key}: expected a list of at least one value")
+        n = 1
+        for values in v.values():
+            n *= len(values)
+        if n > limits.SWEEP_POINTS:
+            raise ValueError(f"{n} points: expected at most {limits.SWEEP_POINTS}")
+        return v
+
+    @model_validator(mode="after")
+    def _zip(self):
+        if self.sweep_mode == "zip" and len({len(v) for v in self.sweep.values()}) > 1:
+            raise ValueError("sweep_mode zip: expected lists of one length, got " +
+                             ", ".join(f"{k}: {len(v)}" for k, v in self.sweep.items()))
+        return self
 
     @field_validator("name")
     @classmethod

@@ -27,37 +27,53 @@ class WorkerTime:
     seconds: dict[str, float] = field(default_factory=lambda: dict.fromkeys(
         [f"{p}{s}" for p in WORKER_PARTS for s in ("_s", "_cpu_s")] + ["worker_busy_s"], 0.0))
 
+    builds: int = 0  # scenes built for these tasks (one per worker process and clip)
+
     def add(self, r: Rendered) -> None:
+        self.builds += r.built
         for name, spent in zip(WORKER_PARTS, (r.render, r.update, r.setup)):
             self.seconds[f"{name}_s"] += spent.wall
             self.seconds[f"{name}_cpu_s"] += spent.cpu
         self.seconds["worker_busy_s"] += r.busy.wall
 
 
+class ClipFeed:
+    """One clip's results as they come (in any order): each is saved at once, and the clip's
+    frames (reused ones read back from disk) reach its sink in output order."""
+
+    def __init__(self, prep: Prepared, writer: FrameWriter, sink: FrameSink, progress: Progress,
+                 spent: WorkerTime) -> None:
+        self.prep, self.writer, self.sink, self.progress, self.spent = prep, writer, sink, progress, spent
+        self.pending: dict[int, np.ndarray] = {}  # written, waiting for an earlier frame
+        self.k = 0  # the next frame (in output order) the sink wants
+
+    def take(self, r: Rendered) -> None:
+        self.spent.add(r)
+        if r.task == ONION:
+            self.sink.submit(write_png, self.prep.onion_path, r.image, {RENDER_KEY_ATTR: self.prep.onion_key})
+            return
+        self.writer.save(r.task, r.image, r.linear)  # on disk now, whatever comes before it
+        self.pending[r.task] = r.image
+        self.progress.advance()
+        order, done = self.prep.order, self.prep.done
+        while self.k < len(order) and (order[self.k] in self.pending or order[self.k] in done):
+            j = order[self.k]
+            self.writer.feed(self.k, j, self.pending.pop(j, None))  # None: reused, the writer reads it back
+            self.k += 1
+
+    def close(self) -> None:
+        """Feed the reused frames after the last new one, and wait for the writer."""
+        order = self.prep.order
+        for kk in range(self.k, len(order)):
+            self.writer.feed(kk, order[kk], None)
+        self.k = len(order)
+        self.writer.close()
+
+
 def render_frames(prep: Prepared, results, writer: FrameWriter, sink: FrameSink, progress: Progress,
                   spent: WorkerTime) -> None:
-    """Take every result, save it, and feed all frames of the run (reused ones read back from
-    disk) to the sink in output order; then close the writer."""
-    order, pending, k = prep.order, {}, 0  # pending: written, waiting for an earlier frame
+    """Take every result of a one-clip run (see :class:`ClipFeed`), then close the writer."""
+    feed = ClipFeed(prep, writer, sink, progress, spent)
     for r in results:
-        spent.add(r)
-        if r.task == ONION:
-            sink.submit(write_png, prep.onion_path, r.image, {RENDER_KEY_ATTR: prep.onion_key})
-            continue
-        writer.save(r.task, r.image, r.linear)  # on disk now, whatever comes before it
-        pending[r.task] = r.image
-        progress.advance()
-        k = _feed_ready(prep, writer, pending, k)
-    for kk in range(k, len(order)):  # frames reused from an earlier run, after the last new one
-        writer.feed(kk, order[kk], None)
-    writer.close()
-
-
-def _feed_ready(prep: Prepared, writer: FrameWriter, pending: dict[int, np.ndarray], k: int) -> int:
-    """Feed frames from the ``k``-th on while each is rendered or reused; the next ``k``."""
-    order = prep.order
-    while k < len(order) and (order[k] in pending or order[k] in prep.done):
-        j = order[k]
-        writer.feed(k, j, pending.pop(j, None))  # None: reused, the writer reads it back
-        k += 1
-    return k
+        feed.take(r)
+    feed.close()

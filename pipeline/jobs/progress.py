@@ -54,6 +54,17 @@ class Progress:
             while self._next_pct <= pct:
                 self._next_pct += 10
 
+    def note(self, line: str) -> None:
+        """A line of its own (above the bar on a terminal), e.g. for a batch's finished clip;
+        thread-safe, and shown whenever the progress is."""
+        if not self.enabled:
+            return
+        if self._bar is not None:
+            self._bar.console.print(line, markup=False, highlight=False)
+        else:
+            self.stream.write(line + "\n")
+            self.stream.flush()
+
     def __exit__(self, *exc) -> None:
         if self._bar is not None:
             self._bar.stop()

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterator
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -58,19 +59,23 @@ class FrameFiles:
         return carries_key(self.png(j), key) and (not self.exr or carries_key(self.exr_path(j), key))
 
 
-_worker: dict = {}  # this worker process's plan, renderer and targets (set once by init)
+_worker: dict = {}  # this worker process's plans, scenes and targets (set once by init)
+SCENES_PER_WORKER = 2  # scenes a worker keeps built, for the clips it rendered last (a batch's clips follow each other)
 
 
-def init(plan, choice, threads: int, want_linear: bool) -> None:
-    """Set up a worker (or the parent, for one worker): variant, threads, the plan."""
+def init(plans, choice, threads: int, want_linear) -> None:
+    """Set up a worker (or the parent, for one worker): variant, threads, the plans of the
+    clips it may render (one plan, or a sequence of them for a batch) and, per clip, whether it
+    sends the linear pixels too."""
     mark = now()
-
     apply_variant(choice)
     import drjit as dr  # Dr.Jit starts threads: a parent that forks workers must not load it
 
     if threads:
         dr.set_thread_count(int(threads))
-    _worker.update(plan=plan, renderer=None, want_linear=want_linear)
+    plans = tuple(plans) if isinstance(plans, (list, tuple)) else (plans,)
+    linear = tuple(want_linear) if isinstance(want_linear, (list, tuple)) else (want_linear,) * len(plans)
+    _worker.update(plans=plans, renderers=OrderedDict(), want_linear=linear)
     _worker["init"] = Spent.since(mark)
 
 
@@ -80,38 +85,53 @@ class Rendered:
     parts took. ``setup`` is this worker's start-up (Mitsuba's import and variant, the scene
     build), sent with its first frame only; ``busy`` is the whole task."""
 
-    task: int
+    task: int  # the frame, or ONION
     image: NDArray[np.uint8]  # (H, W, 3) sRGB
     linear: NDArray[np.float32] | None  # (H, W, 3), only when EXR frames are wanted
     render: Spent  # in mi.render
     update: Spent  # in params.update() (for the onion skin, its scene build too)
     busy: Spent
     setup: Spent = Spent()
+    clip: int = 0  # which of a batch's clips
+    built: bool = False  # this task built the clip's scene in its worker
 
 
-def work(j: int) -> Rendered:
-    """Render frame ``j`` (or the onion skin for :data:`ONION`)."""
+def work(task) -> Rendered:
+    """Render a task: frame ``j`` (or the onion skin for :data:`ONION`) of the only clip, or
+    ``(clip, j)`` of a batch."""
     mark = now()
-    plan = _worker["plan"]
+    clip, j = task if isinstance(task, tuple) else (0, task)
+    plan = _worker["plans"][clip]
     if j == ONION:
         from pipeline.render.onion import onion_skin  # Mitsuba loads in the worker, never in the forking parent
 
         o = plan.config.outputs.onion_skin
         still = onion_skin(plan.job, o.poses, tuple(o.resolution), o.spp, camera_spec(plan.loaded), o.fade)
-        return Rendered(ONION, still.image, None, still.render, still.update, Spent.since(mark))
+        return Rendered(ONION, still.image, None, still.render, still.update, Spent.since(mark), clip=clip)
+    renderer, setup, built = _renderer(clip)
+    frame = renderer.frame(int(j))
+    linear = frame.linear if _worker["want_linear"][clip] else None
+    return Rendered(int(j), frame.image, linear, frame.render, frame.update, Spent.since(mark), setup, clip, built)
+
+
+def _renderer(clip: int):
+    """The clip's frame renderer, built on first use, and what building it took; the scenes of
+    the :data:`SCENES_PER_WORKER` clips used last stay built."""
     from pipeline.render.views import FrameRenderer  # Mitsuba loads in the worker, never in the forking parent
 
-    setup = Spent()
-    if _worker["renderer"] is None:
-        _worker["renderer"] = FrameRenderer(plan.job)
-        setup = _worker.pop("init", Spent()) + _worker["renderer"].build
-    frame = _worker["renderer"].frame(int(j))
-    linear = frame.linear if _worker["want_linear"] else None
-    return Rendered(int(j), frame.image, linear, frame.render, frame.update, Spent.since(mark), setup)
+    cache: OrderedDict = _worker["renderers"]
+    if clip in cache:
+        cache.move_to_end(clip)
+        return cache[clip], Spent(), False
+    while len(cache) >= SCENES_PER_WORKER:
+        cache.popitem(last=False)
+    cache[clip] = renderer = FrameRenderer(_worker["plans"][clip].job)
+    return renderer, _worker.pop("init", Spent()) + renderer.build, True
 
 
 class RenderPool:
-    """``tasks`` of ``plan`` (frame numbers, or :data:`ONION`) rendered by ``n_workers``
+    """``tasks`` of ``plan`` (frame numbers, or :data:`ONION`; for a batch, ``plan`` is a
+    sequence of plans and the tasks are ``(clip, frame)``) rendered by ``n_workers``
     processes, which start when the pool is made and set up while the caller does other work.
     With one worker (or one task) this process renders, lazily, as :meth:`results` is read.
     ``threads`` per worker defaults to the CPU cores shared out. :meth:`close` (or leaving a

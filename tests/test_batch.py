@@ -1,0 +1,105 @@
+"""Batches: several configs and sweep points in one `mocap render`, one pool of workers."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import pytest
+
+from pipeline.cli import main
+from pipeline.config.sweep import expand, point_name, points
+from pipeline.errors import InputError
+
+TINY = """
+name: {name}
+warp: {{keys: ["{key}"], curve: smooth, fps: 30}}
+render: {{resolution: [48, 32], spp: 1}}
+frames: {{stop: 4}}
+outputs:
+  gif: false
+  contact_sheet: {{columns: 2, width: 200}}
+  onion_skin: false
+"""
+RUN = ["--no-progress", "--workers", "2"]
+
+
+def tiny(tmp_path: Path, name: str, key: str = "110:80", extra: str = "") -> Path:
+    p = tmp_path / f"{name}.yaml"
+    p.write_text(TINY.format(name=name, key=key) + extra)
+    return p
+
+
+def frames_of(folder: Path) -> dict[str, str]:
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted((folder / "frames").glob("*.png"))}
+
+
+def test_a_batch_renders_what_separate_runs_render_and_lists_every_clip(tmp_path, variant, capsys):
+    a, b = tiny(tmp_path, "a"), tiny(tmp_path, "b", "100:90")
+    sweep = tiny(tmp_path, "s", extra="sweep:\n  camera.preset: [front, side]\n")
+    out = tmp_path / "batch"
+    assert main(["render", str(a), str(tmp_path / "[bs].yaml"), "--out-dir", str(out), *RUN]) == 0
+    index = json.loads((out / "index.json").read_text())
+    names = [c["name"] for c in index["clips"]]
+    assert names == ["a", "b", "s/camera.preset-front", "s/camera.preset-side"]
+    assert all(c["status"] == "done" and c["frames"]["rendered"] == 4 for c in index["clips"])
+    for c in index["clips"]:
+        assert 1 <= c["frames"]["scene_builds"] <= 2  # one per worker process that rendered the clip
+        for o in c["outputs"]:
+            assert (out / o["path"]).stat().st_size == o["bytes"] > 0
+        kinds = {Path(o["path"]).suffix for o in c["outputs"]}
+        assert {".mp4", ".png", ".csv", ".amc", ".json"} <= kinds
+    # the same frames as one config at a time
+    for name, cfg, sets in (("a", a, []), ("s/camera.preset-side", sweep, ["--set", "camera.preset=side"])):
+        alone = tmp_path / "alone" / name
+        assert main(["render", str(cfg), "--out-dir", str(alone.parent), "--set", f"name={alone.name}", *sets,
+                     "--set", "sweep={}", *RUN]) == 0
+        assert frames_of(out / name) == frames_of(alone)
+    capsys.readouterr()
+    # again: every clip reused, nothing rendered
+    assert main(["render", str(a), str(b), str(sweep), "--out-dir", str(out), *RUN]) == 0
+    again = json.loads((out / "index.json").read_text())
+    assert [c["status"] for c in again["clips"]] == ["reused"] * 4
+    assert sum(c["frames"]["rendered"] for c in again["clips"]) == 0
+
+
+def test_a_bad_config_fails_its_clip_not_the_batch(tmp_path, variant, capsys):
+    good = tiny(tmp_path, "good")
+    bad = tiny(tmp_path, "bad", "9999:80")
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("render: {spp: -1}\n")
+    out = tmp_path / "out"
+    assert main(["render", str(good), str(bad), str(broken), "--out-dir", str(out), *RUN]) == 2
+    err = capsys.readouterr().err
+    assert "2 clip(s) failed: bad, " in err
+    clips = {c["name"]: c for c in json.loads((out / "index.json").read_text())["clips"]}
+    assert clips["good"]["status"] == "done" and (out / "good" / "good.mp4").is_file()
+    assert clips["bad"]["status"] == "failed" and "bad.yaml:3: warp.keys[0]" in clips["bad"]["error"]
+    assert any(c["status"] == "failed" and "broken.yaml:1: render.spp" in c["error"] for c in clips.values())
+    # --fail-fast: the first bad config stops the command before anything renders
+    fresh = tmp_path / "fresh"
+    assert main(["render", str(good), str(broken), "--out-dir", str(fresh), "--fail-fast", *RUN]) == 2
+    assert "broken.yaml:1: render.spp" in capsys.readouterr().err
+    assert not (fresh / "good").exists()
+
+
+def test_sweep_points_are_named_from_their_values_and_validated_first(tmp_path):
+    sweep = {"warp.keys": [["160:150"], ["175:135"]], "camera.preset": ["front", "side"]}
+    assert [point_name(p) for p in points(sweep, "product")] == [
+        "warp.keys-160-150_camera.preset-front", "warp.keys-160-150_camera.preset-side",
+        "warp.keys-175-135_camera.preset-front", "warp.keys-175-135_camera.preset-side"]
+    assert [point_name(p) for p in points(sweep, "zip")] == [
+        "warp.keys-160-150_camera.preset-front", "warp.keys-175-135_camera.preset-side"]
+    assert len(point_name({"warp.keys": [f"{i}:{i}" for i in range(100)]})) <= 100
+    cfg = tiny(tmp_path, "s", extra="sweep:\n  render.spp: [1, 2]\n  warp.curve: [linear, wobbly]\n")
+    with pytest.raises(InputError, match=r"sweep point render.spp-1_warp.curve-wobbly: ") as err:
+        expand(cfg)
+    line = cfg.read_text().splitlines().index("  warp.curve: [linear, wobbly]") + 1
+    assert err.value.line == line and err.value.key == "sweep.warp.curve"  # the sweep's line, not the point's
+    cfg.write_text(TINY.format(name="z", key="110:80") + "sweep_mode: zip\nsweep:\n  render.spp: [1, 2]\n  frames.stop: [3]\n")
+    with pytest.raises(InputError, match="sweep_mode zip: expected lists of one length"):
+        expand(cfg)
+    cfg.write_text(TINY.format(name="n", key="110:80") + "sweep:\n  name: [a, b]\n")
+    with pytest.raises(InputError, match="'name' cannot be swept"):
+        expand(cfg)
