@@ -293,3 +293,46 @@ def _timed_command(args: list[str]) -> float:
     if done.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed: {done.stderr.strip()}")
     return time.perf_counter() - t0
+
+
+RAY_OVERHEAD_TARGET = 0.10
+
+
+def bench_ray(variant: str, clips: int = 2, frames: int = 72) -> Result:
+    """The same batch (``clips`` clips of ``frames`` frames at 640x180, 4 spp) on the local backend and as
+    Ray tasks on an in-process cluster of this machine, once the cluster is up (its start is
+    reported beside): Ray's overhead as a share of the local wall time."""
+    try:
+        import ray  # optional: only this case and --backend ray use it
+    except ImportError:
+        return Result("ray", "ray vs local backend", float("nan"), None, "", "", None, "ray is not installed")
+    from pipeline.config.sweep import expand
+    from pipeline.jobs.batch import run_batch
+
+    out = Path(tempfile.mkdtemp(prefix="mocap-ray-"))
+    try:
+        sweep = out / "batch.yaml"
+        keys = ", ".join(f'["{100 + 2 * i}:80"]' for i in range(clips))
+        text = BATCH_CONFIG.format(variant=variant, keys=keys).replace("stop: 16", f"stop: {frames}")
+        sweep.write_text(text.replace("resolution: [320, 96], spp: 2", "resolution: [640, 180], spp: 4"))
+        batch = expand(sweep)
+        t0 = time.perf_counter()
+        ray.init(num_cpus=os.cpu_count(), include_dashboard=False, _temp_dir=str(out / "ray"), log_to_driver=False)
+        start = time.perf_counter() - t0
+        times = {}
+        for backend in ("local", "ray", "local", "ray"):
+            t = time.perf_counter()
+            result = run_batch(batch, out / backend, force=True, show_progress=False, backend=backend)
+            if result.failed:
+                raise RuntimeError(f"the {backend} batch failed: {result.failed[0].error}")
+            times.setdefault(backend, []).append(time.perf_counter() - t)
+        ray.shutdown()
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+    local, on_ray = min(times["local"]), min(times["ray"])
+    overhead = on_ray / local - 1
+    note = (f"{clips} clips x {frames} frames at 640x180: local {local:.1f} s, ray {on_ray:.1f} s (best of 2 each); "
+            f"the cluster took {start:.1f} s to start")
+    return Result("ray", "ray vs local backend, same batch", overhead * 100, None, "% slower",
+                  f"<= {RAY_OVERHEAD_TARGET:.0%}", overhead <= RAY_OVERHEAD_TARGET, note,
+                  {"local_s": local, "ray_s": on_ray, "start_s": start})

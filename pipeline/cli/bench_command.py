@@ -12,7 +12,7 @@ from pipeline.bench.timing import CpuLoad, Result
 from pipeline.config.paths import data_root
 from pipeline.mocap.demo import demo_paths
 
-CASES = ("parse", "bvh-parse", "fk", "warp", "export-memory", "render", "memory", "e2e", "workers", "batch")
+CASES = ("parse", "bvh-parse", "fk", "warp", "export-memory", "render", "memory", "e2e", "workers", "batch", "ray")
 
 
 def _default_pair() -> tuple[Path, Path]:
@@ -64,7 +64,8 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
     export-memory (peak RSS of exporting a 300 MB AMC made of that clip),
     render (side-by-side frames of the demo and punch_kick), memory (1000 frames), e2e (the demo
     config from scratch, as `mocap render`; the median of up to 3 runs, --repeat 1 for one),
-    workers (1 vs 2 render processes), batch (8 small clips as one command vs 8 commands).
+    workers (1 vs 2 render processes), batch (8 small clips as one command vs 8
+    commands), ray (the ray backend vs the local one on the same batch, after the cluster is up).
     """
     from pipeline.bench import mocap_bench  # a stage's imports wait until its command runs (fast --help)
 
@@ -90,7 +91,7 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
             results.append(mocap_bench.bench_warp(asf, amc, max(repeat, 9)))
         if "export-memory" in cases:
             results.append(mocap_bench.bench_export_memory(asf, amc))
-        if {"render", "memory", "e2e", "workers", "batch"} & set(cases):
+        if {"render", "memory", "e2e", "workers", "batch", "ray"} & set(cases):
             from pipeline.bench import render_bench  # a stage's imports wait until its command runs (fast --help)
             from pipeline.render.variant import select_variant
 
@@ -111,6 +112,8 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
             results.append(render_bench.bench_workers(choice.variant))
         if "batch" in cases:
             results.append(render_bench.bench_batch(choice.variant))
+        if "ray" in cases:
+            results.append(render_bench.bench_ray(choice.variant))
     print_results(results)
     if load.other is not None:
         click.echo(f"other processes used {100 * load.other:.0f}% of the CPU during the run")

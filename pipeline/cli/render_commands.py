@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import logging
 import signal
 import time
@@ -123,9 +124,15 @@ def render_frame(config, sets, data_root, skeleton_file, motion_file, warp_keys,
 @click.option("--force", is_flag=True, help="Re-render frames that are already there.")
 @click.option("--dry-run", is_flag=True, help="Print the resolved config and the work plan; render nothing.")
 @click.option("--fail-fast", is_flag=True, help="In a batch: stop at the first bad config, before rendering.")
+@click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
+              help="local: this machine's worker processes; ray: Ray tasks (pip install 'mocap-pipeline[ray]').")
+@click.option("--ray-address", metavar="auto|HOST:PORT", help="The Ray cluster to join (default: start one on this "
+              "machine, on 127.0.0.1 only).")
+@click.option("--segment-frames", type=click.IntRange(min=1), help="Frames per Ray task (default: at least 4 per "
+              "task slot, at least 48).")
 @click.option("--no-progress", is_flag=True, help="No progress bar or progress log lines.")
 def render(configs, sets, data_root, skeleton_file, motion_file, warp_keys, out_dir, workers, threads, force, dry_run,
-           fail_fast, no_progress):
+           fail_fast, backend, ray_address, segment_frames, no_progress):
     """Render CONFIG (default: configs/demo.yaml, the built-in demo) to outputs/<name>/.
 
     Writes frames/, <name>.mp4, <name>.gif, figures/ and manifest.json. Frames already rendered
@@ -140,10 +147,11 @@ def render(configs, sets, data_root, skeleton_file, motion_file, warp_keys, out_
             if not isinstance(clip, ClipError):
                 _dry_run(clip.loaded, out_dir / clip.folder, workers, force)
         return
-    if len(clips) == 1 and not isinstance(clips[0], ClipError) and not clips[0].folder:
+    if backend == "local" and len(clips) == 1 and not isinstance(clips[0], ClipError) and not clips[0].folder:
         _render_one(clips[0].loaded, out_dir, workers, threads, force, no_progress)
     else:
-        _render_batch(clips, out_dir, workers, threads, force, no_progress, fail_fast)
+        _render_batch(clips, out_dir, workers, threads, force, no_progress, fail_fast,
+                      {"backend": backend, "ray_address": ray_address, "segment_frames": segment_frames})
 
 
 def _clips(files, sets, data_root, skeleton_file, motion_file, warp_keys, fail_fast: bool) -> list:
@@ -174,11 +182,14 @@ def _render_one(loaded, out_dir: Path, workers, threads, force: bool, no_progres
     click.echo(f"  {result.out_dir / 'manifest.json'}")
 
 
-def _render_batch(clips, out_dir: Path, workers, threads, force: bool, no_progress: bool, fail_fast: bool) -> None:
+def _render_batch(clips, out_dir: Path, workers, threads, force: bool, no_progress: bool, fail_fast: bool,
+                  backend: dict) -> None:
     from pipeline.jobs.batch import run_batch  # a stage's imports wait until its command runs (fast --help)
 
+    if backend["backend"] == "ray" and importlib.util.find_spec("ray") is None:
+        raise InputError("--backend ray needs Ray: pip install 'mocap-pipeline[ray]'")
     with _stopped_runs():
-        result = run_batch(clips, out_dir, workers, force, not no_progress, threads, fail_fast)
+        result = run_batch(clips, out_dir, workers, force, not no_progress, threads, fail_fast, **backend)
     for c in result.clips:
         frames = c.frames
         what = f"{frames.get('total', 0)} frames ({frames.get('rendered', 0)} rendered, {frames.get('reused', 0)} reused)"

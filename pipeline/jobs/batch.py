@@ -91,8 +91,10 @@ class _Active:
 
 
 def run_batch(items: list[Clip | ClipError], out_root: Path, n_workers: int | None = None, force: bool = False,
-              show_progress: bool = True, threads: int | None = None, fail_fast: bool = False) -> BatchResult:
-    """Render every clip of ``items`` into ``out_root`` (see the module docstring)."""
+              show_progress: bool = True, threads: int | None = None, fail_fast: bool = False,
+              backend: str = "local", ray_address: str | None = None, segment_frames: int | None = None) -> BatchResult:
+    """Render every clip of ``items`` into ``out_root`` (see the module docstring), with this
+    machine's worker processes or, with ``backend="ray"``, as Ray tasks (:mod:`pipeline.jobs.ray_backend`)."""
     t0, out_root = time.perf_counter(), Path(out_root)
     outcomes, planned = _plan_all(items, out_root, fail_fast)
     choice = planned[0][1][1] if planned else None
@@ -101,7 +103,9 @@ def run_batch(items: list[Clip | ClipError], out_root: Path, n_workers: int | No
     n_workers = default_workers() if n_workers is None else n_workers
     with contextlib.ExitStack() as locks:
         active = _prepare_all(planned, choice, force, locks)
-        if active:
+        if active and backend == "ray":
+            _render_on_ray(active, ray_address, segment_frames, show_progress, force)
+        elif active:
             _render_all(active, choice, n_workers, threads, show_progress)
     result = BatchResult(outcomes, out_root / INDEX, choice.variant if choice else "", n_workers,
                          time.perf_counter() - t0)
@@ -189,6 +193,54 @@ def _render_all(active: list[_Active], choice: VariantChoice, n_workers: int, th
         finally:
             if pool is not None:
                 pool.close(now=False)
+
+
+def _render_on_ray(active: list[_Active], address: str | None, segment_frames: int | None, show_progress: bool,
+                   force: bool) -> None:
+    """The batch as Ray tasks: segments write their frames, each clip's encode follows them. A
+    segment skips frames on disk with its key (that is what makes a retry safe), so ``force``
+    removes them first."""
+    if address is None:  # a cluster of this machine only: Ray reads this as it is imported, and then binds to 127.0.0.1
+        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+    from pipeline.jobs import ray_backend  # Ray is an optional extra and seconds to import: only this backend loads it
+
+    ray_backend.connect(address)
+    todo = sum(len(a.prep.todo) for a in active)
+    progress = Progress(todo, f"rendering {len(active)} clips on Ray", enabled=show_progress and bool(todo))
+
+    def on_segment(c: int, done: dict) -> None:
+        progress.advance(len(done["rendered"]))
+        active[c].spent.builds += done["built"]
+
+    def on_clip(c: int, done) -> None:
+        a = active[c]
+        if isinstance(done, BaseException):
+            a.outcome.status, a.outcome.error = "failed", str(done).strip().splitlines()[-1]
+            log.error("%s: %s", a.outcome.name, a.outcome.error)
+            return
+        a.outcome.status = "done" if a.prep.todo else "reused"
+        a.outcome.outputs = [Path(p) for p in done["outputs"]] + [a.prep.out_dir / "manifest.json"]
+        a.outcome.timings, a.outcome.frames["scene_builds"] = done["timings"], a.spent.builds
+        progress.note(f"{a.outcome.name}: done, {len(a.prep.order)} frames ({len(a.prep.todo)} rendered, "
+                      f"{len(a.prep.done)} reused) in {a.prep.out_dir}")
+
+    if force:
+        _remove_frames(active)
+    plans = ray_backend.submit([a.prep for a in active], segment_frames)
+    try:
+        with progress:
+            ray_backend.wait_all(plans, on_segment, on_clip)
+    except BaseException as exc:
+        ray_backend.cancel(plans)
+        _stop(None, active, [], exc)
+
+
+def _remove_frames(active: list[_Active]) -> None:
+    """The frame files a forced run renders again (a Ray segment keeps any it finds)."""
+    for a in active:
+        for j in a.prep.todo:
+            a.prep.files.png(j).unlink(missing_ok=True)
+            a.prep.files.exr_path(j).unlink(missing_ok=True)
 
 
 def _finish_clip(feed: ClipFeed, a: _Active, workers: int) -> None:
