@@ -103,3 +103,35 @@ def test_sweep_points_are_named_from_their_values_and_validated_first(tmp_path):
     cfg.write_text(TINY.format(name="n", key="110:80") + "sweep:\n  name: [a, b]\n")
     with pytest.raises(InputError, match="'name' cannot be swept"):
         expand(cfg)
+
+
+def test_a_stopped_batch_leaves_no_process_and_resumes(tmp_path, variant):
+    """SIGTERM in the middle of a batch of two clips: exit 143 with the resume line, no worker
+    left, no unfinished file; the same command then completes both clips."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from test_stopping import session_processes
+
+    configs = [tiny(tmp_path, "a"), tiny(tmp_path, "b", "100:90")]
+    for c in configs:
+        c.write_text(c.read_text().replace("frames: {stop: 4}", "frames: {stop: 60}"))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "pipeline", "render", *map(str, configs), "--out-dir", str(out), *RUN]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while len(list(out.glob("a/frames/*.png"))) < 3 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert "stopped by SIGTERM" in err and "run the same command again to resume" in err
+    time.sleep(1)
+    assert not session_processes(proc.pid)
+    assert not list(out.rglob(".partial-*"))
+    assert subprocess.run(cmd, capture_output=True, text=True, timeout=300).returncode == 0
+    index = json.loads((out / "index.json").read_text())
+    assert [c["status"] for c in index["clips"]] == ["done", "done"]
+    assert all(len(frames_of(out / n)) == 60 for n in ("a", "b"))

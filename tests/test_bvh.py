@@ -363,3 +363,16 @@ def test_a_bvh_config_renders_a_clip_with_its_warp_as_bvh(tmp_path, variant):
     assert any(n.startswith("units guessed: in") for n in manifest["motion"]["notes"])
     warped = read_bvh(run / "warp" / "warped.bvh", 0.0254)
     assert warped.fps == 30.0 and warped.skeleton.bvh.joint_names[0] == "Hips"
+
+
+def test_align_on_a_bvh_pair_finds_the_warp_between_them(mocap_dir, tmp_path):
+    walk = mocap_dir / "bvh/bvh_python/test_mocapbank.bvh"
+    fast = tmp_path / "fast.bvh"
+    assert main(["-q", "warp", str(walk), "--speed", "2", "-o", str(fast)]) == 0
+    out, resampled = tmp_path / "map.json", tmp_path / "aligned.bvh"
+    assert main(["-q", "align", str(walk), str(fast), "-o", str(out), "--bvh", str(resampled)]) == 0
+    times = np.array(json.loads(out.read_text())["input_frame"])
+    reference = read_bvh(fast)
+    assert len(times) == reference.n_frames
+    np.testing.assert_allclose(times, 2 * np.arange(len(times)), atol=2.5)  # each fast frame is two of the walk
+    assert read_bvh(resampled).n_frames == reference.n_frames
