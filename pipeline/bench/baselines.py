@@ -87,7 +87,7 @@ def fk_per_frame(motion: Motion, frames: np.ndarray | None = None) -> np.ndarray
 
 def parse_bvh_per_line(data: bytes) -> np.ndarray:
     """``(F, C)`` channel values of a BVH file read a line at a time with ``float()``: the
-    straightforward reader the bulk parser is measured against (the hierarchy is shared)."""
+    straightforward reader the bulk parser is compared with (the hierarchy is shared)."""
     lines = data.splitlines()
     motion_at = next(i for i, line in enumerate(lines) if line.strip() == b"MOTION")
     joints = bvh._hierarchy(lines[:motion_at], "<bench>")

@@ -13,10 +13,9 @@ Plain tasks, no actors:
   orders it), reads the frames from the output root and writes the video, GIF, contact sheet,
   figures, warp files and manifest.
 
-A task takes one CPU and renders with one Dr.Jit thread, so a node runs one task per core: the
-layout the local backend measured fastest (one worker process per core), since each frame's
-Python work (posing, sRGB, labels) would leave the other cores of a many-thread task idle; on
-this 2-core machine a task using both cores rendered small frames a third slower. Dr.Jit is
+A task takes one CPU and renders with one Dr.Jit thread, so a node runs one task per core, the
+local backend's layout (one worker process per core): each frame's Python work (posing, sRGB,
+labels) would leave the other cores of a many-thread task idle (docs/performance.md). Dr.Jit is
 told its thread count from the CPUs Ray assigned, since Ray sets ``OMP_NUM_THREADS`` but not
 Dr.Jit's pool. Segments are sized so that each task slot gets at least four, of at least
 :data:`SEGMENT_MIN` frames.
