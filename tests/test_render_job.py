@@ -430,7 +430,7 @@ def test_dry_run_prints_the_plan_and_writes_nothing(tmp_path, capsys, variant):
     assert main(["render", "--dry-run", "--out-dir", str(out)]) == 0
     text = capsys.readouterr().out
     assert "# resolved config" in text and "spp: 8" in text
-    assert "frames:     75 selected, 0 already rendered, 75 to render" in text
+    assert "frames:     76 selected, 0 already rendered, 76 to render" in text
     assert "estimate:   about " in text and "memory:     the GIF holds 38 frames, at most 14 MB" in text
     assert not out.exists()
 
@@ -557,3 +557,19 @@ def test_set_reaches_into_a_section_switched_off_with_false(tmp_path):
     assert (o.enabled, o.spp) == (False, 2)
     o = load_config(cfg, ["outputs.onion_skin.enabled=true"]).config.outputs.onion_skin
     assert o.enabled
+
+
+def test_a_faster_warp_shortens_a_single_clip_and_holds_in_side_by_side():
+    """warp.speed 2: in single layout the clip ends with the warped motion; side by side, the
+    warped figure holds its last pose (the counter says so) while the original plays on."""
+    from pipeline.config.load import load_config
+    from pipeline.jobs.plan import make_plan
+
+    fast = ["warp.keys=[]", "warp.speed=2"]
+    single = make_plan(load_config(None, [*fast, "view.layout=single", "view.show=warped"]))
+    both = make_plan(load_config(None, fast))
+    assert single.n_output == single.timemap.n_output < both.n_output == 76
+    warped = both.scenes[1][0]
+    assert not warped.held[: single.n_output].any() and warped.held[single.n_output:].all()
+    assert warped.shown[-1] == warped.shown[single.n_output - 1] == 299  # the last input frame, held
+    assert not both.scenes[0][0].held.any()

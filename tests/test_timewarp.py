@@ -94,14 +94,23 @@ def test_our_pchip_is_scipys(n):
 
 def test_output_length_speed_and_rate():
     assert from_keys([], 450, n_output=300).n_output == 300
+    # pinned ends land exactly, at any speed and rate: 449 / 2 and 449 / 4 are not whole numbers
     half = from_keys([], 450, speed=2.0)
-    assert half.n_output == 225 and np.all(half.times == np.arange(225) * 2)
+    assert half.n_output == 226 and half.times[0] == 0 and half.times[-1] == 449
+    np.testing.assert_allclose(np.diff(half.times), 449 / 225)
     quarter = from_keys([], 450, fps_in=120, fps_out=30)
-    assert quarter.n_output == 113 and np.all(quarter.times == np.arange(113) * 4)
-    assert quarter.fps_out == 30 and quarter.speed()[5] == pytest.approx(1.0)
-    # keys, then speed: key 160:150 lands at output frame 75 at speed 2
+    assert quarter.n_output == 113 and quarter.times[0] == 0 and quarter.times[-1] == 449
+    np.testing.assert_allclose(np.diff(quarter.times), 449 / 112)
+    assert quarter.fps_out == 30 and quarter.speed()[5] == pytest.approx(449 / 448, rel=1e-9)
+    assert from_keys([], 449, fps_in=120, fps_out=30).times.tolist() == list(range(0, 449, 4))  # 448 / 4: every 4th
+    # keys, then speed: key 160:150 lands near output frame 75 at speed 2, the ends exactly
     both = from_keys([(160, 150)], 450, speed=2.0)
-    assert both.times[75] == 160
+    (_, at), = [k for k in both.key_frames() if k[0] == 160]
+    assert 75 <= at <= 76 and both.times[0] == 0 and both.times[-1] == 449
+    # the course's warp at 30 fps shows the last input frame last (the seed's skipped it)
+    course = from_keys([(160, 150)], 450, fps_in=120, fps_out=30)
+    assert course.times[-1] == 449 and course.times[0] == 0
+    assert from_keys([], 300, fps_in=120, fps_out=30).times[-1] == 299
 
 
 def test_unpinned_ends_run_at_normal_speed():
@@ -116,7 +125,7 @@ def test_unpinned_ends_run_at_normal_speed():
     ([(100, 460)], {}, r"warp key 100:460: output frame 460 is outside the output"),
     ([(0, 5)], {}, r"warp key 0:5 moves a pinned end"),
     ([], {"n_output": 1}, r"expected at least 2 output frames"),
-    ([], {"speed": 500.0}, r"leaves 1 output frame"),
+    ([], {"speed": 2000.0}, r"leaves 1 output frame"),
     ([(400, 100)], {"pin_ends": False}, r"warp key 400:100: the map reaches input frame .* outside the motion"),
     ([], {"curve": "cubic"}, r"expected warp curve 'linear' or 'smooth'"),
 ])
@@ -165,13 +174,13 @@ def test_in_between_frames_interpolate(demo):
     assert 0 < np.dot(wrist - w0, w1 - w0) / np.dot(w1 - w0, w1 - w0) < 1
 
 
-def test_speed_two_halves_and_rate_keeps_every_fourth_pose(demo):
+def test_speed_two_halves_and_rate_shows_both_ends(demo):
     half, _ = warp_motion(demo, warp_spec(speed=2.0))
-    assert half.n_frames == 150
-    np.testing.assert_array_equal(half.channels, demo.channels[::2])
+    assert half.n_frames == 151  # 299 / 2 = 149.5 steps: 150 of 1.99
+    np.testing.assert_array_equal(half.channels[[0, -1]], demo.channels[[0, -1]])
     thirty, tm = warp_motion(demo, warp_spec(fps=30.0))
-    assert thirty.fps == 30.0 and thirty.n_frames == 75
-    np.testing.assert_array_equal(thirty.channels, demo.channels[::4])
+    assert thirty.fps == 30.0 and thirty.n_frames == 76  # 299 / 4 = 74.75 steps: 75 of 3.99, both ends shown
+    np.testing.assert_array_equal(thirty.channels[[0, -1]], demo.channels[[0, -1]])
 
 
 def test_slerp_crossing_half_turn_does_not_flip():
@@ -408,11 +417,12 @@ def test_key_frames_follow_speed_and_rate():
     onion skin and render-frame's default frame all ask this)."""
     plain = from_keys([(110, 80)], 300)
     assert plain.key_frames() == [(110, 80.0)]
-    assert from_keys([(110, 80)], 300, fps_out=30).key_frames() == [(110, 20.0)]
+    (old, j), = from_keys([(110, 80)], 300, fps_out=30).key_frames()  # 80 / 4, the spacing pinned to 299 / 75
+    assert old == 110 and j == pytest.approx(80 * 75 / 299, abs=0.05)  # read back between samples
     fast = from_keys([(110, 80)], 300, speed=2.0, fps_out=30)
     (old, j), = fast.key_frames()
-    assert old == 110 and j == pytest.approx(10.0)
-    assert fast.times[10] == pytest.approx(110.0)
+    assert old == 110 and j == pytest.approx(80 * 37 / 299, abs=0.05)
+    assert np.interp(j, np.arange(fast.n_output), fast.times) == pytest.approx(110.0, abs=1e-6)
     assert from_keys([], 300).key_frames() == []
 
 

@@ -64,7 +64,7 @@ class WarpConfig(Model):
     curve: Literal["linear", "smooth"] = Field("linear", description="Between keys: piecewise linear, or a monotone cubic (PCHIP).")
     frames: int | None = Field(None, ge=2, le=limits.FRAMES, description="Output length in frames at the input rate (default: the input's).")
     speed: PositiveFloat = Field(1.0, description="Global playback speed (2: twice as fast, half the frames).")
-    fps: PositiveFloat | None = Field(None, description="Output frame rate (default: the input's); 30 keeps every 4th of 120 Hz.")
+    fps: PositiveFloat | None = Field(None, description="Output frame rate (default: the input's); with pinned ends the first and last input frames are shown exactly.")
     pin_ends: bool = Field(True, description="Keep first -> first and last -> last.")
     interpolation: Literal["linear", "cubic"] = Field("linear", description="slerp + lerp, or squad + Catmull-Rom.")
     align_to: AlignTo | str | None = Field(None, description="Reference motion (AMC path, or {amc, asf, fps}) to align to by DTW.")

@@ -146,8 +146,9 @@ def make_plan(loaded: LoadedConfig) -> Plan:
     inputs.update(extra)
     warped, tm = _warp(loaded, original, spec)
     fps = tm.fps_out
-    shown_original = resample(original, from_keys([], original.n_frames, fps_in=original.fps, fps_out=fps))
-    n_output = max(warped.n_frames, shown_original.n_frames)
+    played = {"original": from_keys([], original.n_frames, fps_in=original.fps, fps_out=fps), "warped": tm}
+    shown_original = resample(original, played["original"])
+    n_output = _output_length(cfg.view, played)
     frames = _frame_selection(loaded, n_output)
     _check_references(loaded, skel, n_output)
     if cfg.render.denoise and not denoiser_installed():
@@ -156,10 +157,7 @@ def make_plan(loaded: LoadedConfig) -> Plan:
     scale = display_scale(loaded, skel)
     poses = {"original": _hold(_to_display(forward_kinematics(shown_original), scale, up), n_output),
              "warped": _hold(_to_display(forward_kinematics(warped), scale, up), n_output)}
-    j = np.arange(n_output)
-    shown = {"warped": tm.times[np.minimum(j, tm.n_output - 1)],
-             "original": np.minimum(j * original.fps / fps, original.n_frames - 1)}
-    scenes = _scenes(cfg.view, poses, shown)
+    scenes = _scenes(cfg.view, poses, played, n_output)
     radii = bone_radii(skel, cfg.view.radii, cfg.view.radius_scale, up_axis=UP_AXES[up]) * scale
     # capsule ends buried in joints are left open unless a figure is drawn see-through
     rig = build_rig(skel, radii, cfg.view.joint_scale, see_through=any(p.opacity < 1.0 for sc in scenes for p in sc))
@@ -193,10 +191,22 @@ def _frame_selection(loaded: LoadedConfig, n_output: int) -> NDArray[np.int64]:
     return np.arange(f.start, stop, f.stride, dtype=np.int64)
 
 
-def _scenes(view, poses: dict[str, Poses], shown: dict[str, np.ndarray]) -> list[list[Figure]]:
+def _output_length(view, played: dict[str, TimeMap]) -> int:
+    """Output frames of the clip: the shown motion's own in ``single``; else the longer of the
+    two (the shorter one holds its last pose)."""
+    if view.layout == "single":
+        return played[view.show].n_output
+    return max(tm.n_output for tm in played.values())
+
+
+def _scenes(view, poses: dict[str, Poses], played: dict[str, TimeMap], n_output: int) -> list[list[Figure]]:
     """The layout's scenes: side by side, two of one figure; overlay, one of two; single, one of one."""
+    j = np.arange(n_output)
+
     def figure(key: str, opacity: float = 1.0) -> Figure:
-        return Figure(key, getattr(view.labels, key), getattr(view.colors, key), opacity, poses[key], shown[key])
+        tm = played[key]
+        return Figure(key, getattr(view.labels, key), getattr(view.colors, key), opacity, poses[key],
+                      tm.times[np.minimum(j, tm.n_output - 1)], j >= tm.n_output)
 
     if view.layout == "side_by_side":
         return [[figure("original")], [figure("warped")]]

@@ -31,6 +31,7 @@ class Figure:
     opacity: float  # below 1: see-through
     poses: Poses  # one per output frame, metres, Y up
     shown: NDArray[np.float64]  # (n_output,) the input frame row it shows at each output frame
+    held: NDArray[np.bool_]  # (n_output,) past its motion's end: holding its last pose
 
 
 @dataclass(frozen=True)

@@ -99,7 +99,7 @@ class FrameRenderer:
         if len(scene) == 1:
             p = scene[0]
             if job.counter:
-                counter = f"frame {j}/{n - 1}   {t:.2f} s   input frame {p.shown[j]:.1f}"
+                counter = f"frame {j}/{n - 1}   {t:.2f} s   input frame {p.shown[j]:.1f}{' held' if p.held[j] else ''}"
             else:
                 counter = None
             return label_panel(srgb, p.title, counter)
@@ -111,6 +111,6 @@ class FrameRenderer:
             out = draw_text(out, p.title, x, pad + size, size, color, FONT_BOLD)
             x += text_size(p.title, size, FONT_BOLD)[0] + size
         if job.counter:
-            a, b = (p.shown[j] for p in scene)
-            out = label_panel(out, None, f"frame {j}/{n - 1}   {t:.2f} s   input frames {a:.1f} | {b:.1f}")
+            a, b = (f"{p.shown[j]:.1f}{' held' if p.held[j] else ''}" for p in scene)
+            out = label_panel(out, None, f"frame {j}/{n - 1}   {t:.2f} s   input frames {a} | {b}")
         return out

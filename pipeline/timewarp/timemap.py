@@ -219,8 +219,9 @@ def from_keys(
         Length of the keyed timeline (default ``n_input``); the last input frame maps to its end.
     curve : {"linear", "smooth"}
     pin_ends : bool
-        Add the keys 0:0 and (N-1):(n_output-1). Without them, time runs at normal speed
-        outside the keys.
+        Add the keys 0:0 and (N-1):(n_output-1), and place the output frames so that the first
+        and the last show them exactly (:func:`pinned_steps`). Without them, time runs at
+        normal speed outside the keys.
     speed : float
         Global playback speed (> 0).
     fps_in, fps_out : float
@@ -234,7 +235,8 @@ def from_keys(
     fn, knots = key_curve(keys, n_input, n_output, curve, pin_ends)
     n_keyed = n_input if n_output is None else int(n_output)
     step = speed * fps_in / fps_out  # keyed-timeline frames per output frame
-    u = uniform_steps(n_keyed, step, f"speed {speed:g}, {fps_in:g} -> {fps_out:g} fps")
+    what = f"speed {speed:g}, {fps_in:g} -> {fps_out:g} fps"
+    u = pinned_steps(n_keyed, step, what) if pin_ends else uniform_steps(n_keyed, step, what)
     t = fn(u)
     bad = (t < -_EPS) | (t > n_input - 1 + _EPS)
     if np.any(bad):
@@ -248,6 +250,20 @@ def from_keys(
     else:
         label = "identity" if n_keyed == n_input and step == 1 else "uniform"
     return TimeMap(t, n_input, fps_in, fps_out, knots, label)
+
+
+def pinned_steps(length: int, step: float, what: str) -> NDArray[np.float64]:
+    """Where the output frames fall on a timeline of ``length`` frames when both ends are
+    pinned: the first on 0 and the last on ``length - 1`` exactly, evenly spaced, as many as
+    make the spacing nearest to ``step``. At an output rate that does not divide the input's
+    (450 frames at 120 Hz to 30 fps: 449 / 4 = 112.25 steps), uniform steps would stop short of
+    the last frame; these stretch the spacing a little instead (113 frames, 4.009 apart)."""
+    m = np.floor((length - 1) / step + 0.5) + 1
+    if m < 2:
+        raise InputError(f"the warp leaves 1 output frame(s) ({what}); expected at least 2")
+    if not m <= limits.FRAMES:
+        raise InputError(f"the warp makes {m:.3g} output frames ({what}); expected at most {limits.FRAMES}")
+    return np.linspace(0.0, length - 1, int(m))
 
 
 def uniform_steps(length: int, step: float, what: str) -> NDArray[np.float64]:
