@@ -573,3 +573,19 @@ def test_a_faster_warp_shortens_a_single_clip_and_holds_in_side_by_side():
     assert not warped.held[: single.n_output].any() and warped.held[single.n_output:].all()
     assert warped.shown[-1] == warped.shown[single.n_output - 1] == 299  # the last input frame, held
     assert not both.scenes[0][0].held.any()
+
+
+def test_a_one_frame_motion_renders_as_a_still(tmp_path, mocap_dir, variant, capsys):
+    """IK.amc has one frame: a frame PNG and the figures that make sense, no MP4 or GIF, and
+    the demo config's warp is not applied (it says so)."""
+    out = tmp_path / "out"
+    asf, amc = mocap_dir / "nycu_ca2024_lab2/skeleton.asf", mocap_dir / "nycu_ca2024_lab2/IK.amc"
+    assert main(["render", "--skeleton", str(asf), "--motion", str(amc), "--set", "name=ik", "--set",
+                 "outputs.joint_speed.joint=null", "--set", "render.resolution=[96,48]", "--set", "render.spp=1",
+                 "--out-dir", str(out), "--workers", "1", "--no-progress"]) == 0
+    err = capsys.readouterr().err
+    assert "one frame (a still); the warp is not applied" in err and "no MP4 or GIF" in err
+    run = out / "ik"
+    assert [p.name for p in (run / "frames").glob("*.png")] == ["frame_00000.png"]
+    assert (run / "figures/contact_sheet.png").is_file() and not list(run.glob("*.mp4")) and not list(run.glob("*.gif"))
+    assert json.loads((run / "manifest.json").read_text())["frames"]["count"] == 1

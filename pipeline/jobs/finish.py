@@ -29,6 +29,8 @@ def plots(plan: Plan, fig_dir: Path) -> list[Path]:
     out = plan.config.outputs
     formats = list(dict.fromkeys(out.figure_formats))
     made = []
+    if plan.original.n_frames < 2:  # a still: no time to plot
+        return made
     if out.warp_curve.enabled:
         made += figures.write_figure(figures.warp_curve_figure(plan.timemap, f"{plan.name}: time warp"),
                                      fig_dir / "warp_curve", formats)

@@ -31,8 +31,8 @@ def load_motions(loaded: LoadedConfig) -> tuple[Skeleton, Motion, dict[str, str]
         asf = resolve_input(m.asf, "asf", loaded.base, loaded.data_root, where(loaded, "motion", "asf"))
         amc = resolve_input(m.amc, "amc", loaded.base, loaded.data_root, where(loaded, "motion", "amc"))
         motion, files = read_amc(amc, read_asf(asf), fps=m.fps or DEFAULT_FPS), [asf, amc]
-    if motion.n_frames < 2:
-        raise InputError(f"the motion has {motion.n_frames} frame(s); expected at least 2 to render", files[-1])
+    if motion.n_frames < 1:
+        raise InputError("the motion has no frames: expected at least one to render", files[-1])
     return motion.skeleton, motion, {str(f): sha256(f) for f in files}
 
 

@@ -40,7 +40,7 @@ from pipeline.config.scene_template import SceneTemplate, camera_presets, load_t
 from pipeline.render import look
 from pipeline.timewarp.resample import resample
 from pipeline.timewarp.spec import WarpSpec, warp_motion
-from pipeline.timewarp.timemap import TimeMap, from_keys
+from pipeline.timewarp.timemap import TimeMap, from_keys, identity
 from pipeline.rotations import matrix_to_quat, quat_multiply
 
 log = logging.getLogger(__name__)
@@ -146,7 +146,8 @@ def make_plan(loaded: LoadedConfig) -> Plan:
     inputs.update(extra)
     warped, tm = _warp(loaded, original, spec)
     fps = tm.fps_out
-    played = {"original": from_keys([], original.n_frames, fps_in=original.fps, fps_out=fps), "warped": tm}
+    played = {"original": tm if original.n_frames == 1 else from_keys([], original.n_frames, fps_in=original.fps,
+                                                                        fps_out=fps), "warped": tm}
     shown_original = resample(original, played["original"])
     n_output = _output_length(cfg.view, played)
     frames = _frame_selection(loaded, n_output)
@@ -171,7 +172,12 @@ def make_plan(loaded: LoadedConfig) -> Plan:
 
 
 def _warp(loaded: LoadedConfig, original: Motion, spec: WarpSpec) -> tuple[Motion, TimeMap]:
-    """The warped motion and its time map; a bad warp key's error points at its line."""
+    """The warped motion and its time map; a bad warp key's error points at its line. A
+    one-frame motion is a still: it renders as it is, whatever the warp says."""
+    if original.n_frames == 1:
+        if not spec.is_identity:
+            log.warning("%s: the motion has one frame (a still); the warp is not applied", loaded.name)
+        return original, identity(1, original.fps)
     try:
         return warp_motion(original, spec)
     except InputError as exc:

@@ -7,6 +7,7 @@ here before a run starts.
 
 from __future__ import annotations
 
+import logging
 import math
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -18,6 +19,7 @@ from pipeline.outputs.images import write_png
 from pipeline.outputs.sheets import contact_sheet
 from pipeline.render.job import subject_box
 
+log = logging.getLogger(__name__)
 GIF_MEMORY_WARNING = 1 << 30  # bytes of GIF frames held until the end that earn a warning
 GIF_PALETTE_SHARE = 0.75  # the GIF's palette comes from frames spread over this share of it ...
 GIF_PALETTE_MAX = 240  # ... or over its first 240 frames (16 s at 15 fps), whichever is fewer
@@ -63,11 +65,14 @@ class FrameSink:
 
         out = plan.config.outputs
         self.plan, self.out_dir = plan, out_dir
+        moving = len(plan.frames) > 1  # one frame (a still) makes no video
+        if not moving and (out.video.enabled or out.gif.enabled):
+            log.warning("%s: one frame, so no MP4 or GIF: the frame and the figures are the outputs", plan.name)
         self.mp4 = Mp4Writer(out_dir / f"{plan.name}.mp4", plan.video_fps, out.video.crf, out.video.preset) \
-            if out.video.enabled else None
+            if out.video.enabled and moving else None
         self.gif_step = gif_step(plan)
         self.gif = GifWriter(out_dir / f"{plan.name}.gif", plan.video_fps / self.gif_step, out.gif.width, out.gif.hold,
-                             gif_palette_frames(plan)) if out.gif.enabled else None
+                             gif_palette_frames(plan)) if out.gif.enabled and moving else None
         cs = out.contact_sheet
         n = len(plan.frames)
         self.every = cs.every or max(1, math.ceil(n / cs.columns))
