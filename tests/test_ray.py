@@ -93,10 +93,24 @@ def test_ray_renders_the_bytes_the_local_backend_renders(cluster, tmp_path, vari
     assert "0 rendered, 24 reused" in capsys.readouterr().out
 
 
+def _descends_from_us(pid: int) -> bool:
+    """Whether ``pid`` is a process of this test's cluster (started by this process), not of
+    another Ray on the machine."""
+    while pid > 1:
+        try:
+            pid = int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, IndexError, ValueError):
+            return False
+        if pid == os.getpid():
+            return True
+    return False
+
+
 def _segment_workers() -> list[int]:
-    """PIDs of Ray worker processes rendering a segment now (Ray titles them by their task)."""
+    """PIDs of this cluster's Ray workers rendering a segment now (Ray titles them by their task)."""
     out = subprocess.run(["ps", "-eo", "pid=,args="], capture_output=True, text=True).stdout
-    return [int(line.split()[0]) for line in out.splitlines() if "ray::render_segment" in line]
+    pids = [int(line.split()[0]) for line in out.splitlines() if "ray::render_segment" in line]
+    return [p for p in pids if _descends_from_us(p)]
 
 
 def test_a_killed_ray_worker_costs_a_retry_not_the_batch(cluster, tmp_path, variant):
