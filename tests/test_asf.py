@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 import pytest
 
@@ -73,6 +75,7 @@ def test_hierarchy_may_list_children_on_several_lines_and_bones_in_any_order():
 
 
 def test_non_unit_direction_is_normalised(caplog):
+    caplog.set_level(logging.WARNING)  # whatever level an earlier in-process command left
     s = parse_asf(asf([bone("a", "1 -1 0", "1.4")], ["root a"]))
     np.testing.assert_allclose(s.directions[1], np.array([1, -1, 0]) / np.sqrt(2))
     assert "normalised" in caplog.text

@@ -245,6 +245,13 @@ class PlotOutput(Model):
     enabled: bool = Field(True, description="Write it.")
 
 
+class AnalysisOutput(Model):
+    """analysis/: foot contacts (contacts.csv) and, per foot, their count, duration and skate
+    beside each motion's peak speed, original vs warped (summary.csv, .md, and .tex to \\input)."""
+
+    enabled: bool = Field(True, description="Write it.")
+
+
 class JointSpeedOutput(Model):
     """figures/joint_speed.png: one joint's speed over time, original vs warped."""
 
@@ -262,9 +269,11 @@ class OutputsConfig(Model):
     onion_skin: OnionSkinOutput = Field(default_factory=OnionSkinOutput)
     warp_curve: PlotOutput = Field(default_factory=PlotOutput)
     joint_speed: JointSpeedOutput = Field(default_factory=JointSpeedOutput)
+    analysis: AnalysisOutput = Field(default_factory=AnalysisOutput)
     figure_formats: list[Literal["png", "pdf", "svg"]] = Field(default_factory=lambda: ["png"], description="Formats of the plots (png, pdf, svg).")
 
-    @field_validator("video", "gif", "contact_sheet", "onion_skin", "warp_curve", "joint_speed", mode="before")
+    @field_validator("video", "gif", "contact_sheet", "onion_skin", "warp_curve", "joint_speed", "analysis",
+                     mode="before")
     @classmethod
     def _switch(cls, v):
         return _enabled(v)

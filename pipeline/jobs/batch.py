@@ -252,7 +252,7 @@ def _finish_clip(feed: ClipFeed, a: _Active, workers: int) -> None:
         made = finish.plots(plan, out_dir / "figures")
         if not a.prep.render_onion and plan.config.outputs.onion_skin.enabled:
             made.insert(0, a.prep.onion_path)
-        made = feed.sink.finish() + made + finish.warp_files(plan, out_dir)
+        made = feed.sink.finish() + made + finish.warp_files(plan, out_dir) + finish.analysis_files(plan, out_dir)
         result = RunResult(out_dir, len(a.prep.order), len(a.prep.todo), len(a.prep.done), workers=workers,
                            outputs=made, variant=a.prep.choice.variant, worker_start="batch")
         now = time.perf_counter()

@@ -10,12 +10,15 @@ import dataclasses
 from pathlib import Path
 
 from pipeline import atomic
+from pipeline.analysis.summary import CONTACTS, SUMMARY, analyse
 from pipeline.jobs.plan import Plan
+from pipeline.kinematics.up import UP_AXES
 from pipeline.kinematics.fk import forward_kinematics
 from pipeline.machine import package_versions
 from pipeline.mocap.amc_writer import write_amc
 from pipeline.outputs.bvh import write_bvh
 from pipeline.outputs.manifest import file_entry, write_manifest
+from pipeline.outputs.tables import csv_text, write_tables
 from pipeline.render.variant import VariantChoice
 from pipeline.timewarp.resample import resample
 from pipeline.timewarp.spec import build_timemap, retime
@@ -63,6 +66,17 @@ def warp_files(plan: Plan, out_dir: Path) -> list[Path]:
     else:
         motion = write_amc(plan.warped, warp_dir / "warped.amc", comment=f"{plan.name}: the warped motion (mocap-pipeline)")
     return [warp_dir / "timemap.csv", motion]
+
+
+def analysis_files(plan: Plan, out_dir: Path) -> list[Path]:
+    """``analysis/contacts.csv`` and ``summary.csv/.md/.tex`` (:mod:`pipeline.analysis.summary`)."""
+    if not plan.config.outputs.analysis.enabled:
+        return []
+    motions = {"original": forward_kinematics(plan.original), "warped": forward_kinematics(plan.warped)}
+    contacts, summary = analyse(motions, UP_AXES[plan.up])
+    folder = out_dir / "analysis"
+    atomic.write_text(folder / "contacts.csv", csv_text(contacts, CONTACTS))
+    return [folder / "contacts.csv", *write_tables(summary, SUMMARY, folder / "summary")]
 
 
 def write_run_manifest(plan: Plan, out_dir: Path, choice: VariantChoice, key: str, result) -> Path:

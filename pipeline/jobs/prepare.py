@@ -57,7 +57,7 @@ class Prepared:
 
 def run_folders(out_dir: Path) -> tuple[Path, ...]:
     """The folders a run writes its files in (and so the only ones it cleans up)."""
-    return out_dir, out_dir / "frames", out_dir / "figures", out_dir / "warp"
+    return out_dir, out_dir / "frames", out_dir / "figures", out_dir / "warp", out_dir / "analysis"
 
 
 def frame_key(plan: Plan, variant: str) -> str:

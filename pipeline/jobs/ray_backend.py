@@ -148,7 +148,7 @@ def encode_clip(prep: Prepared, *done: dict) -> dict:
     made = finish.plots(prep.plan, prep.out_dir / "figures")
     if prep.plan.config.outputs.onion_skin.enabled:
         made.insert(0, prep.onion_path)
-    made = sink.finish() + made + finish.warp_files(prep.plan, prep.out_dir)
+    made = sink.finish() + made + finish.warp_files(prep.plan, prep.out_dir) + finish.analysis_files(prep.plan, prep.out_dir)
     pids = {d["pid"] for d in done}
     result = RunResult(prep.out_dir, len(prep.order), len(prep.todo), len(prep.done), workers=len(pids),
                        outputs=made, variant=prep.choice.variant, worker_start="ray")

@@ -156,7 +156,7 @@ def _finish(state: _Run) -> None:
     if pool is not None:
         pool.close(now=False, wait=False)
     made = state.sink.finish() + state.made
-    made += finish.warp_files(prep.plan, prep.out_dir)
+    made += finish.warp_files(prep.plan, prep.out_dir) + finish.analysis_files(prep.plan, prep.out_dir)
     if pool is not None:
         pool.join()
     t = state.timings

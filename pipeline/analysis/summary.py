@@ -1,0 +1,55 @@
+"""A warp's effect in numbers a report can quote: contacts, skate and peak speeds, original vs warped."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pipeline.analysis.contacts import Contact, foot_contacts
+from pipeline.kinematics.fk import Poses
+
+SUMMARY = ["motion", "foot", "contacts", "mean_contact_s", "skate_cm", "skate_per_contact_cm", "peak_bone",
+           "peak_speed_ms", "peak_at_s"]
+CONTACTS = ["motion", "foot", "start_frame", "end_frame", "start_s", "end_s", "skate_cm"]
+
+
+def contact_rows(label: str, contacts: list[Contact], fps: float) -> list[dict]:
+    """One row per contact: for ``analysis/contacts.csv``."""
+    return [{"motion": label, "foot": c.foot, "start_frame": c.start, "end_frame": c.end,
+             "start_s": round(c.start / fps, 4), "end_s": round(c.end / fps, 4), "skate_cm": round(100 * c.skate_m, 2)}
+            for c in contacts]
+
+
+def summary_rows(label: str, contacts: list[Contact], fps: float) -> list[dict]:
+    """Per foot: how many contacts, how long on average, how far the feet slid while planted."""
+    rows = []
+    for foot in sorted({c.foot for c in contacts}):
+        mine = [c for c in contacts if c.foot == foot]
+        skate = 100 * sum(c.skate_m for c in mine)
+        rows.append({"motion": label, "foot": foot, "contacts": len(mine),
+                     "mean_contact_s": round(float(np.mean([(c.end - c.start + 1) / fps for c in mine])), 3),
+                     "skate_cm": round(skate, 2), "skate_per_contact_cm": round(skate / len(mine), 2)})
+    return rows
+
+
+def peak_speed(poses: Poses) -> tuple[str, float, float]:
+    """The fastest bone end of the clip: its name, its speed (m/s) and when (s)."""
+    if poses.n_frames < 2:
+        return "", 0.0, 0.0
+    speed = np.linalg.norm(np.gradient(poses.end, axis=0), axis=2) * poses.fps  # (F, J)
+    f, j = np.unravel_index(int(np.argmax(speed)), speed.shape)
+    return poses.skeleton.bone_names[j], float(speed[f, j]), float(f / poses.fps)
+
+
+def analyse(motions: dict[str, Poses], up_axis: int = 1) -> tuple[list[dict], list[dict]]:
+    """``(contacts, summary)`` rows (:data:`CONTACTS`, :data:`SUMMARY`) for each labelled motion
+    (``original``, ``warped``): every contact, and per foot its count, duration and skate beside
+    the motion's peak speed."""
+    contacts, summary = [], []
+    for label, poses in motions.items():
+        found = foot_contacts(poses, up_axis)
+        contacts += contact_rows(label, found, poses.fps)
+        bone, speed, at = peak_speed(poses)
+        peak = {"peak_bone": bone, "peak_speed_ms": round(speed, 3), "peak_at_s": round(at, 3)}
+        rows = summary_rows(label, found, poses.fps) or [{"motion": label, "foot": "-", "contacts": 0}]
+        summary += [{**r, **peak} for r in rows]
+    return contacts, summary

@@ -1,0 +1,74 @@
+"""Foot contacts, skate and the summary tables, checked on real walks and runs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeline.analysis.contacts import feet, foot_contacts
+from pipeline.cli import main
+from pipeline.kinematics.fk import forward_kinematics
+from pipeline.mocap.amc import read_amc
+from pipeline.mocap.asf import read_asf
+from pipeline.mocap.bvh import read_bvh
+
+# Counted by eye on plots of each foot's lowest point over time (stance: the flat stretches near
+# the floor between swing arcs). Walks alternate feet; the run has flight between contacts.
+BY_EYE = {
+    ("cmu_02/02.asf", "cmu_02/02_01.amc"): {"left": 3, "right": 3},  # 2.9 s walk
+    ("usc_csci520_starter/07-walk.asf", "usc_csci520_starter/07_05-walk.amc"): {"left": 3, "right": 3},
+    ("usc_csci520_starter/09-run.asf", "usc_csci520_starter/09_06-run.amc"): {"left": 1, "right": 2},
+}
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("asf, amc", sorted(BY_EYE), ids=[k[1] for k in sorted(BY_EYE)])
+def test_contacts_match_a_count_by_eye(mocap_dir, asf, amc):
+    motion = read_amc(mocap_dir / amc, read_asf(mocap_dir / asf))
+    contacts = foot_contacts(forward_kinematics(motion))
+    counts = {f: sum(c.foot == f for c in contacts) for f in ("left", "right")}
+    assert counts == BY_EYE[(asf, amc)]
+    order = [c.foot for c in contacts]
+    assert all(a != b for a, b in zip(order, order[1:]))  # left, right, left, ...: no foot twice in a row
+    assert all(0 <= c.skate_m < 0.15 for c in contacts)  # a planted foot slides centimetres, not a step
+
+
+def test_a_still_foot_does_not_skate_and_a_slow_slide_does():
+    """The rest pose held for a second: one contact per foot over all of it, no skate; the same
+    pose slid 10 cm across the floor in that second (0.1 m/s, under the speed threshold): 10 cm."""
+    from pipeline.mocap import load_demo
+
+    demo = load_demo()[1]
+    skel = demo.skeleton
+    frames = 121
+    still = type(demo)(skel, np.zeros((frames, skel.n_channels)), np.arange(frames), 120.0)
+    contacts = foot_contacts(forward_kinematics(still))
+    assert sorted(c.foot for c in contacts) == ["left", "right"]
+    assert all(c.start == 0 and c.end == frames - 1 and c.skate_m == pytest.approx(0.0, abs=1e-12) for c in contacts)
+    slid = np.zeros((frames, skel.n_channels))
+    slid[:, skel.channel_names.index("root.tx")] = np.linspace(0.0, 0.1, frames)  # metres along X
+    contacts = foot_contacts(forward_kinematics(type(demo)(skel, slid, np.arange(frames), 120.0)))
+    assert [round(c.skate_m, 6) for c in contacts] == [0.1, 0.1]
+
+
+@pytest.mark.realdata
+def test_feet_are_found_by_name_in_bvh_skeletons(mocap_dir):
+    for name in ("bvh_python/test_freebvh.bvh", "bandai_namco/dataset-1_kick_normal_001.bvh", "fairmotion/01_01.bvh"):
+        found = feet(read_bvh(mocap_dir / "bvh" / name).skeleton.bone_names)
+        assert set(found) == {"left", "right"} and all(len(b) >= 2 for b in found.values()), name
+
+
+def test_a_render_writes_the_analysis_tables(tmp_path, variant):
+    cfg = tmp_path / "a.yaml"
+    cfg.write_text("name: a\nwarp: {keys: ['110:80'], fps: 30}\nrender: {resolution: [48, 32], spp: 1}\n"
+                   "frames: {stop: 2}\noutputs: {gif: false, onion_skin: false, video: false}\n")
+    assert main(["render", str(cfg), "--out-dir", str(tmp_path / "out"), "--workers", "1", "--no-progress"]) == 0
+    folder = tmp_path / "out" / "a" / "analysis"
+    assert sorted(p.name for p in folder.iterdir()) == ["contacts.csv", "summary.csv", "summary.md", "summary.tex"]
+    tex = (folder / "summary.tex").read_text()
+    assert tex.startswith("\\begin{tabular}{ll") and "mean\\_contact\\_s" in tex and tex.rstrip().endswith("\\end{tabular}")
+    rows = (folder / "summary.csv").read_text().splitlines()
+    assert rows[0].startswith("motion,foot,contacts") and {r.split(",")[0] for r in rows[1:]} == {"original", "warped"}
+    assert main(["render", str(cfg), "--out-dir", str(tmp_path / "off"), "--workers", "1", "--no-progress",
+                 "--set", "outputs.analysis=false"]) == 0
+    assert not (tmp_path / "off" / "a" / "analysis").exists()
