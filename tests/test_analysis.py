@@ -64,7 +64,8 @@ def test_a_render_writes_the_analysis_tables(tmp_path, variant):
                    "frames: {stop: 2}\noutputs: {gif: false, onion_skin: false, video: false}\n")
     assert main(["render", str(cfg), "--out-dir", str(tmp_path / "out"), "--workers", "1", "--no-progress"]) == 0
     folder = tmp_path / "out" / "a" / "analysis"
-    assert sorted(p.name for p in folder.iterdir()) == ["contacts.csv", "summary.csv", "summary.md", "summary.tex"]
+    assert sorted(p.name for p in folder.iterdir()) == ["contacts.csv", "keys.csv", "keys.md", "keys.tex",
+                                                         "summary.csv", "summary.md", "summary.tex"]
     tex = (folder / "summary.tex").read_text()
     assert tex.startswith("\\begin{tabular}{ll") and "mean\\_contact\\_s" in tex and tex.rstrip().endswith("\\end{tabular}")
     rows = (folder / "summary.csv").read_text().splitlines()
@@ -72,3 +73,34 @@ def test_a_render_writes_the_analysis_tables(tmp_path, variant):
     assert main(["render", str(cfg), "--out-dir", str(tmp_path / "off"), "--workers", "1", "--no-progress",
                  "--set", "outputs.analysis=false"]) == 0
     assert not (tmp_path / "off" / "a" / "analysis").exists()
+
+
+def test_a_linear_warp_shows_larger_angular_spikes_than_a_smooth_one():
+    """The reason to prefer curve: smooth, in numbers: the same keys, linear has kinks in time
+    that show as larger angular accelerations and jerks (both compared at the input's rate)."""
+    from pipeline.analysis.summary import angular_extremes, key_rows
+    from pipeline.config.warp_model import warp_spec
+    from pipeline.mocap import load_demo
+    from pipeline.timewarp.spec import warp_motion
+
+    motion = load_demo()[1]
+    got = {}
+    for curve in ("linear", "smooth"):
+        warped, tm = warp_motion(motion, warp_spec(keys=["110:80"], curve=curve))
+        got[curve] = angular_extremes(forward_kinematics(warped))
+        (row,) = key_rows(tm)
+        assert row["input_frame"] == 110 and row["output_frame"] == pytest.approx(80, abs=0.01)
+    assert got["linear"][0] > 1.5 * got["smooth"][0] and got["linear"][1] > 2 * got["smooth"][1]
+
+
+def test_the_run_draws_a_gait_timeline_and_a_key_table(tmp_path, variant):
+    cfg = tmp_path / "g.yaml"
+    cfg.write_text("name: g\nwarp: {keys: ['110:80'], fps: 30}\nrender: {resolution: [48, 32], spp: 1}\n"
+                   "frames: {stop: 2}\noutputs: {gif: false, onion_skin: false, video: false, figure_formats: [png, svg]}\n")
+    assert main(["render", str(cfg), "--out-dir", str(tmp_path / "out"), "--workers", "1", "--no-progress"]) == 0
+    run = tmp_path / "out" / "g"
+    assert (run / "figures/gait.png").stat().st_size > 0 and (run / "figures/gait.svg").stat().st_size > 0
+    keys = (run / "analysis/keys.csv").read_text().splitlines()
+    assert keys[0] == "input_frame,input_s,output_frame,output_s,speed"
+    old, _, at, _, _ = map(float, keys[1].split(","))
+    assert old == 110 and at == pytest.approx(80 * 75 / 299, abs=0.1)  # the key's output frame at 30 fps

@@ -6,9 +6,11 @@ import numpy as np
 
 from pipeline.analysis.contacts import Contact, foot_contacts
 from pipeline.kinematics.fk import Poses
+from pipeline.timewarp.timemap import TimeMap
 
 SUMMARY = ["motion", "foot", "contacts", "mean_contact_s", "skate_cm", "skate_per_contact_cm", "peak_bone",
-           "peak_speed_ms", "peak_at_s"]
+           "peak_speed_ms", "peak_at_s", "max_angular_accel", "max_angular_jerk"]
+KEYS = ["input_frame", "input_s", "output_frame", "output_s", "speed"]
 CONTACTS = ["motion", "foot", "start_frame", "end_frame", "start_s", "end_s", "skate_cm"]
 
 
@@ -40,16 +42,42 @@ def peak_speed(poses: Poses) -> tuple[str, float, float]:
     return poses.skeleton.bone_names[j], float(speed[f, j]), float(f / poses.fps)
 
 
+def angular_extremes(poses: Poses) -> tuple[float, float]:
+    """The largest angular acceleration (rad/s^2) and jerk (rad/s^3) of any bone's world
+    rotation over the clip: where a linear warp's kinks show (a smooth curve has none)."""
+    if poses.n_frames < 4:
+        return 0.0, 0.0
+    q = poses.orientation
+    dot = np.abs(np.sum(q[1:] * q[:-1], axis=-1)).clip(0.0, 1.0)
+    omega = 2.0 * np.arccos(dot) * poses.fps  # (F-1, J) rad/s
+    accel = np.diff(omega, axis=0) * poses.fps
+    jerk = np.diff(accel, axis=0) * poses.fps
+    return float(np.abs(accel).max()), float(np.abs(jerk).max())
+
+
+def key_rows(tm: TimeMap) -> list[dict]:
+    """Per interior key: where its input frame lands in the output and the playback speed there."""
+    speed = tm.speed()
+    rows = []
+    for old, at in tm.key_frames():
+        rows.append({"input_frame": old, "input_s": round(old / tm.fps_in, 4), "output_frame": round(at, 3),
+                     "output_s": round(at / tm.fps_out, 4),
+                     "speed": round(float(np.interp(at, np.arange(tm.n_output), speed)), 4)})
+    return rows
+
+
 def analyse(motions: dict[str, Poses], up_axis: int = 1) -> tuple[list[dict], list[dict]]:
     """``(contacts, summary)`` rows (:data:`CONTACTS`, :data:`SUMMARY`) for each labelled motion
     (``original``, ``warped``): every contact, and per foot its count, duration and skate beside
-    the motion's peak speed."""
+    the motion's peak speed and its largest angular acceleration and jerk."""
     contacts, summary = [], []
     for label, poses in motions.items():
         found = foot_contacts(poses, up_axis)
         contacts += contact_rows(label, found, poses.fps)
         bone, speed, at = peak_speed(poses)
-        peak = {"peak_bone": bone, "peak_speed_ms": round(speed, 3), "peak_at_s": round(at, 3)}
+        accel, jerk = angular_extremes(poses)
+        peak = {"peak_bone": bone, "peak_speed_ms": round(speed, 3), "peak_at_s": round(at, 3),
+                "max_angular_accel": round(accel, 1), "max_angular_jerk": round(jerk, 0)}
         rows = summary_rows(label, found, poses.fps) or [{"motion": label, "foot": "-", "contacts": 0}]
         summary += [{**r, **peak} for r in rows]
     return contacts, summary

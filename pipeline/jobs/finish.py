@@ -10,7 +10,8 @@ import dataclasses
 from pathlib import Path
 
 from pipeline import atomic
-from pipeline.analysis.summary import CONTACTS, SUMMARY, analyse
+from pipeline.analysis.contacts import foot_contacts
+from pipeline.analysis.summary import CONTACTS, KEYS, SUMMARY, analyse, key_rows
 from pipeline.jobs.plan import Plan
 from pipeline.kinematics.up import UP_AXES
 from pipeline.kinematics.fk import forward_kinematics
@@ -72,11 +73,27 @@ def analysis_files(plan: Plan, out_dir: Path) -> list[Path]:
     """``analysis/contacts.csv`` and ``summary.csv/.md/.tex`` (:mod:`pipeline.analysis.summary`)."""
     if not plan.config.outputs.analysis.enabled:
         return []
-    motions = {"original": forward_kinematics(plan.original), "warped": forward_kinematics(plan.warped)}
+    # both at the input's rate, so that speeds, accelerations and jerks compare
+    motions = {"original": forward_kinematics(plan.original), "warped": forward_kinematics(_fine_warped(plan))}
     contacts, summary = analyse(motions, UP_AXES[plan.up])
     folder = out_dir / "analysis"
     atomic.write_text(folder / "contacts.csv", csv_text(contacts, CONTACTS))
-    return [folder / "contacts.csv", *write_tables(summary, SUMMARY, folder / "summary")]
+    made = [folder / "contacts.csv", *write_tables(summary, SUMMARY, folder / "summary")]
+    made += write_tables(key_rows(plan.timemap), KEYS, folder / "keys")
+    return made + _gait(plan, motions, out_dir / "figures")
+
+
+def _gait(plan: Plan, motions: dict, fig_dir: Path) -> list[Path]:
+    """figures/gait.png: each foot's contacts over time, original above warped."""
+    from pipeline.outputs import figures  # matplotlib's import is over a second; only plots need it
+
+    if plan.original.n_frames < 2:
+        return []
+    up = UP_AXES[plan.up]
+    found = {k: foot_contacts(p, up) for k, p in motions.items()}
+    fps = {k: p.fps for k, p in motions.items()}
+    fig = figures.gait_figure(found, fps, {k: p.n_frames / p.fps for k, p in motions.items()}, f"{plan.name}: foot contacts")
+    return figures.write_figure(fig, fig_dir / "gait", list(dict.fromkeys(plan.config.outputs.figure_formats)))
 
 
 def write_run_manifest(plan: Plan, out_dir: Path, choice: VariantChoice, key: str, result) -> Path:

@@ -98,6 +98,30 @@ def joint_speed_figure(original: Poses, warped: Poses, bone: str, tm: TimeMap, l
     return fig
 
 
+def gait_figure(contacts: dict[str, list], fps: dict[str, float], duration: dict[str, float],
+                title: str = "") -> Figure:
+    """Foot contacts over time, one row per foot, the original above the warped: the gait a
+    warp keeps or breaks. ``contacts`` maps a motion's label to its
+    :class:`~pipeline.analysis.contacts.Contact` list."""
+    fig = Figure(figsize=(7.0, 1.2 + 0.9 * len(contacts)))
+    axes = fig.subplots(len(contacts), 1, sharex=True, squeeze=False)[:, 0]
+    colors = {"left": "#3a73cc", "right": "#e6852a"}
+    for ax, (label, found) in zip(axes, contacts.items()):
+        for row, foot in enumerate(("left", "right")):
+            spans = [(c.start / fps[label], (c.end - c.start + 1) / fps[label]) for c in found if c.foot == foot]
+            ax.broken_barh(spans, (row - 0.35, 0.7), color=colors[foot])
+        ax.set_yticks([0, 1], ["left", "right"])
+        ax.set_ylim(-0.6, 1.6)
+        ax.set_xlim(0, max(duration.values()))
+        ax.set_ylabel(label)
+        ax.grid(True, axis="x", alpha=0.3)
+    axes[-1].set_xlabel("time (s)")
+    if title:
+        axes[0].set_title(title)
+    fig.tight_layout()
+    return fig
+
+
 def write_figure(fig: Figure, path_stem: str | Path, formats: list[str]) -> list[Path]:
     """Save ``fig`` as ``path_stem.<fmt>`` for each format, atomically; returns the paths."""
     out = []
