@@ -3,7 +3,7 @@
 A foot is the points of its bones whose names say foot, toe or ankle (``lfoot``, ``ltoes`` in
 CMU skeletons; ``LeftFoot``, ``LeftToeBase`` and their End Sites in BVH), on the side the name
 says (``l``/``left``, ``r``/``right``); its points are those bones' starts and ends (ankle,
-ball, toe tip). Its height is its lowest point's, measured from the ground *near that moment*:
+ball, toe tip). Its height is its lowest point's, above the ground *near that moment*:
 the lower foot's height at its 10th percentile within a second either side, since a capture's
 floor is rarely level (a CMU walk's floor rises 4 cm over three seconds) and a glitch of a few
 frames is no floor (07_05's right foot dips 6 cm below it for eight frames). Its speed is its slowest point's
