@@ -104,3 +104,19 @@ def test_the_run_draws_a_gait_timeline_and_a_key_table(tmp_path, variant):
     assert keys[0] == "input_frame,input_s,output_frame,output_s,speed"
     old, _, at, _, _ = map(float, keys[1].split(","))
     assert old == 110 and at == pytest.approx(80 * 75 / 299, abs=0.1)  # the key's output frame at 30 fps
+
+
+def test_the_contact_hysteresis_is_the_two_state_machine_it_stands_for():
+    """In contact from a frame under both thresholds until one over 1.5 times either: checked
+    frame by frame against the plain loop on random heights and speeds."""
+    from pipeline.analysis.contacts import HEIGHT_M, LEAVE, SPEED_MS, _hysteresis
+
+    rng = np.random.default_rng(7)
+    height = rng.uniform(0, 2 * HEIGHT_M, 5000)
+    speed = rng.uniform(0, 2 * SPEED_MS, 5000)
+    want, current = [], False
+    for h, v in zip(height, speed):
+        current = (h < LEAVE * HEIGHT_M and v < LEAVE * SPEED_MS) if current else (h < HEIGHT_M and v < SPEED_MS)
+        want.append(current)
+    got = _hysteresis(height, speed)
+    assert got.tolist() == want and 0.2 < got.mean() < 0.8

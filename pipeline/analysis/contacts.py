@@ -85,14 +85,15 @@ def foot_state(poses: Poses, foot_bones: dict[str, list[int]], up_axis: int = 1)
 
 
 def _hysteresis(height: NDArray, speed: NDArray) -> NDArray[np.bool_]:
+    """In contact from a frame under both thresholds until a frame over 1.5 times either: a
+    frame is in contact when the last frame that could start one comes after the last that
+    ends one (every start frame is also a stay frame, so the two never coincide)."""
     on = (height < HEIGHT_M) & (speed < SPEED_MS)
     stay = (height < LEAVE * HEIGHT_M) & (speed < LEAVE * SPEED_MS)
-    state = np.zeros(len(on), dtype=bool)
-    current = False
-    for i in range(len(on)):  # a loop over frames, once per foot: a two-state machine
-        current = stay[i] if current else on[i]
-        state[i] = current
-    return state
+    frame = np.arange(len(on))
+    last_on = np.maximum.accumulate(np.where(on, frame, -1))
+    last_off = np.maximum.accumulate(np.where(stay, -1, frame))
+    return last_on > last_off
 
 
 def intervals(mask: NDArray[np.bool_], merge: int = 0) -> list[tuple[int, int]]:

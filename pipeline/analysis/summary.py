@@ -66,13 +66,14 @@ def key_rows(tm: TimeMap) -> list[dict]:
     return rows
 
 
-def analyse(motions: dict[str, Poses], up_axis: int = 1) -> tuple[list[dict], list[dict]]:
+def analyse(motions: dict[str, Poses], up_axis: int = 1) -> tuple[list[dict], list[dict], dict[str, list[Contact]]]:
     """``(contacts, summary)`` rows (:data:`CONTACTS`, :data:`SUMMARY`) for each labelled motion
     (``original``, ``warped``): every contact, and per foot its count, duration and skate beside
-    the motion's peak speed and its largest angular acceleration and jerk."""
-    contacts, summary = [], []
+    the motion's peak speed and its largest angular acceleration and jerk; and the contacts
+    themselves, by motion (for the gait figure)."""
+    contacts, summary, found_by = [], [], {}
     for label, poses in motions.items():
-        found = foot_contacts(poses, up_axis)
+        found = found_by[label] = foot_contacts(poses, up_axis)
         contacts += contact_rows(label, found, poses.fps)
         bone, speed, at = peak_speed(poses)
         accel, jerk = angular_extremes(poses)
@@ -80,4 +81,4 @@ def analyse(motions: dict[str, Poses], up_axis: int = 1) -> tuple[list[dict], li
                 "max_angular_accel": round(accel, 1), "max_angular_jerk": round(jerk, 0)}
         rows = summary_rows(label, found, poses.fps) or [{"motion": label, "foot": "-", "contacts": 0}]
         summary += [{**r, **peak} for r in rows]
-    return contacts, summary
+    return contacts, summary, found_by

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import glob
 import importlib.util
 import logging
 import signal
@@ -47,8 +48,7 @@ def config_files(patterns: tuple[str, ...]) -> list[Path | None]:
     files = []
     for text in patterns:
         if any(c in text for c in "*?["):
-            found = sorted(Path().glob(text)) if not Path(text).is_absolute() else \
-                sorted(Path(Path(text).anchor).glob(str(Path(text).relative_to(Path(text).anchor))))
+            found = sorted(Path(p) for p in glob.glob(text))
             if not found:
                 raise InputError(f"no config matches {text!r}")
             files += found

@@ -249,10 +249,8 @@ def _finish_clip(feed: ClipFeed, a: _Active, workers: int) -> None:
     plan, out_dir, t1 = a.prep.plan, a.prep.out_dir, time.perf_counter()
     try:
         feed.close()  # the reused frames after the last new one reach the sink; every frame is on disk
-        made = finish.plots(plan, out_dir / "figures")
-        if not a.prep.render_onion and plan.config.outputs.onion_skin.enabled:
-            made.insert(0, a.prep.onion_path)
-        made = feed.sink.finish() + made + finish.warp_files(plan, out_dir) + finish.analysis_files(plan, out_dir)
+        reused = not a.prep.render_onion and plan.config.outputs.onion_skin.enabled
+        made = finish.after_frames_with_plots(plan, out_dir, feed.sink, a.prep.onion_path if reused else None)
         result = RunResult(out_dir, len(a.prep.order), len(a.prep.todo), len(a.prep.done), workers=workers,
                            outputs=made, variant=a.prep.choice.variant, worker_start="batch")
         now = time.perf_counter()

@@ -10,7 +10,6 @@ import dataclasses
 from pathlib import Path
 
 from pipeline import atomic
-from pipeline.analysis.contacts import foot_contacts
 from pipeline.analysis.summary import CONTACTS, KEYS, SUMMARY, analyse, key_rows
 from pipeline.jobs.plan import Plan
 from pipeline.kinematics.up import UP_AXES
@@ -75,25 +74,36 @@ def analysis_files(plan: Plan, out_dir: Path) -> list[Path]:
         return []
     # both at the input's rate, so that speeds, accelerations and jerks compare
     motions = {"original": forward_kinematics(plan.original), "warped": forward_kinematics(_fine_warped(plan))}
-    contacts, summary = analyse(motions, UP_AXES[plan.up])
+    contacts, summary, found = analyse(motions, UP_AXES[plan.up])
     folder = out_dir / "analysis"
     atomic.write_text(folder / "contacts.csv", csv_text(contacts, CONTACTS))
     made = [folder / "contacts.csv", *write_tables(summary, SUMMARY, folder / "summary")]
     made += write_tables(key_rows(plan.timemap), KEYS, folder / "keys")
-    return made + _gait(plan, motions, out_dir / "figures")
+    return made + _gait(plan, motions, found, out_dir / "figures")
 
 
-def _gait(plan: Plan, motions: dict, fig_dir: Path) -> list[Path]:
+def _gait(plan: Plan, motions: dict, found: dict, fig_dir: Path) -> list[Path]:
     """figures/gait.png: each foot's contacts over time, original above warped."""
     from pipeline.outputs import figures  # matplotlib's import is over a second; only plots need it
 
     if plan.original.n_frames < 2:
         return []
-    up = UP_AXES[plan.up]
-    found = {k: foot_contacts(p, up) for k, p in motions.items()}
     fps = {k: p.fps for k, p in motions.items()}
     fig = figures.gait_figure(found, fps, {k: p.n_frames / p.fps for k, p in motions.items()}, f"{plan.name}: foot contacts")
     return figures.write_figure(fig, fig_dir / "gait", list(dict.fromkeys(plan.config.outputs.figure_formats)))
+
+
+def after_frames(plan: Plan, out_dir: Path, sink, made: list[Path]) -> list[Path]:
+    """The files made once every frame of a clip is in: the sink's (MP4, GIF, contact sheet),
+    ``made`` (plots, a reused onion skin), the warp's files and the analysis; their paths, in
+    the manifest's order."""
+    return sink.finish() + made + warp_files(plan, out_dir) + analysis_files(plan, out_dir)
+
+
+def after_frames_with_plots(plan: Plan, out_dir: Path, sink, onion: Path | None) -> list[Path]:
+    """:func:`after_frames` drawing the plots now (a batch's or Ray's clip, once its frames are
+    in); ``onion``: an onion-skin still the sink did not write, to list first."""
+    return after_frames(plan, out_dir, sink, ([onion] if onion else []) + plots(plan, out_dir / "figures"))
 
 
 def write_run_manifest(plan: Plan, out_dir: Path, choice: VariantChoice, key: str, result) -> Path:

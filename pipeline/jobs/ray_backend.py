@@ -145,10 +145,8 @@ def encode_clip(prep: Prepared, *done: dict) -> dict:
     except BaseException:
         sink.abort()
         raise
-    made = finish.plots(prep.plan, prep.out_dir / "figures")
-    if prep.plan.config.outputs.onion_skin.enabled:
-        made.insert(0, prep.onion_path)
-    made = sink.finish() + made + finish.warp_files(prep.plan, prep.out_dir) + finish.analysis_files(prep.plan, prep.out_dir)
+    onion = prep.onion_path if prep.plan.config.outputs.onion_skin.enabled else None  # a task of its own wrote it
+    made = finish.after_frames_with_plots(prep.plan, prep.out_dir, sink, onion)
     pids = {d["pid"] for d in done}
     result = RunResult(prep.out_dir, len(prep.order), len(prep.todo), len(prep.done), workers=len(pids),
                        outputs=made, variant=prep.choice.variant, worker_start="ray")

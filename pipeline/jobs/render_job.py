@@ -155,8 +155,7 @@ def _finish(state: _Run) -> None:
     state.writer = None  # closed: every frame is on disk
     if pool is not None:
         pool.close(now=False, wait=False)
-    made = state.sink.finish() + state.made
-    made += finish.warp_files(prep.plan, prep.out_dir) + finish.analysis_files(prep.plan, prep.out_dir)
+    made = finish.after_frames(prep.plan, prep.out_dir, state.sink, state.made)
     if pool is not None:
         pool.join()
     t = state.timings
