@@ -120,3 +120,45 @@ def test_the_contact_hysteresis_is_the_two_state_machine_it_stands_for():
         want.append(current)
     got = _hysteresis(height, speed)
     assert got.tolist() == want and 0.2 < got.mean() < 0.8
+
+
+def test_feet_named_in_the_config_replace_the_ones_found_by_name(tmp_path, variant):
+    """``outputs.analysis.feet`` picks the bones and labels the rows: here only the toes, and a
+    foot label of the user's own; a foot that never lands still has its row of zeros."""
+    cfg = tmp_path / "f.yaml"
+    cfg.write_text("name: f\nrender: {resolution: [48, 32], spp: 1}\nframes: {stop: 1}\n"
+                   "outputs: {gif: false, onion_skin: false, video: false, contact_sheet: false,\n"
+                   "          analysis: {feet: {toe_l: [ltoes], toe_r: [rtoes], head: [head]}}}\n")
+    assert main(["render", str(cfg), "--out-dir", str(tmp_path / "out"), "--workers", "1", "--no-progress"]) == 0
+    rows = (tmp_path / "out/f/analysis/summary.csv").read_text().splitlines()
+    feet_listed = [r.split(",")[1] for r in rows[1:]]
+    assert feet_listed == ["toe_l", "toe_r", "head"] * 2  # original, then warped
+    head = [r.split(",") for r in rows[1:] if r.split(",")[1] == "head"]
+    assert all(r[2] == "0" for r in head)
+
+
+def test_an_unknown_foot_bone_is_named_with_its_line(tmp_path, capsys):
+    cfg = tmp_path / "f.yaml"
+    cfg.write_text("name: f\noutputs:\n  analysis:\n    feet:\n      left: [lfoot, l_toe]\n")
+    assert main(["validate", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert "f.yaml:5" in err and "unknown bone 'l_toe' for foot 'left'" in err
+
+
+def test_the_joint_speed_plot_shows_each_motions_contacts(tmp_path):
+    """The bands under the speed curve: one row per motion and foot, bars where the detector
+    found a contact (compared with the detector through the bars' extents)."""
+    from pipeline.analysis.summary import analyse
+    from pipeline.mocap.demo import load_demo
+    from pipeline.outputs.figures import joint_speed_figure
+    from pipeline.timewarp.timemap import identity
+
+    skel, motion = load_demo()
+    poses = forward_kinematics(motion)
+    found = analyse({"original": poses, "warped": poses})
+    fig = joint_speed_figure(poses, poses, "rwrist", identity(motion.n_frames, motion.fps), contacts=found)
+    strip = fig.axes[1]
+    labels = [t.get_text() for t in strip.get_yticklabels()]
+    assert labels == [f"{m}: {f}" for m in ("original", "warped") for f in found.feet]
+    bars = [len(c.get_paths()) for c in strip.collections]
+    assert bars == [sum(c.foot == f for c in found.contacts[m]) for m in ("original", "warped") for f in found.feet]

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from pipeline.analysis.contacts import Contact, foot_contacts
+from pipeline.analysis.contacts import feet as find_feet
 from pipeline.kinematics.fk import Poses
 from pipeline.timewarp.timemap import TimeMap
 
@@ -21,15 +24,16 @@ def contact_rows(label: str, contacts: list[Contact], fps: float) -> list[dict]:
             for c in contacts]
 
 
-def summary_rows(label: str, contacts: list[Contact], fps: float) -> list[dict]:
-    """Per foot: how many contacts, how long on average, how far the feet slid while planted."""
+def summary_rows(label: str, contacts: list[Contact], fps: float, feet: list[str] | None = None) -> list[dict]:
+    """Per foot (``feet``, default those with contacts): how many contacts, how long on average,
+    how far the foot slid while planted; a foot that never touched the ground has a row of zeros."""
     rows = []
-    for foot in sorted({c.foot for c in contacts}):
+    for foot in feet if feet is not None else sorted({c.foot for c in contacts}):
         mine = [c for c in contacts if c.foot == foot]
         skate = 100 * sum(c.skate_m for c in mine)
-        rows.append({"motion": label, "foot": foot, "contacts": len(mine),
-                     "mean_contact_s": round(float(np.mean([(c.end - c.start + 1) / fps for c in mine])), 3),
-                     "skate_cm": round(skate, 2), "skate_per_contact_cm": round(skate / len(mine), 2)})
+        mean_s = float(np.mean([(c.end - c.start + 1) / fps for c in mine])) if mine else 0.0
+        rows.append({"motion": label, "foot": foot, "contacts": len(mine), "mean_contact_s": round(mean_s, 3),
+                     "skate_cm": round(skate, 2), "skate_per_contact_cm": round(skate / len(mine), 2) if mine else 0.0})
     return rows
 
 
@@ -55,6 +59,11 @@ def angular_extremes(poses: Poses) -> tuple[float, float]:
     return float(np.abs(accel).max()), float(np.abs(jerk).max())
 
 
+def foot_indices(poses: Poses, feet: dict[str, list[str]]) -> dict[str, list[int]]:
+    """Each named foot's bone indices in ``poses``' skeleton."""
+    return {foot: [poses.skeleton.index[b] for b in bones] for foot, bones in feet.items()}
+
+
 def key_rows(tm: TimeMap) -> list[dict]:
     """Per interior key: where its input frame lands in the output and the playback speed there."""
     speed = tm.speed()
@@ -66,19 +75,30 @@ def key_rows(tm: TimeMap) -> list[dict]:
     return rows
 
 
-def analyse(motions: dict[str, Poses], up_axis: int = 1) -> tuple[list[dict], list[dict], dict[str, list[Contact]]]:
-    """``(contacts, summary)`` rows (:data:`CONTACTS`, :data:`SUMMARY`) for each labelled motion
-    (``original``, ``warped``): every contact, and per foot its count, duration and skate beside
-    the motion's peak speed and its largest angular acceleration and jerk; and the contacts
-    themselves, by motion (for the gait figure)."""
-    contacts, summary, found_by = [], [], {}
+@dataclass(frozen=True)
+class Analysis:
+    """What :func:`analyse` found, by motion label (``original``, ``warped``)."""
+
+    feet: tuple[str, ...]  # the feet looked at, in order (the gait figure's rows)
+    contacts: dict[str, list[Contact]]
+    contact_rows: list[dict]  # :data:`CONTACTS` columns, every contact of every motion
+    summary_rows: list[dict]  # :data:`SUMMARY` columns, per motion and foot
+
+
+def analyse(motions: dict[str, Poses], up_axis: int = 1, feet: dict[str, list[str]] | None = None) -> Analysis:
+    """Every contact of each labelled motion, and per foot its count, duration and skate beside
+    the motion's peak speed and its largest angular acceleration and jerk. ``feet``: each foot's
+    bone names (default: found by name, :func:`~pipeline.analysis.contacts.feet`)."""
+    contacts, summary, found_by, labels = [], [], {}, {}
     for label, poses in motions.items():
-        found = found_by[label] = foot_contacts(poses, up_axis)
+        bones = foot_indices(poses, feet) if feet is not None else find_feet(poses.skeleton.bone_names)
+        labels.update(dict.fromkeys(bones))
+        found = found_by[label] = foot_contacts(poses, up_axis, bones)
         contacts += contact_rows(label, found, poses.fps)
         bone, speed, at = peak_speed(poses)
         accel, jerk = angular_extremes(poses)
         peak = {"peak_bone": bone, "peak_speed_ms": round(speed, 3), "peak_at_s": round(at, 3),
                 "max_angular_accel": round(accel, 1), "max_angular_jerk": round(jerk, 0)}
-        rows = summary_rows(label, found, poses.fps) or [{"motion": label, "foot": "-", "contacts": 0}]
+        rows = summary_rows(label, found, poses.fps, list(bones)) or [{"motion": label, "foot": "-", "contacts": 0}]
         summary += [{**r, **peak} for r in rows]
-    return contacts, summary, found_by
+    return Analysis(tuple(labels), found_by, contacts, summary)

@@ -38,6 +38,7 @@ def _samples_fit(resolution: tuple[int, int], spp: int) -> None:
 
 
 FrameNumber = Annotated[int, Field(ge=0, le=limits.FRAMES)]
+FootLabel = Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_-]{0,31}$")]  # a row of the gait figure
 
 
 Resolution = Annotated[tuple[int, int], AfterValidator(_even_size)]
@@ -250,6 +251,18 @@ class AnalysisOutput(Model):
     beside each motion's peak speed, original vs warped (summary.csv, .md, and .tex to \\input)."""
 
     enabled: bool = Field(True, description="Write it.")
+    feet: dict[FootLabel, list[str]] | None = Field(
+        None, min_length=1, max_length=8,
+        description="Each foot's bones, by label: {left: [lfoot, ltoes], right: [rfoot, rtoes]}; its points are "
+                    "the bones' ends. Default: the bones whose names say foot, toe or ankle, sided by l/left, r/right.")
+
+    @field_validator("feet")
+    @classmethod
+    def _bones_listed(cls, v):
+        for foot, bones in (v or {}).items():
+            if not bones:
+                raise ValueError(f"foot {foot!r} lists no bones; expected at least one bone name")
+        return v
 
 
 class JointSpeedOutput(Model):

@@ -7,13 +7,14 @@ rendered), the warp's own files, and ``manifest.json`` last: a manifest means a 
 from __future__ import annotations
 
 import dataclasses
+import logging
 from pathlib import Path
 
 from pipeline import atomic
-from pipeline.analysis.summary import CONTACTS, KEYS, SUMMARY, analyse, key_rows
+from pipeline.analysis.summary import CONTACTS, KEYS, SUMMARY, Analysis, analyse, key_rows
 from pipeline.jobs.plan import Plan
 from pipeline.kinematics.up import UP_AXES
-from pipeline.kinematics.fk import forward_kinematics
+from pipeline.kinematics.fk import Poses, forward_kinematics
 from pipeline.machine import package_versions
 from pipeline.mocap.amc_writer import write_amc
 from pipeline.outputs.bvh import write_bvh
@@ -24,9 +25,11 @@ from pipeline.timewarp.resample import resample
 from pipeline.timewarp.spec import build_timemap, retime
 from pipeline.timewarp.timemap import TimeMap
 
+log = logging.getLogger(__name__)
+
 
 def plots(plan: Plan, fig_dir: Path) -> list[Path]:
-    """The warp curve and the joint-speed plot."""
+    """The warp curve and the joint-speed plot (with each motion's foot contacts below it)."""
     from pipeline.outputs import figures  # matplotlib's import is over a second; only plots need it
 
     out = plan.config.outputs
@@ -38,13 +41,20 @@ def plots(plan: Plan, fig_dir: Path) -> list[Path]:
         made += figures.write_figure(figures.warp_curve_figure(plan.timemap, f"{plan.name}: time warp"),
                                      fig_dir / "warp_curve", formats)
     if out.joint_speed.enabled:
-        po, pw = forward_kinematics(plan.original), forward_kinematics(_fine_warped(plan))
+        motions, found = analysed(plan)
+        po, pw = motions["original"], motions["warped"]
         bone = out.joint_speed.joint or figures.fastest_hand(po)
         labels = plan.config.view.labels
-        made += figures.write_figure(
-            figures.joint_speed_figure(po, pw, bone, plan.timemap, (labels.original, labels.warped)),
-            fig_dir / "joint_speed", formats)
+        fig = figures.joint_speed_figure(po, pw, bone, plan.timemap, (labels.original, labels.warped), found)
+        made += figures.write_figure(fig, fig_dir / "joint_speed", formats)
     return made
+
+
+def analysed(plan: Plan) -> tuple[dict[str, Poses], Analysis]:
+    """FK of the original and the warped motion, both at the input's rate so that speeds,
+    accelerations and jerks compare, and what :func:`~pipeline.analysis.summary.analyse` finds."""
+    motions = {"original": forward_kinematics(plan.original), "warped": forward_kinematics(_fine_warped(plan))}
+    return motions, analyse(motions, UP_AXES[plan.up], plan.config.outputs.analysis.feet)
 
 
 def _fine_warped(plan: Plan):
@@ -69,27 +79,29 @@ def warp_files(plan: Plan, out_dir: Path) -> list[Path]:
 
 
 def analysis_files(plan: Plan, out_dir: Path) -> list[Path]:
-    """``analysis/contacts.csv`` and ``summary.csv/.md/.tex`` (:mod:`pipeline.analysis.summary`)."""
+    """``analysis/contacts.csv``, ``summary`` and ``keys`` tables (:mod:`pipeline.analysis.summary`)
+    and ``figures/gait``."""
     if not plan.config.outputs.analysis.enabled:
         return []
-    # both at the input's rate, so that speeds, accelerations and jerks compare
-    motions = {"original": forward_kinematics(plan.original), "warped": forward_kinematics(_fine_warped(plan))}
-    contacts, summary, found = analyse(motions, UP_AXES[plan.up])
+    motions, found = analysed(plan)
+    if not found.feet:
+        log.warning("%s: no foot bones found by name (foot, toe, ankle with a side); "
+                    "name them in outputs.analysis.feet for contacts", plan.name)
     folder = out_dir / "analysis"
-    atomic.write_text(folder / "contacts.csv", csv_text(contacts, CONTACTS))
-    made = [folder / "contacts.csv", *write_tables(summary, SUMMARY, folder / "summary")]
+    atomic.write_text(folder / "contacts.csv", csv_text(found.contact_rows, CONTACTS))
+    made = [folder / "contacts.csv", *write_tables(found.summary_rows, SUMMARY, folder / "summary")]
     made += write_tables(key_rows(plan.timemap), KEYS, folder / "keys")
     return made + _gait(plan, motions, found, out_dir / "figures")
 
 
-def _gait(plan: Plan, motions: dict, found: dict, fig_dir: Path) -> list[Path]:
-    """figures/gait.png: each foot's contacts over time, original above warped."""
+def _gait(plan: Plan, motions: dict[str, Poses], found: Analysis, fig_dir: Path) -> list[Path]:
+    """figures/gait: each foot's contacts over time, original above warped."""
     from pipeline.outputs import figures  # matplotlib's import is over a second; only plots need it
 
     if plan.original.n_frames < 2:
         return []
-    fps = {k: p.fps for k, p in motions.items()}
-    fig = figures.gait_figure(found, fps, {k: p.n_frames / p.fps for k, p in motions.items()}, f"{plan.name}: foot contacts")
+    fig = figures.gait_figure(found, {k: p.fps for k, p in motions.items()},
+                              {k: p.n_frames / p.fps for k, p in motions.items()}, f"{plan.name}: foot contacts")
     return figures.write_figure(fig, fig_dir / "gait", list(dict.fromkeys(plan.config.outputs.figure_formats)))
 
 

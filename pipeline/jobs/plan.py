@@ -304,6 +304,12 @@ def _check_references(loaded: LoadedConfig, skel, n_output: int) -> None:
     if joint is not None and joint not in skel.bone_names:
         raise InputError(f"unknown bone {joint!r}; expected one of the skeleton's: {', '.join(skel.bone_names[:12])}"
                          f"{' ...' if len(skel.bone_names) > 12 else ''}", **where(loaded, "outputs", "joint_speed", "joint"))
+    for foot, bones in (loaded.config.outputs.analysis.feet or {}).items():
+        for i, bone in enumerate(bones):
+            if bone not in skel.bone_names:
+                raise InputError(f"unknown bone {bone!r} for foot {foot!r}; expected one of the skeleton's: "
+                                 f"{', '.join(skel.bone_names[:12])}{' ...' if len(skel.bone_names) > 12 else ''}",
+                                 **where(loaded, "outputs", "analysis", "feet", foot, i))
     for i, j in enumerate(loaded.config.check.frames or ()):
         if j >= n_output:
             raise InputError(f"check frame {j} is outside the output (frames 0..{n_output - 1})",
