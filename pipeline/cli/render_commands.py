@@ -135,7 +135,8 @@ def render(configs, sets, data_root, skeleton_file, motion_file, warp_keys, out_
            fail_fast, backend, ray_address, segment_frames, no_progress):
     """Render CONFIG (default: configs/demo.yaml, the built-in demo) to outputs/<name>/.
 
-    Writes frames/, <name>.mp4, <name>.gif, figures/ and manifest.json. Frames already rendered
+    Writes frames/, <name>.mp4, <name>.gif, figures/, analysis/, manifest.json and report.html
+    (and an index.html of every run in the output folder). Frames already rendered
     for the same resolved config are reused, so an interrupted run resumes where it stopped.
 
     Several configs (or quoted patterns: 'configs/course/*.yaml'), or a config with a sweep:,
@@ -180,6 +181,7 @@ def _render_one(loaded, out_dir: Path, workers, threads, force: bool, no_progres
     for p in result.outputs:
         click.echo(f"  {p}")
     click.echo(f"  {result.out_dir / 'manifest.json'}")
+    click.echo(f"  {result.out_dir / 'report.html'}   (open it in a browser; every run: {out_dir / 'index.html'})")
 
 
 def _render_batch(clips, out_dir: Path, workers, threads, force: bool, no_progress: bool, fail_fast: bool,
@@ -195,7 +197,7 @@ def _render_batch(clips, out_dir: Path, workers, threads, force: bool, no_progre
         what = f"{frames.get('total', 0)} frames ({frames.get('rendered', 0)} rendered, {frames.get('reused', 0)} reused)"
         click.echo(f"{c.status:7s} {c.name}: {c.error if c.error else what}")
     click.echo(f"{len(result.clips) - len(result.failed)} of {len(result.clips)} clips in {result.seconds:.1f} s "
-               f"with {result.variant or 'no renders'}; {result.index}")
+               f"with {result.variant or 'no renders'}; {result.index}, {result.index.with_suffix('.html')}")
     if result.failed:
         click.echo(f"error: {len(result.failed)} clip(s) failed: {', '.join(c.name for c in result.failed)}", err=True)
         raise click.exceptions.Exit(2)
@@ -262,7 +264,7 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
         click.echo("estimate:   nothing to render (every frame is there; --force renders them again)")
     elif est is not None:
         click.echo(f"estimate:   about {est:.0f} s of rendering ({rate / 1e6:.1f} M samples/s on this machine)")
-    click.echo(f"outputs:    frames, {', '.join(wanted)}, manifest")
+    click.echo(f"outputs:    frames, {', '.join(wanted)}, manifest, report.html")
     n_gif, gif_bytes = gif_frames_bytes(plan)
     if n_gif:
         note = "  (large: see outputs.gif)" if gif_bytes > GIF_MEMORY_WARNING else ""

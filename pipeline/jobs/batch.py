@@ -6,7 +6,8 @@ all clips are handed to the workers clip after clip, so no core waits while one 
 each worker keeps the scenes of the clips it rendered last. A clip's encoders start with its
 first frame, and its figures, warp files and manifest are written as soon as its last frame is
 in, while the workers render the next clips. At the end ``index.json`` in the output root lists
-every clip: its status (done, reused, failed and why), its outputs with their sizes, timings.
+every clip: its status (done, reused, failed and why), its outputs with their sizes, timings;
+``index.html`` every run under the root, for a browser.
 
 Resuming works per clip as for one config: frames already rendered with the same key are kept.
 """
@@ -35,6 +36,7 @@ from pipeline.jobs.render_job import Interrupted, RunFailed, RunResult, default_
 from pipeline.jobs.sink import FrameSink
 from pipeline.jobs.workers import RenderPool, WorkerDied
 from pipeline.jobs.writer import FrameWriter
+from pipeline.outputs import pages
 from pipeline.render.variant import VariantChoice
 
 log = logging.getLogger(__name__)
@@ -110,6 +112,7 @@ def run_batch(items: list[Clip | ClipError], out_root: Path, n_workers: int | No
     result = BatchResult(outcomes, out_root / INDEX, choice.variant if choice else "", n_workers,
                          time.perf_counter() - t0)
     write_index(result, out_root)
+    pages.write_index(out_root)
     return result
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import sys
 from pathlib import Path
 
 from pipeline import atomic
@@ -18,6 +19,7 @@ from pipeline.kinematics.fk import Poses, forward_kinematics
 from pipeline.machine import package_versions
 from pipeline.mocap.amc_writer import write_amc
 from pipeline.outputs.bvh import write_bvh
+from pipeline.outputs import pages
 from pipeline.outputs.manifest import file_entry, write_manifest
 from pipeline.outputs.tables import csv_text, write_tables
 from pipeline.render.variant import VariantChoice
@@ -123,6 +125,7 @@ def write_run_manifest(plan: Plan, out_dir: Path, choice: VariantChoice, key: st
     t = result.timings
     data = {
         "name": plan.name,
+        "command": list(sys.argv),
         "config": plan.loaded.resolved(),
         "config_file": None if plan.loaded.path is None else str(plan.loaded.path),
         "config_hash": plan.loaded.hash(),
@@ -140,6 +143,7 @@ def write_run_manifest(plan: Plan, out_dir: Path, choice: VariantChoice, key: st
         "seconds_per_frame": round(t["frames_s"] / result.frames_rendered, 4) if result.frames_rendered else None,
         "outputs": [file_entry(p, out_dir) for p in result.outputs],
     }
+    data["outputs"].append(file_entry(pages.write_report(out_dir, data), out_dir))  # a view of what the run made
     return write_manifest(out_dir / "manifest.json", data)
 
 

@@ -18,6 +18,7 @@ from pipeline.config.load import config_hash
 from pipeline.jobs.plan import Plan
 from pipeline.jobs.sink import GIF_MEMORY_WARNING, gif_frames_bytes
 from pipeline.jobs.workers import ONION, FrameFiles, carries_key
+from pipeline.outputs.pages import REPORT
 from pipeline.render.variant import VariantChoice
 
 log = logging.getLogger(__name__)
@@ -97,16 +98,16 @@ def prepare(plan: Plan, choice: VariantChoice, out_dir: Path, force: bool) -> Pr
 
 
 def forget_other_run(plan: Plan, out_dir: Path) -> None:
-    """Remove the manifest, MP4 and GIF of an earlier run with another config."""
+    """Remove the manifest, report, MP4 and GIF of an earlier run with another config."""
     manifest = out_dir / "manifest.json"
     try:
         same = json.loads(manifest.read_text()).get("config_hash") == plan.loaded.hash()
     except (OSError, ValueError):  # none yet, or unreadable: nothing to trust either way
         same = not manifest.exists()
     if not same:
-        for p in (manifest, out_dir / f"{plan.name}.mp4", out_dir / f"{plan.name}.gif"):
+        for p in (manifest, out_dir / REPORT, out_dir / f"{plan.name}.mp4", out_dir / f"{plan.name}.gif"):
             p.unlink(missing_ok=True)
-        log.info("removed the manifest, video and GIF of an earlier run with another config")
+        log.info("removed the manifest, report, video and GIF of an earlier run with another config")
 
 
 def warn_gif_memory(plan: Plan) -> None:

@@ -34,6 +34,7 @@ from pipeline.jobs.progress import Progress
 from pipeline.jobs.sink import FrameSink
 from pipeline.jobs.workers import RenderPool, WorkerDied
 from pipeline.jobs.writer import FrameWriter
+from pipeline.outputs import pages
 
 
 log = logging.getLogger(__name__)
@@ -123,7 +124,8 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
             state.made.append(prep.onion_path)  # the same still as last time
         _stopping_on_error(state, _render, state, n_workers, threads, show_progress)
         _stopping_on_error(state, _finish, state, done=len(prep.order))
-        return state.result
+    pages.write_index(Path(out_root))
+    return state.result
 
 
 def _render(state: _Run, n_workers: int, threads: int | None, show_progress: bool) -> None:

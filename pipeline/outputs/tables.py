@@ -1,8 +1,9 @@
-"""Tables a report can use as they are: CSV, Markdown and a LaTeX ``tabular`` to ``\\input``."""
+"""Tables a report can use as they are: CSV, Markdown, a LaTeX ``tabular`` to ``\\input``, HTML."""
 
 from __future__ import annotations
 
 import csv
+import html
 import io
 from pathlib import Path
 
@@ -38,6 +39,25 @@ def latex_text(rows: list[dict], columns: list[str]) -> str:
     lines += [" & ".join(_tex(r.get(c, "")) for c in columns) + r" \\" for r in rows]
     lines += [r"\bottomrule", r"\end{tabular}"]
     return "\n".join(lines) + "\n"
+
+
+def html_table(rows: list[dict], columns: list[str]) -> str:
+    """A ``<table>`` of ``rows`` (values escaped); cells that read as numbers get ``class="num"``."""
+    def cell(value) -> str:
+        text = html.escape(str(value if value is not None else ""))
+        return f"<td class=\"num\">{text}</td>" if _is_number(text) else f"<td>{text}</td>"
+
+    head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
+    body = "".join("<tr>" + "".join(cell(r.get(c)) for c in columns) + "</tr>\n" for r in rows)
+    return f"<table><tr>{head}</tr>\n{body}</table>"
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def write_tables(rows: list[dict], columns: list[str], stem: Path) -> list[Path]:
