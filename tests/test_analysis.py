@@ -101,8 +101,8 @@ def test_the_run_draws_a_gait_timeline_and_a_key_table(tmp_path, variant):
     run = tmp_path / "out" / "g"
     assert (run / "figures/gait.png").stat().st_size > 0 and (run / "figures/gait.svg").stat().st_size > 0
     keys = (run / "analysis/keys.csv").read_text().splitlines()
-    assert keys[0] == "input_frame,input_s,output_frame,output_s,speed"
-    old, _, at, _, _ = map(float, keys[1].split(","))
+    assert keys[0] == "input_frame,input_s,output_frame,output_s,speed_before,speed_after"
+    old, _, at, _, _, _ = map(float, keys[1].split(","))
     assert old == 110 and at == pytest.approx(80 * 75 / 299, abs=0.1)  # the key's output frame at 30 fps
 
 
@@ -162,3 +162,16 @@ def test_the_joint_speed_plot_shows_each_motions_contacts(tmp_path):
     assert labels == [f"{m}: {f}" for m in ("original", "warped") for f in found.feet]
     bars = [len(c.get_paths()) for c in strip.collections]
     assert bars == [sum(c.foot == f for c in found.contacts[m]) for m in ("original", "warped") for f in found.feet]
+
+
+def test_a_linear_warp_has_two_speeds_at_its_key_and_a_smooth_one_nearly_one():
+    """punch_kick-sized 200:100 at the input rate: 200 input frames in 100 output frames before
+    the key (2x), the other 249 in 349 after it; a smooth curve has no kink there."""
+    from pipeline.analysis.summary import key_rows
+    from pipeline.timewarp.timemap import from_keys
+
+    (row,) = key_rows(from_keys([(200, 100)], 450, curve="linear"))
+    assert row["speed_before"] == pytest.approx(2.0, abs=1e-4)
+    assert row["speed_after"] == pytest.approx(249 / 349, abs=1e-4)
+    (row,) = key_rows(from_keys([(200, 100)], 450, curve="smooth"))
+    assert row["speed_before"] == pytest.approx(row["speed_after"], rel=0.05)

@@ -13,7 +13,7 @@ from pipeline.timewarp.timemap import TimeMap
 
 SUMMARY = ["motion", "foot", "contacts", "mean_contact_s", "skate_cm", "skate_per_contact_cm", "peak_bone",
            "peak_speed_ms", "peak_at_s", "max_angular_accel", "max_angular_jerk"]
-KEYS = ["input_frame", "input_s", "output_frame", "output_s", "speed"]
+KEYS = ["input_frame", "input_s", "output_frame", "output_s", "speed_before", "speed_after"]
 CONTACTS = ["motion", "foot", "start_frame", "end_frame", "start_s", "end_s", "skate_cm"]
 
 
@@ -65,14 +65,26 @@ def foot_indices(poses: Poses, feet: dict[str, list[str]]) -> dict[str, list[int
 
 
 def key_rows(tm: TimeMap) -> list[dict]:
-    """Per interior key: where its input frame lands in the output and the playback speed there."""
-    speed = tm.speed()
+    """Per interior key: where its input frame lands in the output, and the playback speed over
+    the output frame step just before it and just after it (they differ at a linear warp's kink)."""
     rows = []
     for old, at in tm.key_frames():
         rows.append({"input_frame": old, "input_s": round(old / tm.fps_in, 4), "output_frame": round(at, 3),
-                     "output_s": round(at / tm.fps_out, 4),
-                     "speed": round(float(np.interp(at, np.arange(tm.n_output), speed)), 4)})
+                     "output_s": round(at / tm.fps_out, 4), **_speeds_around(tm, at)})
     return rows
+
+
+def _speeds_around(tm: TimeMap, at: float) -> dict[str, float]:
+    """The speed over the whole output step ending at or before ``at``, and the one starting at
+    or after it (one-sided, so that neither straddles the key)."""
+    last = tm.n_output - 1
+    if last < 1:
+        return {"speed_before": 1.0, "speed_after": 1.0}
+    before = int(np.clip(np.floor(at), 1, last))
+    after = int(np.clip(np.ceil(at), 0, last - 1))
+    scale = tm.fps_out / tm.fps_in
+    return {"speed_before": round(float(tm.times[before] - tm.times[before - 1]) * scale, 4),
+            "speed_after": round(float(tm.times[after + 1] - tm.times[after]) * scale, 4)}
 
 
 @dataclass(frozen=True)
