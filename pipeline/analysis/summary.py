@@ -110,7 +110,7 @@ def analyse(motions: dict[str, Poses], up_axis: int = 1, feet: dict[str, list[st
         bone, speed, at = peak_speed(poses)
         accel, jerk = angular_extremes(poses)
         peak = {"peak_bone": bone, "peak_speed_ms": round(speed, 3), "peak_at_s": round(at, 3),
-                "max_angular_accel": round(accel, 1), "max_angular_jerk": round(jerk, 0)}
+                "max_angular_accel": round(accel, 1), "max_angular_jerk": int(round(jerk))}
         rows = summary_rows(label, found, poses.fps, list(bones)) or [{"motion": label, "foot": "-", "contacts": 0}]
         summary += [{**r, **peak} for r in rows]
     return Analysis(tuple(labels), found_by, contacts, summary)

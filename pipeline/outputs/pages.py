@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pipeline import atomic
+from pipeline.analysis.contacts import HEIGHT_M, SPEED_MS
 from pipeline.outputs.tables import html_table
 
 REPORT = "report.html"
@@ -22,11 +23,11 @@ STYLE = """
 body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1320px; padding: 0 1em; color: #222; }
 h1 { margin-bottom: 0.2em; } h2 { margin-top: 1.6em; border-bottom: 1px solid #ddd; }
 .lead { color: #555; margin-top: 0; } a { color: #2a5db0; }
-table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.92em; }
+table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.88em; } .wide { overflow-x: auto; }
 td, th { padding: 3px 10px; border-bottom: 1px solid #e4e4e4; text-align: left; vertical-align: top; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; }
 img, video { max-width: 100%; height: auto; border: 1px solid #ddd; }
-.figs { display: flex; flex-wrap: wrap; gap: 14px; } .figs figure { margin: 0; flex: 1 1 560px; }
+.figs { display: flex; flex-wrap: wrap; gap: 14px; } .figs figure { margin: 0; flex: 1 1 460px; }
 figcaption { font-size: 0.85em; color: #555; }
 pre { background: #f6f6f6; padding: 0.8em; overflow: auto; font-size: 0.85em; }
 .done { color: #070; } .reused { color: #070; } .failed { color: #b00; font-weight: bold; } .incomplete { color: #a60; }
@@ -114,8 +115,8 @@ def _numbers_section(folder: Path, files: set[str]) -> str:
         return ""
     downloads = " · ".join(_link(p) for p in sorted(files) if p.startswith("analysis/"))
     return (f"<h2>What the warp did</h2>\n<ul>{''.join(f'<li>{html.escape(s)}</li>' for s in quotable(rows))}</ul>\n"
-            f"{html_table(rows, columns)}\n<p>Contacts: a foot within 5 cm of the local ground and slower than "
-            f"0.3 m/s; skate: how far it slid meanwhile. Files: {downloads}</p>")
+            f"<div class=\"wide\">{html_table(rows, columns)}</div>\n<p>Contacts: a foot within {100 * HEIGHT_M:g} cm of the local ground and slower "
+            f"than {SPEED_MS:g} m/s; skate: how far it slid meanwhile. Files: {downloads}</p>")
 
 
 def quotable(rows: list[dict]) -> list[str]:
