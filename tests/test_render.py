@@ -240,7 +240,8 @@ def test_the_denoiser_clears_see_through_speckle(renderer_of):
     pytest.importorskip("mitsuba_oidn")
     from pipeline.bench.render_bench import psnr
 
-    plan = plan_of("view.layout=overlay", "view.overlay_opacity=0.5", "render.resolution=[160,90]", "render.spp=4")
+    plan = plan_of("view.layout=overlay", "view.overlay_opacity=0.5", "render.resolution=[160,90]", "render.spp=4",
+                   "render.plate=off")  # the reference below is a whole frame of the same scene
     raw = renderer_of(plan, denoise=False)
     raw.frame(30)
     reference = raw.scenes[0].render(seed=11, spp=512)

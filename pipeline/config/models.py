@@ -169,6 +169,7 @@ class RenderConfig(Model):
     variant: Literal["auto", "llvm_ad_rgb", "scalar_rgb"] = Field("auto", description="Mitsuba variant; auto picks llvm_ad_rgb when a working libLLVM >= 16 exists.")
     seed: int = Field(0, ge=0, le=limits.SEED, description="Base seed; frame j renders with seed + j, so every frame is reproducible.")
     denoise: bool = Field(False, description="Intel OIDN on the CPU (pip install mitsuba-oidn); worth it below about 4 spp, and for see-through surfaces (overlay) at any spp.")
+    plate: Literal["auto", "off"] = Field("auto", description="auto: with a camera that stays put, render the scene without figures once (a plate, at 256 spp) and per frame only a window around what the figures change; the manifest says whether it was used and why. off: full frames.")
 
     @model_validator(mode="after")
     def _fits(self):

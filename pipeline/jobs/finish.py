@@ -133,6 +133,7 @@ def write_run_manifest(plan: Plan, out_dir: Path, choice: VariantChoice, key: st
         "inputs": [{"path": p, "sha256": h} for p, h in plan.inputs.items()],
         "versions": package_versions(),
         "variant": choice.as_dict(),
+        "plate": plan.job.plate.as_dict() if plan.job.plate is not None else None,
         "workers": result.workers,
         "worker_start": result.worker_start,
         "motion": _motion_entry(plan),

@@ -13,6 +13,7 @@ holds its last frame.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import re
 from dataclasses import dataclass
@@ -33,6 +34,7 @@ from pipeline.mocap.skeleton import Skeleton
 from pipeline.machine import package_versions
 from pipeline.render.camera import CameraPath, CameraSpec, camera_paths
 from pipeline.render.job import Figure, RenderJob
+from pipeline.render.plate import plan_plates
 from pipeline.render.denoise import NO_DENOISER, denoiser_installed
 from pipeline.render.settings import RenderSettings
 from pipeline.render.variant import VariantChoice, choose_variant
@@ -167,6 +169,7 @@ def make_plan(loaded: LoadedConfig) -> Plan:
     job = RenderJob(scenes, rig, ground, cameras, _look(loaded), settings, fps, n_output, frames,
                     tuple(float(at) for _, at in tm.key_frames()), cfg.render.seed, cfg.render.denoise,
                     cfg.view.labels.counter)
+    job = dataclasses.replace(job, plate=plan_plates(job, cfg.render.plate))
     return Plan(loaded, skel, original, warped, tm, spec, fps, n_output, frames, job, tuple(cfg.render.resolution),
                 inputs, _render_key(loaded, inputs), up, _notes(skel, up_note))
 

@@ -15,9 +15,13 @@ from numpy.typing import NDArray
 
 from pipeline.clock import Spent, timed
 from pipeline.render.scene import (
+    PARAM_CROP_OFFSET,
+    PARAM_CROP_SIZE,
     PARAM_NORMALS,
     PARAM_POSITIONS,
     PARAM_SENSOR,
+    PARAM_SHIFT_X,
+    PARAM_SHIFT_Y,
     MeshSpec,
     make_mesh,
     scene_dict,
@@ -65,6 +69,21 @@ class SceneRenderer:
             p[kn] = type(p[kn])(np.ascontiguousarray(nrm, dtype=np.float32).ravel())
         p[PARAM_SENSOR] = sensor_transform(origin, target, up, self.orthographic, half_height, self.aspect)
         p.update()
+
+    def set_window(self, window: tuple[int, int, int, int] | None) -> None:
+        """Render only ``(x0, y0, w, h)`` of the film from the next :meth:`update` on (None: all
+        of it). The film's crop stays at the corner and the principal point moves the view, so
+        that a window moving between frames recompiles nothing (a crop offset would: Dr.Jit
+        bakes it into the kernel); a new size compiles once. Perspective sensors only."""
+        x0, y0, w, h = window or (0, 0, self.settings.width, self.settings.height)
+        p = self.params
+        p[PARAM_CROP_SIZE] = [int(w), int(h)]
+        p[PARAM_CROP_OFFSET] = [0, 0]
+        if not self.orthographic:
+            p[PARAM_SHIFT_X] = x0 / self.settings.width
+            p[PARAM_SHIFT_Y] = y0 / self.settings.height
+        elif x0 or y0:
+            raise ValueError("an orthographic sensor has no principal point to move a window with")
 
     def set_colors(self, colors: list[tuple[float, float, float]]) -> None:
         """Give each mesh a new base colour (linear RGB in [0, 1]); takes effect with the next

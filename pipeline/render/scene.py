@@ -21,6 +21,10 @@ PARAM_POSITIONS = "{mesh}.vertex_positions"
 PARAM_NORMALS = "{mesh}.vertex_normals"
 PARAM_FACES = "faces"
 PARAM_SENSOR = "sensor.to_world"
+PARAM_CROP_SIZE = "sensor.film.crop_size"
+PARAM_CROP_OFFSET = "sensor.film.crop_offset"
+PARAM_SHIFT_X = "sensor.principal_point_offset_x"  # in film widths
+PARAM_SHIFT_Y = "sensor.principal_point_offset_y"  # in film heights
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,20 @@ from pipeline.raster.text import FONT_BOLD, draw_text, label_metrics, label_pane
 from pipeline.render.denoise import denoise
 from pipeline.render.job import Figure, RenderJob
 from pipeline.render.renderer import SceneRenderer
+from pipeline.render.plate import PLATE_SEED
 from pipeline.render.scene import MeshSpec
+
+
+KEPT_PLATES = 4  # per process: a few cameras' worth (each 640x360 plate is 2.8 MB)
+_PLATES: dict[tuple, NDArray[np.float32]] = {}  # plates by what decides them, oldest first
+
+
+def paste(plate: NDArray[np.float32], window: NDArray[np.float32], at: tuple[int, int, int, int]) -> NDArray[np.float32]:
+    """``plate`` ``(H, W, 3)`` with ``window`` ``(h, w, 3)`` in place at ``(x0, y0, w, h)``."""
+    x0, y0, w, h = at
+    out = plate.copy()
+    out[y0:y0 + h, x0:x0 + w] = window
+    return out
 
 
 @dataclass(frozen=True)
@@ -60,25 +73,56 @@ class FrameRenderer:
                       for i, p in enumerate(scene)]
             self.scenes.append(SceneRenderer(job.look, meshes, job.settings, job.ground, cam.fov, cam.orthographic))
         self.build = Spent.since(mark)  # the scenes' mi.load_dict
+        self.plate_spent = Spent()  # rendering the plates (once per camera)
         # an overlay's titles are drawn in their skeletons' colours, as sRGB in [0, 1]
         self._title_colors = [[tuple(float(c) for c in linear_to_srgb(np.array(p.color, dtype=np.float32)))
                                for p in scene] for scene in job.scenes]
 
     def render_panels(self, j: int, seed: int) -> tuple[list[NDArray[np.float32]], Spent, Spent]:
         """Linear ``(H, w, 3)`` of each scene at output frame ``j``, what the render calls took
-        and what the scene updates took."""
+        and what the scene updates took. With plates, only the frame's window is rendered and
+        pasted into its scene's plate (:mod:`pipeline.render.plate`)."""
         out, rendering, updating = [], Spent(), Spent()
-        for renderer, scene, cam in zip(self.scenes, self.job.scenes, self.job.cameras):
+        windows = self.job.plate.windows if self.job.plate is not None and self.job.plate.used else None
+        for k, (renderer, scene, cam) in enumerate(zip(self.scenes, self.job.scenes, self.job.cameras)):
+            plate = self.plate(k) if windows else None
             verts = []
             for p in scene:
                 pos, nrm = rig_mesh(self.job.rig, p.poses[[j]])
                 verts.append((pos[0], nrm[0]))
+            if windows:
+                renderer.set_window(windows[k].at(j))
             _, spent = timed(renderer.update, verts, cam.origin[j], cam.target[j], cam.up, cam.half_height)
             updating += spent
             img, spent = renderer.render_timed(seed)
             rendering += spent
+            if windows:
+                img = paste(plate, img, windows[k].at(j))
             out.append(denoise(img) if self.denoise else img)
         return out, rendering, updating
+
+    def plate(self, k: int) -> NDArray[np.float32]:
+        """Scene ``k``'s plate: the scene without its figures at the plate's spp, rendered on
+        first use. It is kept by what decides it (look, film, camera, floor, spp), so scenes
+        seen from the same camera (side by side) and the clips of a batch this process renders
+        next (a sweep over warps of one take, with the same framing) render it once."""
+        cam, job = self.job.cameras[k], self.job
+        key = (repr(job.look), job.settings, cam.origin[0].tobytes(), cam.target[0].tobytes(), cam.up.tobytes(),
+               cam.fov, job.ground, job.plate.spp, len(self.scenes[k].specs), job.rig.n_vertices)
+        if key not in _PLATES:
+            mark = now()
+            renderer = self.scenes[k]
+            hidden = np.zeros((self.job.rig.n_vertices, 3), np.float32)
+            hidden[:, 1] = self.job.ground - 1.0  # every triangle a point under the floor: nothing to hit
+            renderer.set_window(None)
+            normals = np.tile(np.float32([0, 1, 0]), (self.job.rig.n_vertices, 1))
+            renderer.update([(hidden, normals)] * len(renderer.specs),
+                            cam.origin[0], cam.target[0], cam.up, cam.half_height)
+            _PLATES[key] = renderer.render(PLATE_SEED, self.job.plate.spp)
+            while len(_PLATES) > KEPT_PLATES:
+                _PLATES.pop(next(iter(_PLATES)))
+            self.plate_spent += Spent.since(mark)
+        return _PLATES[key]
 
     def frame(self, j: int, labels: bool = True) -> Frame:
         """Output frame ``j`` rendered, sRGB-encoded and labelled."""

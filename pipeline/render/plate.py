@@ -1,0 +1,208 @@
+"""Render only what changes: a background plate per camera and a crop window per frame (numpy).
+
+With a camera that does not move, most of a panel (sky, floor, checker) is the same in every
+frame; only the figures, their shadows and the floor's darkening near them change. So a panel is
+rendered once without its figures at :data:`PLATE_SPP` (the plate, cleaner than any frame), and
+each frame renders only a window around what its figures change, pasted into the plate.
+
+The window of a frame holds, projected into the panel: every joint of its figures grown by the
+largest capsule radius; their shadows, cast along each sun direction onto the floor; and around
+every point where a figure stands over or shadows the floor, a ring of :func:`darkening_reach`
+metres, beyond which the sky light the figure takes from the floor darkens it by less than half
+an 8-bit level. Its size is one per clip (Dr.Jit compiles a kernel per film size), its place per
+frame (the camera's principal point moves it; that compiles nothing).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pipeline.render.camera import CameraPath, project
+from pipeline.render.lights import _LUMA, sun_directions
+from pipeline.render.look import Look
+
+PLATE_SPP = 256  # the plate alone measures >= 50 dB against 1024 spp on every shipped look (tested)
+PLATE_SEED = 1 << 20  # the plate's own seed, apart from any frame's
+MOST_OF_PANEL = 0.7  # a window over this share of the panel saves too little: render full frames
+WINDOW_STEP = 16  # window sizes are rounded up to this many pixels (fewer kernels)
+HALF_LEVEL = 0.5  # 8-bit sRGB levels: darkening below this is invisible
+FIGURE_HEIGHT_M = 1.75  # the figure the darkening below was measured with
+# Floor darkening by one standing figure, as a share of the sky's light on the floor, at a
+# distance (m) from the nearest point the figure stands over or shadows: measured as the mean
+# difference of 1024-spp renders with and without the demo figure (white look, whose bright sky
+# and floor darken the most), divided by that look's sky light in levels (the model below).
+DARKENING_AT_M = np.array([0.05, 0.15, 0.3, 0.5, 0.7, 0.9, 1.25, 1.75, 2.5, 4.0])
+DARKENING_SHARE = np.array([3.264, 2.118, 1.385, 0.978, 0.740, 0.562, 0.365, 0.213, 0.100, 0.033]) / 59.9
+CHUNK_FRAMES = 256
+MAX_SHADOW_M = 50.0  # a sun at the horizon: shadows this long at most (the window is then the panel)
+
+
+@dataclass(frozen=True)
+class Windows:
+    """One scene's crop windows: ``size`` ``(w, h)`` pixels for the whole clip, ``offsets``
+    ``(n_output, 2)`` top-left corners, inside the panel."""
+
+    size: tuple[int, int]
+    offsets: NDArray[np.int64]
+
+    def at(self, j: int) -> tuple[int, int, int, int]:
+        """``(x0, y0, w, h)`` of output frame ``j``."""
+        return int(self.offsets[j, 0]), int(self.offsets[j, 1]), *self.size
+
+
+@dataclass(frozen=True)
+class PlatePlan:
+    """How a run renders its panels: with a plate and windows per scene, or full frames
+    (``windows`` None) for ``reason``."""
+
+    windows: tuple[Windows, ...] | None
+    reason: str
+    spp: int = PLATE_SPP
+    reach_m: float = 0.0
+
+    @property
+    def used(self) -> bool:
+        return self.windows is not None
+
+    def as_dict(self) -> dict:
+        out = {"used": self.used, "reason": self.reason}
+        if self.used:
+            out.update(spp=self.spp, darkening_reach_m=round(self.reach_m, 3),
+                       window_sizes=[list(w.size) for w in self.windows])
+        return out
+
+
+def sky_light_levels(look: Look) -> float:
+    """8-bit levels by which the lit floor would darken if a figure took all of its sky light:
+    the sky's share of the floor's light, times the floor's brightness, times the slope of the
+    sRGB curve there."""
+    env = look.environment
+    sky = np.pi * float(_LUMA @ (np.array(env.sky.color) * env.sky.intensity))
+    dirs = sun_directions(env.sun.azimuth, env.sun.elevation, env.sun.lights, env.sun.spread)
+    sun = np.pi * env.sun.irradiance * float(_LUMA @ np.array(env.sun.color)) * np.maximum(dirs[:, 1], 0).mean()
+    share = sky / (sky + sun) if sky + sun > 0 else 0.0
+    albedo = float(np.mean([_LUMA @ np.array(c) for c in look.ground.colors]))
+    floor = max(env.exposure * albedo, 1e-4)  # linear
+    slope = 1.055 / 2.4 * floor ** (1 / 2.4 - 1) if floor > 0.0031308 else 12.92
+    return 255.0 * slope * floor * share
+
+
+def darkening_reach(look: Look, figure_height: float) -> float:
+    """Metres around a figure's footprint and shadow beyond which it darkens the floor by less
+    than half an 8-bit level (the measured share above, scaled by the figure's height)."""
+    levels = sky_light_levels(look) * DARKENING_SHARE
+    scale = figure_height / FIGURE_HEIGHT_M
+    if levels[0] <= HALF_LEVEL:
+        return float(DARKENING_AT_M[0] * scale)
+    if levels[-1] > HALF_LEVEL:
+        return float(DARKENING_AT_M[-1] * scale * np.sqrt(levels[-1] / HALF_LEVEL))  # the tail falls as 1/d^2
+    k = int(np.argmax(levels <= HALF_LEVEL))
+    a, b = np.log(levels[k - 1]), np.log(levels[k])
+    t = (a - np.log(HALF_LEVEL)) / (a - b)
+    d = np.exp((1 - t) * np.log(DARKENING_AT_M[k - 1]) + t * np.log(DARKENING_AT_M[k]))
+    return float(d * scale)
+
+
+def _ring(n: int = 8) -> NDArray[np.float64]:
+    a = 2 * np.pi * np.arange(n) / n
+    return np.stack([np.cos(a), np.zeros(n), np.sin(a)], axis=1) / np.cos(np.pi / n)  # circumscribes the circle
+
+
+_BOX = np.array([[0, 0, 0], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], np.float64)
+
+
+def changed_points(points: NDArray[np.float64], ground: float, suns: NDArray[np.float64], radius: float,
+                   reach: float) -> NDArray[np.float64]:
+    """``(..., M, 3)`` world points whose projection bounds what a figure changes in a frame:
+    ``points`` ``(..., N, 3)`` (its joints) grown by ``radius``, and a ring of ``reach`` around
+    each joint's footprint on the floor and its shadow along each sun direction ``suns`` ``(L, 3)``."""
+    lead = points.shape[:-2]
+    body = (points[..., :, None, :] + radius * _BOX).reshape(*lead, -1, 3)
+    feet = points.copy()
+    feet[..., 1] = ground
+    shade = [feet]
+    for s in suns:
+        if s[1] <= 0:
+            continue  # a sun below the horizon lights nothing
+        length = np.minimum((points[..., 1] - ground) / s[1], MAX_SHADOW_M)
+        shade.append(feet - length[..., None] * np.array([s[0], 0.0, s[2]]))
+    floor = np.concatenate(shade, axis=-2)
+    ring = (floor[..., :, None, :] + reach * _ring()).reshape(*lead, -1, 3)
+    return np.concatenate([body, floor, ring], axis=-2)
+
+
+def frame_boxes(cam: CameraPath, points: NDArray[np.float64], width: int, height: int) -> NDArray[np.int64] | None:
+    """``(F, 4)`` pixel boxes ``(x0, y0, x1, y1)`` bounding ``points`` ``(F, M, 3)`` of each frame
+    from a camera that stays put (its frame 0), or None when a point is behind it."""
+    origin, target = cam[0]
+    fwd = (target - origin) / np.linalg.norm(target - origin)
+    if not cam.orthographic and ((points - origin) @ fwd).min() <= 0.01:
+        return None
+    px = project(cam, 0, points.reshape(-1, 3), width, height).reshape(*points.shape[:-1], 2)
+    lo, hi = np.floor(px.min(axis=-2)) - 2, np.ceil(px.max(axis=-2)) + 2
+    return np.stack([np.maximum(lo[:, 0], 0), np.maximum(lo[:, 1], 0), np.minimum(hi[:, 0], width),
+                     np.minimum(hi[:, 1], height)], axis=1).astype(np.int64)
+
+
+def scene_windows(boxes: NDArray[np.int64] | None, width: int, height: int) -> Windows | None:
+    """One window size for the clip (the largest box, rounded up), placed on each frame's box
+    centre inside the panel; None when it would cover most of the panel."""
+    if boxes is None:
+        return None
+    b = boxes
+    w = min(width, int(-(-(b[:, 2] - b[:, 0]).max() // WINDOW_STEP) * WINDOW_STEP))
+    h = min(height, int(-(-(b[:, 3] - b[:, 1]).max() // WINDOW_STEP) * WINDOW_STEP))
+    if w * h > MOST_OF_PANEL * width * height:
+        return None
+    cx, cy = (b[:, 0] + b[:, 2]) // 2, (b[:, 1] + b[:, 3]) // 2
+    offsets = np.stack([np.clip(cx - w // 2, 0, width - w), np.clip(cy - h // 2, 0, height - h)], axis=1)
+    return Windows((w, h), offsets)
+
+
+def static(cam: CameraPath) -> bool:
+    """Whether the camera stays where it is over the whole clip (a fixed preset, not track or orbit)."""
+    return bool(np.all(cam.origin == cam.origin[0]) and np.all(cam.target == cam.target[0]))
+
+
+def plan_plates(job, mode: str = "auto") -> PlatePlan:
+    """Whether ``job`` (a :class:`~pipeline.render.job.RenderJob`) renders with plates, and its
+    windows: ``mode`` ``off`` never; ``auto`` when every scene's camera stays put and its window
+    leaves most of the panel to the plate."""
+    if mode == "off":
+        return PlatePlan(None, "render.plate is off")
+    if job.denoise:
+        return PlatePlan(None, "the denoiser works on whole frames")
+    if not all(static(cam) for cam in job.cameras):
+        return PlatePlan(None, "the camera moves")
+    if any(cam.orthographic for cam in job.cameras):
+        return PlatePlan(None, "an orthographic camera has no principal point to move a window with")
+    w, h = job.settings.width, job.settings.height
+    suns = _suns(job.look)
+    radius = float(max(job.rig.radii.max(initial=0.0), job.rig.joint_radii.max(initial=0.0)))
+    height = max(float(np.max(p.poses.end[..., 1])) - job.ground for scene in job.scenes for p in scene)
+    reach = darkening_reach(job.look, max(height, 0.1))
+    out = []
+    for scene, cam in zip(job.scenes, job.cameras):
+        boxes = np.zeros((job.n_output, 4), np.int64)
+        for a in range(0, job.n_output, CHUNK_FRAMES):  # a few MB of points at a time
+            joints = np.concatenate([np.concatenate([p.poses.start[a:a + CHUNK_FRAMES], p.poses.end[a:a + CHUNK_FRAMES]],
+                                                    axis=1) for p in scene], axis=1)
+            got = frame_boxes(cam, changed_points(joints, job.ground, suns, radius, reach), w, h)
+            if got is None:
+                return PlatePlan(None, "a figure comes behind the camera", reach_m=reach)
+            boxes[a:a + CHUNK_FRAMES] = got
+        windows = scene_windows(boxes, w, h)
+        if windows is None:
+            return PlatePlan(None, "the figures' windows would cover most of the panel", reach_m=reach)
+        out.append(windows)
+    return PlatePlan(tuple(out), "a fixed camera", reach_m=reach)
+
+
+def _suns(look: Look) -> NDArray[np.float64]:
+    sun = look.environment.sun
+    if sun.irradiance <= 0:
+        return np.zeros((0, 3))
+    return sun_directions(sun.azimuth, sun.elevation, sun.lights, sun.spread)

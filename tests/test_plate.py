@@ -1,0 +1,208 @@
+"""Background plates and crop windows (pipeline.render.plate): the same pictures, fewer rays.
+
+Quality is measured against 1024-spp full frames, in 8-bit sRGB, at small sizes so the suite
+stays quick; a composited frame must be at least as close to that reference as today's full
+frame at the same spp, with no seam where the window meets the plate.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from pipeline.config.load import load_config
+from pipeline.jobs.plan import make_plan
+from pipeline.raster.srgb import linear_to_srgb8
+from pipeline.render import plate as pl
+
+pytestmark = pytest.mark.render
+SMALL = ["render.resolution=[640,180]", "render.spp=8", "view.layout=side_by_side"]
+
+
+def plan_of(*sets: str, config=None):
+    return make_plan(load_config(config, [*SMALL, *sets]))
+
+
+def renders(plan, spp: int | None = None, plates: bool = True):
+    """A frame renderer of ``plan``'s job: at ``spp`` (the windows stay the plan's), with or
+    without plates."""
+    from pipeline.render.views import FrameRenderer
+
+    job = plan.job
+    if spp is not None:
+        job = dataclasses.replace(job, settings=dataclasses.replace(job.settings, spp=spp))
+    if not plates:
+        job = dataclasses.replace(job, plate=None)
+    return FrameRenderer(job, denoise=False)
+
+
+def srgb(panels) -> np.ndarray:
+    return np.concatenate([linear_to_srgb8(p) for p in panels], axis=1).astype(np.float64)
+
+
+def psnr(a: np.ndarray, ref: np.ndarray) -> float:
+    return float(10 * np.log10(255.0 ** 2 / np.mean((a - ref) ** 2)))
+
+
+def test_a_window_shows_what_the_full_frame_shows_there(variant):
+    """The principal point moves the view: a window at (x0, y0) equals the full render's pixels
+    there, to the noise of 256 spp (the wrong sign would be off by the whole offset)."""
+    plan = plan_of()
+    fr = renders(plan, plates=False)
+    r, cam, fig = fr.scenes[0], plan.job.cameras[0], plan.job.scenes[0][0]
+    from pipeline.geometry.capsules import rig_mesh
+
+    pos, nrm = rig_mesh(plan.job.rig, fig.poses[[30]])
+    r.update([(pos[0], nrm[0])], cam.origin[30], cam.target[30], cam.up, cam.half_height)
+    full = linear_to_srgb8(r.render(3, 256)).astype(float)
+    x0, y0, w, h = 90, 40, 112, 96
+    r.set_window((x0, y0, w, h))
+    r.update([(pos[0], nrm[0])], cam.origin[30], cam.target[30], cam.up, cam.half_height)
+    window = linear_to_srgb8(r.render(3, 256)).astype(float)
+    assert window.shape == (h, w, 3)
+    assert np.abs(window - full[y0:y0 + h, x0:x0 + w]).mean() < 1.0
+    assert abs((window - full[y0:y0 + h, x0:x0 + w]).mean()) < 0.2
+
+
+CLIPS = {
+    "demo": ([], None),
+    "punch_kick": (["motion.asf=data:nycu_ca2022_hw2/skeleton.asf", "motion.amc=data:nycu_ca2022_hw2/punch_kick.amc",
+                    "warp.keys=['160:150']"], None),
+    "walk": (["motion.asf=data:cmu_02/02.asf", "motion.amc=data:cmu_02/02_01.amc", "warp.keys=['120:90']",
+              "camera.preset=side"], None),
+}
+
+
+@pytest.mark.parametrize("clip", sorted(CLIPS))
+def test_composited_frames_are_at_least_as_close_to_1024_spp_as_full_frames(clip, request, variant):
+    """PSNR against a 1024-spp full frame: the composite's is higher (its background is the
+    plate's), and a 4-pixel band just outside the window (where a seam would show: darkening the
+    plate lacks) errs no more than 10 % above the window's inside."""
+    sets, _ = CLIPS[clip]
+    if clip != "demo":
+        request.getfixturevalue("mocap_dir")
+    plan = plan_of(*sets)
+    assert plan.job.plate.used, plan.job.plate.reason
+    j = plan.n_output // 2
+    ref = srgb(renders(plan, 1024, plates=False).render_panels(j, 11)[0])
+    full = srgb(renders(plan, plates=False).render_panels(j, 5)[0])
+    comp = srgb(renders(plan).render_panels(j, 5)[0])
+    assert psnr(comp, ref) >= psnr(full, ref)
+    for k, windows in enumerate(plan.job.plate.windows):
+        x0, y0, w, h = windows.at(j)
+        panel = slice(k * plan.job.settings.width, (k + 1) * plan.job.settings.width)
+        err = np.abs(comp - ref)[:, panel].mean(axis=-1)
+        inside = np.zeros(err.shape, bool)
+        inside[y0:y0 + h, x0:x0 + w] = True
+        grown = np.zeros(err.shape, bool)
+        grown[max(0, y0 - 4):y0 + h + 4, max(0, x0 - 4):x0 + w + 4] = True
+        band = grown & ~inside
+        if band.sum() < 50:
+            continue  # the window reaches the panel's edges
+        assert err[band].mean() <= 1.1 * err[inside].mean()
+        signed = (comp - ref)[:, panel].mean(axis=-1)
+        for side, strip in bands_outside(signed, (x0, y0, w, h), 4).items():
+            assert abs(strip.mean()) < pl.HALF_LEVEL, side  # no step in brightness at the border
+
+
+def test_the_plate_alone_measures_50_db_against_1024_spp_on_every_shipped_look(variant):
+    from pipeline.config.scene_template import available_templates
+
+    for look in available_templates():
+        plan = plan_of(f"scene.template={look}", "render.plate=auto")
+        fr = renders(plan)
+        plate = linear_to_srgb8(fr.plate(0)).astype(float)
+        ref_job = dataclasses.replace(plan.job, plate=dataclasses.replace(plan.job.plate, spp=1024))
+        from pipeline.render.views import FrameRenderer
+
+        ref = linear_to_srgb8(FrameRenderer(ref_job, denoise=False).plate(0)).astype(float)
+        assert psnr(plate, ref) >= 50.0, look
+
+
+def bands_outside(image: np.ndarray, at: tuple[int, int, int, int], width: int = 8) -> dict[str, np.ndarray]:
+    """The strips of ``image`` ``width`` pixels wide just outside each side of the window ``at``
+    (the sides the panel has room for)."""
+    x0, y0, w, h = at
+    H, W = image.shape[:2]
+    sides = {"top": image[max(0, y0 - width):y0, x0:x0 + w], "bottom": image[y0 + h:min(H, y0 + h + width), x0:x0 + w],
+             "left": image[y0:y0 + h, max(0, x0 - width):x0], "right": image[y0:y0 + h, x0 + w:min(W, x0 + w + width)]}
+    return {k: v for k, v in sides.items() if v.size and min(v.shape[:2]) >= width // 2}
+
+
+@pytest.mark.parametrize("look", ["studio", "white"])
+def test_beyond_the_reach_the_figure_darkens_the_floor_by_under_half_a_level(look, variant):
+    """The margin, checked where it was derived: just outside each side of the frame's window
+    (the figure, its footprint and shadow grown by the reach) the floor with the figure differs
+    from the plate by under half a level on average, so pasting the window into the plate leaves
+    no visible step. (Without the reach, the white look's floor under the window is a level darker.)"""
+    plan = plan_of(f"scene.template={look}", "view.layout=single")
+    job, j = plan.job, 40
+    with_figure = srgb(renders(plan, 1024, plates=False).render_panels(j, 1)[0])
+    plate = srgb([renders(plan, 1024).plate(0)])
+    darker = (plate - with_figure).mean(axis=-1)
+    sides = bands_outside(darker, job.plate.windows[0].at(j))
+    assert sides
+    for side, strip in sides.items():
+        assert strip.mean() < pl.HALF_LEVEL, side
+
+
+def test_frames_with_plates_are_the_same_bytes_every_time(variant):
+    plan = plan_of()
+    a = renders(plan).frame(20).image
+    b = renders(plan).frame(20).image
+    assert np.array_equal(a, b)
+
+
+def test_where_a_plate_cannot_help_the_frames_are_full_and_the_plan_says_why():
+    assert plan_of("camera.preset=follow").job.plate.reason == "the camera moves"
+    assert plan_of("camera.preset=turntable").job.plate.reason == "the camera moves"
+    assert not plan_of("camera.preset=blueprint").job.plate.used
+    assert plan_of("render.plate=off").job.plate.reason == "render.plate is off"
+    assert plan_of("camera.distance=1.2").job.plate.reason == "the figures' windows would cover most of the panel"
+
+
+def test_a_low_sun_grows_the_window_over_the_long_shadow():
+    """Sun at 8 degrees: the shadow is about seven times the figure's height, and the window
+    reaches its tip (or the whole panel is rendered)."""
+    high = plan_of("scene.overrides.environment.sun.elevation=60")
+    low = plan_of("scene.overrides.environment.sun.elevation=8")
+    if not low.job.plate.used:
+        assert low.job.plate.reason == "the figures' windows would cover most of the panel"
+        return
+    (wh, hh), (wl, hl) = high.job.plate.windows[0].size, low.job.plate.windows[0].size
+    assert wl * hl > wh * hh
+
+
+def test_a_figure_walking_across_the_panel_has_its_window_follow_it(mocap_dir):
+    plan = plan_of("motion.asf=data:cmu_02/02.asf", "motion.amc=data:cmu_02/02_01.amc", "camera.preset=side",
+                   "warp.keys=['120:90']")
+    windows = plan.job.plate.windows[0]
+    xs = windows.offsets[:, 0]
+    assert xs.max() - xs.min() > windows.size[0] // 2  # it moves more than half its width
+    cam, fig = plan.job.cameras[0], plan.job.scenes[0][0]
+    w, h = plan.job.settings.width, plan.job.settings.height
+    from pipeline.render.camera import project
+
+    for j in range(0, plan.n_output, 7):  # every joint of every frame inside its window
+        x0, y0, ww, hh = windows.at(j)
+        px = project(cam, j, np.concatenate([fig.poses.start[j], fig.poses.end[j]]), w, h)
+        assert (px[:, 0] >= x0).all() and (px[:, 0] <= x0 + ww).all()
+        assert (px[:, 1] >= y0).all() and (px[:, 1] <= y0 + hh).all()
+
+
+@pytest.mark.parametrize("preset, used", [("three_quarter", True), ("follow", False)])
+def test_the_manifest_says_whether_plates_were_used_and_why(tmp_path, preset, used, variant):
+    import json
+
+    from pipeline.cli import main
+
+    assert main(["render", "--set", "render.resolution=[320,120]", "--set", "render.spp=1", "--set", "frames.stop=2",
+                 "--set", f"camera.preset={preset}", "--set", "outputs.gif=false", "--set", "outputs.onion_skin=false",
+                 "--out-dir", str(tmp_path), "--workers", "1", "--no-progress"]) == 0
+    plate = json.loads((tmp_path / "demo/manifest.json").read_text())["plate"]
+    assert plate["used"] is used
+    assert plate["reason"] == ("a fixed camera" if used else "the camera moves")
+    if used:
+        assert plate["spp"] == pl.PLATE_SPP and len(plate["window_sizes"]) == 2
