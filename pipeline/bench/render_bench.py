@@ -3,10 +3,10 @@
 - ``render``: side-by-side frames at the config's size and spp, end to end (geometry, scene
   update, render, sRGB, labels, PNG write), two ways: in one process using both cores (frame
   after frame, PNGs written in a thread, as the job does) and as the job renders by default
-  (one worker process per core, one thread each), in steady state. Seconds per frame, PSNR
-  against a 1024-spp render of the same frame, the share of the one-process time outside
-  Mitsuba's render call, and the ratio against rebuilding the scene with ``mi.load_dict`` every
-  frame (the baseline).
+  (one worker process per core, one thread each), in steady state, with plates and windows
+  against full frames (the baseline), the plates' one-off cost apart. Seconds per frame, PSNR
+  against a 1024-spp full frame, the share of the one-process time outside Mitsuba's render
+  call, and the ratio against rebuilding the scene with ``mi.load_dict`` every frame.
 - ``memory``: resident memory over 1000 small frames with the update-in-place renderer, beside
   the load_dict baseline over fewer frames.
 - ``e2e`` and ``workers``: ``mocap render`` of the demo run as a user runs it (a process of its
@@ -37,7 +37,7 @@ import subprocess
 import sys
 
 CYCLES_PANEL_S = 0.27  # Blender Cycles on the same scene, 2 threads, ~42 dB (docs/rendering-notes)
-TARGET_FPS = 4.0
+TARGET_FPS = 10.0  # issue 18: side-by-side demo frames with plates
 TARGET_PSNR = 40.0
 
 
@@ -62,31 +62,29 @@ def _plan(sets: list[str]):
 def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseline_frames: int = 6,
                  reference_spp: int = 1024, workers: int = 2) -> list[Result]:
     """End-to-end side-by-side frames, in-place updates vs load_dict per frame; and the job's
-    ``workers`` processes in steady state on twice the frames."""
+    ``workers`` processes in steady state on twice the frames, with plates (when the camera
+    allows them) against full frames, the plates' one-off cost apart."""
     from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
 
-    plan = _plan(sets)
+    plan, full_plan = _plan(sets), _plan([*sets, "render.plate=off"])
     frames = np.linspace(0, plan.n_output - 1, n_frames).astype(int)
     fr = FrameRenderer(plan.job)
-    fr.frame(int(frames[0]))  # JIT compile outside the timing (a one-off per run)
+    fr.frame(int(frames[0]))  # JIT compile (and the plates) outside the timing, one-offs per run
+    plate_s = fr.plate_spent.wall
     tmp = Path(tempfile.mkdtemp(prefix="mocap-bench-"))  # the frames' PNGs, written as the job writes them
     try:
         total, inside = _timed_frames(fr.frame, frames, tmp / "one")
-        job_per_frame = _steady_state(plan, choice, np.linspace(0, plan.n_output - 1, 2 * n_frames).astype(int),
-                                      workers, tmp)
+        steady = np.linspace(0, plan.n_output - 1, 2 * n_frames).astype(int)
+        job_per_frame = _steady_state(plan, choice, steady, workers, tmp)
+        full_per_frame = _steady_state(full_plan, choice, steady, workers, tmp) if plan.job.plate.used else job_per_frame
         # baseline: a fresh scene (load_dict) for every frame, same work otherwise
         base = frames[:baseline_frames]
-        base_per_frame = _timed_frames(lambda j: FrameRenderer(plan.job).frame(j), base, tmp / "base")[0] / len(base)
+        base_per_frame = _timed_frames(lambda j: FrameRenderer(full_plan.job).frame(j), base, tmp / "base")[0] / len(base)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     per_frame = total / len(frames)
     outside = 1.0 - inside / total
-
-    # quality: a 1024-spp reference of one frame (same seed-independent scene, same camera)
-    j = int(frames[len(frames) // 2])
-    test = np.concatenate(fr.render_panels(j, plan.config.render.seed + j)[0], axis=1)
-    ref = np.concatenate([r.render(seed=987654, spp=reference_spp) for r in fr.scenes], axis=1)
-    quality = psnr(test, ref)
+    quality = _quality(plan, fr, int(frames[len(frames) // 2]), reference_spp)
 
     w, h = plan.resolution
     fps, job_fps = 1.0 / per_frame, 1.0 / job_per_frame
@@ -94,17 +92,34 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
     what = f"{label} {w}x{h} side by side, {plan.settings.spp} spp"
     one = Result("render", f"{what}, 1 process", per_frame, base_per_frame, "s/frame", "-", None,
                  f"{fps:.2f} frames/s on both cores ({1000 * per_frame:.0f} ms: {100 * outside:.0f}% outside mi.render); "
-                 f"load_dict every frame {1000 * base_per_frame:.0f} ms ({base_per_frame / per_frame:.2f}x slower); "
-                 f"Cycles needs ~{CYCLES_PANEL_S:.2f} s/panel for 42 dB (notes) vs {panel_s:.3f} s here "
-                 f"({CYCLES_PANEL_S / panel_s:.1f}x)",
+                 f"full frames with load_dict every frame {1000 * base_per_frame:.0f} ms "
+                 f"({base_per_frame / per_frame:.2f}x slower); Cycles needs ~{CYCLES_PANEL_S:.2f} s/panel for 42 dB "
+                 f"(notes) vs {panel_s:.3f} s here ({CYCLES_PANEL_S / panel_s:.1f}x)",
                  {"fps": fps, "outside_share": outside, "loaddict_ratio": base_per_frame / per_frame,
                   "cycles_ratio": CYCLES_PANEL_S / panel_s})
-    job = Result("render", f"{what}, as the job", job_per_frame, None, "s/frame",
+    plates = plan.job.plate
+    how = (f"plates ({plates.spp} spp, {plate_s:.1f} s once per clip, {plate_s / plan.n_output * 1000:.0f} ms per "
+           f"frame over its {plan.n_output}), windows {', '.join('x'.join(map(str, w.size)) for w in plates.windows)}"
+           if plates.used else f"full frames: {plates.reason}")
+    job = Result("render", f"{what}, as the job", job_per_frame, full_per_frame, "s/frame",
                  f">= {TARGET_FPS:g} fps at >= {TARGET_PSNR:g} dB", job_fps >= TARGET_FPS and quality >= TARGET_PSNR,
                  f"{job_fps:.2f} frames/s with the job's default {workers} worker processes x 1 thread, in steady "
-                 f"state ({2 * n_frames} frames); PSNR {quality:.1f} dB vs {reference_spp} spp",
-                 {"fps": job_fps, "psnr": quality})
+                 f"state ({2 * n_frames} frames), {how}; full frames {1 / full_per_frame:.2f} frames/s "
+                 f"({full_per_frame / job_per_frame:.2f}x); PSNR {quality:.1f} dB vs {reference_spp} spp",
+                 {"fps": job_fps, "psnr": quality, "full_fps": 1 / full_per_frame, "plate_s": plate_s})
     return [one, job]
+
+
+def _quality(plan, fr, j: int, reference_spp: int) -> float:
+    """PSNR of frame ``j`` as ``fr`` renders it against a ``reference_spp`` full frame."""
+    import dataclasses
+
+    from pipeline.render.views import FrameRenderer
+
+    test = np.concatenate(fr.render_panels(j, plan.config.render.seed + j)[0], axis=1)
+    job = dataclasses.replace(plan.job, plate=None, settings=dataclasses.replace(plan.job.settings, spp=reference_spp))
+    ref = np.concatenate(FrameRenderer(job, denoise=False).render_panels(j, 987654)[0], axis=1)
+    return psnr(test, ref)
 
 
 def _writer(folder: Path):

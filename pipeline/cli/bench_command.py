@@ -62,8 +62,9 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
     Cases: parse, fk, warp (motion stages, on walk_fwd_circle when the data root, $MOCAP_DATA, holds it),
     bvh-parse (the largest BVH file under the data root's bvh/, against a per-line reader and bvhio),
     export-memory (peak RSS of exporting a 300 MB AMC made of that clip),
-    render (side-by-side frames of the demo and punch_kick), memory (1000 frames), e2e (the demo
-    config from scratch, as `mocap render`; the median of up to 3 runs, --repeat 1 for one),
+    render (side-by-side frames of the demo, punch_kick and a walk with a fixed and a follow
+    camera: plates vs full frames), memory (1000 frames), e2e (the demo config from scratch, as
+    `mocap render`; the median of up to 3 runs, --repeat 1 for one),
     workers (1 vs 2 render processes), batch (8 small clips as one command vs 8
     commands), ray (the ray backend vs the local one on the same batch, after the cluster is up).
     """
@@ -104,6 +105,13 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
                 results.extend(render_bench.bench_render("punch_kick", [
                     f"motion.asf={pk / 'skeleton.asf'}", f"motion.amc={pk / 'punch_kick.amc'}",
                     "warp.keys=['160:150']", "warp.fps=30"], choice, reference_spp=reference_spp))
+            walk = Path(asf).parent.parent / "cmu_02"
+            if (walk / "02_01.amc").exists():
+                clip = [f"motion.asf={walk / '02.asf'}", f"motion.amc={walk / '02_01.amc'}", "warp.keys=['120:90']"]
+                results.extend(render_bench.bench_render("walk 02_01 side", [*clip, "camera.preset=side"], choice,
+                                                         reference_spp=reference_spp))
+                results.extend(render_bench.bench_render("walk 02_01 follow", [*clip, "camera.preset=follow"], choice,
+                                                         reference_spp=reference_spp))
         if "memory" in cases:
             results.append(render_bench.bench_memory())
         if "e2e" in cases:
