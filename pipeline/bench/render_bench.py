@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import shutil
 import tempfile
@@ -112,9 +113,7 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
 
 def _quality(plan, fr, j: int, reference_spp: int) -> float:
     """PSNR of frame ``j`` as ``fr`` renders it against a ``reference_spp`` full frame."""
-    import dataclasses
-
-    from pipeline.render.views import FrameRenderer
+    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
 
     test = np.concatenate(fr.render_panels(j, plan.config.render.seed + j)[0], axis=1)
     job = dataclasses.replace(plan.job, plate=None, settings=dataclasses.replace(plan.job.settings, spp=reference_spp))

@@ -32,8 +32,9 @@ from concurrent.futures import as_completed
 import numpy as np
 import ray
 
+from pipeline import atomic
 from pipeline.jobs import finish
-from pipeline.jobs.prepare import Prepared
+from pipeline.jobs.prepare import Prepared, run_folders
 from pipeline.jobs.render_job import RunResult
 from pipeline.jobs.sink import FrameSink
 from pipeline.jobs.workers import RENDER_KEY_ATTR, SCENES_PER_WORKER
@@ -138,6 +139,8 @@ def encode_clip(prep: Prepared, *done: dict) -> dict:
     """After the clip's segments (``done``): its video, GIF, contact sheet, figures, warp files
     and manifest, from the frames in the output root."""
     t0 = time.perf_counter()
+    # every segment is in, retries too: what a killed task was writing is litter now
+    atomic.remove_partials(*run_folders(prep.out_dir))
     sink = FrameSink(prep.plan, prep.out_dir)
     try:
         for k, j in enumerate(prep.order):

@@ -175,6 +175,7 @@ def _facts_section(manifest: dict) -> str:
             ("frames", f"{fr['count']} ({fr['rendered']} rendered, {fr['reused']} reused)"),
             ("variant", f"{manifest['variant']['variant']}: {manifest['variant'].get('reason', '')}"),
             ("workers", str(manifest.get("workers"))),
+            ("background", _plate_fact(manifest.get("plate"))),
             ("time", f"{t.get('total_s', 0):.1f} s in all, {t.get('frames_s', 0):.1f} s for the frames"),
             ("versions", ", ".join(f"{k} {v[k]}" for k in ("mocap-pipeline", "mitsuba", "drjit", "numpy", "python")
                                    if k in v)),
@@ -182,6 +183,15 @@ def _facts_section(manifest: dict) -> str:
     rows += [("input", f"{i['path']} (sha256 {i['sha256'][:16]}…)") for i in manifest["inputs"]]
     cells = "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(str(val))}</td></tr>" for k, val in rows)
     return f"<h2>Run</h2>\n<table>{cells}</table>"
+
+
+def _plate_fact(plate: dict | None) -> str:
+    if not plate:
+        return "full frames"
+    if not plate["used"]:
+        return f"full frames: {plate['reason']}"
+    sizes = ", ".join("×".join(map(str, s)) for s in plate["window_sizes"])
+    return f"a plate at {plate['spp']} spp ({plate['reason']}), frames rendered in windows of {sizes}"
 
 
 def _config_section(manifest: dict) -> str:
