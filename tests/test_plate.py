@@ -206,3 +206,35 @@ def test_the_manifest_says_whether_plates_were_used_and_why(tmp_path, preset, us
     assert plate["reason"] == ("a fixed camera" if used else "the camera moves")
     if used:
         assert plate["spp"] == pl.PLATE_SPP and len(plate["window_sizes"]) == 2
+
+
+def test_the_matte_keeps_what_the_figure_changes_and_drops_the_noise():
+    """Noise alone (8-bit sigma 4, as 2 spp on the floor) weighs 0 nearly everywhere; a figure
+    (40 levels brighter) and a shadow 3 levels dark weigh 1."""
+    from pipeline.colors import srgb_to_linear
+
+    rng = np.random.default_rng(3)
+    floor = np.full((160, 120, 3), 0.6, np.float32)
+    noisy = np.clip(floor + rng.normal(0, 4 / 255, floor.shape), 0, 1)
+    picture = noisy.copy()
+    picture[40:100, 50:70] += 40 / 255  # the figure
+    picture[110:140, 30:90] -= 3 / 255  # its contact shadow
+    w = pl.matte(srgb_to_linear(picture), srgb_to_linear(floor))
+    assert (pl.matte(srgb_to_linear(noisy), srgb_to_linear(floor)) == 0).mean() > 0.99
+    assert (w[45:95, 55:65] == 1).all() and (w[115:135, 35:85] == 1).mean() > 0.95
+    assert (w[:30] == 0).mean() > 0.98  # the floor far from both
+
+
+def test_no_noisy_box_follows_the_figure(variant):
+    """At 2 spp the window's floor away from the figure is the plate's, as clean as outside it:
+    a strip along the window's inner border shows the plate's pixels."""
+    plan = plan_of("render.spp=2", "view.layout=single")
+    fr = renders(plan)
+    panel = fr.render_panels(30, 5)[0][0]
+    plate = fr.plate(0)
+    x0, y0, w, h = plan.job.plate.windows[0].at(30)
+    inner = np.zeros(panel.shape[:2], bool)
+    inner[y0:y0 + h, x0:x0 + w] = True
+    inner[y0 + 6:y0 + h - 6, x0 + 6:x0 + w - 6] = False
+    same = np.all(panel == plate, axis=-1)
+    assert same[inner].mean() > 0.9

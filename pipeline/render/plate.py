@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from pipeline.colors import linear_to_srgb
 from pipeline.render.camera import CameraPath, project
 from pipeline.render.lights import _LUMA, sun_directions
 from pipeline.render.look import Look
@@ -206,3 +207,26 @@ def _suns(look: Look) -> NDArray[np.float64]:
     if sun.irradiance <= 0:
         return np.zeros((0, 3))
     return sun_directions(sun.azimuth, sun.elevation, sun.lights, sun.spread)
+
+
+MATTE_BOX = 9  # pixels: the difference is averaged over this box before it is judged
+MATTE_SIGMAS = 3.0  # how far above the averaged noise a difference must be to be the figure's
+
+
+def matte(window: NDArray[np.float32], plate: NDArray[np.float32]) -> NDArray[np.float32]:
+    """``(h, w)`` weight of the rendered ``window`` against the ``plate``'s pixels under it (both
+    ``(h, w, 3)`` linear): 1 where the figures change the picture, 0 where the difference is
+    only the frame's noise, a ramp between (a difference matte). So the rectangle's floor away
+    from the figure shows the clean plate, and no noisy box follows the figure.
+
+    The difference is judged in 8-bit sRGB levels, averaged over :data:`MATTE_BOX` pixels; a
+    pixel's noise is measured in the window itself (its median absolute difference: most of a
+    window is floor). Averaged differences under :data:`MATTE_SIGMAS` times the averaged noise,
+    and under half a level, are noise."""
+    from scipy.ndimage import uniform_filter  # here: only render workers composite
+
+    d = 255.0 * (linear_to_srgb(window) - linear_to_srgb(plate)).mean(axis=-1)
+    sigma = 1.4826 * float(np.median(np.abs(d - np.median(d))))
+    low = max(MATTE_SIGMAS * sigma / MATTE_BOX, HALF_LEVEL)
+    level = np.abs(uniform_filter(d, MATTE_BOX, mode="nearest"))
+    return np.clip((level - low) / low, 0.0, 1.0).astype(np.float32)

@@ -26,7 +26,7 @@ from pipeline.raster.text import FONT_BOLD, draw_text, label_metrics, label_pane
 from pipeline.render.denoise import denoise
 from pipeline.render.job import Figure, RenderJob
 from pipeline.render.renderer import SceneRenderer
-from pipeline.render.plate import PLATE_SEED
+from pipeline.render.plate import PLATE_SEED, matte
 from pipeline.render.scene import MeshSpec
 
 
@@ -35,10 +35,13 @@ _PLATES: dict[tuple, NDArray[np.float32]] = {}  # plates by what decides them, o
 
 
 def paste(plate: NDArray[np.float32], window: NDArray[np.float32], at: tuple[int, int, int, int]) -> NDArray[np.float32]:
-    """``plate`` ``(H, W, 3)`` with ``window`` ``(h, w, 3)`` in place at ``(x0, y0, w, h)``."""
+    """``plate`` ``(H, W, 3)`` with ``window`` ``(h, w, 3)`` blended in at ``(x0, y0, w, h)``
+    where it differs from the plate by more than its noise (:func:`~pipeline.render.plate.matte`)."""
     x0, y0, w, h = at
     out = plate.copy()
-    out[y0:y0 + h, x0:x0 + w] = window
+    under = plate[y0:y0 + h, x0:x0 + w]
+    weight = matte(window, under)[..., None]
+    out[y0:y0 + h, x0:x0 + w] = under + weight * (window - under)
     return out
 
 
