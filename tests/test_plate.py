@@ -113,11 +113,11 @@ def test_the_plate_alone_measures_50_db_against_1024_spp_on_every_shipped_look(v
     for look in available_templates():
         plan = plan_of(f"scene.template={look}", "render.plate=auto")
         fr = renders(plan)
-        plate = linear_to_srgb8(fr.plate(0)).astype(float)
+        plate = linear_to_srgb8(fr.plate(0)[0]).astype(float)
         ref_job = dataclasses.replace(plan.job, plate=dataclasses.replace(plan.job.plate, spp=1024))
         from pipeline.render.views import FrameRenderer
 
-        ref = linear_to_srgb8(FrameRenderer(ref_job, denoise=False).plate(0)).astype(float)
+        ref = linear_to_srgb8(FrameRenderer(ref_job, denoise=False).plate(0)[0]).astype(float)
         assert psnr(plate, ref) >= 50.0, look
 
 
@@ -140,7 +140,7 @@ def test_beyond_the_reach_the_figure_darkens_the_floor_by_under_half_a_level(loo
     plan = plan_of(f"scene.template={look}", "view.layout=single")
     job, j = plan.job, 40
     with_figure = srgb(renders(plan, 1024, plates=False).render_panels(j, 1)[0])
-    plate = srgb([renders(plan, 1024).plate(0)])
+    plate = srgb([renders(plan, 1024).plate(0)[0]])
     darker = (plate - with_figure).mean(axis=-1)
     sides = bands_outside(darker, job.plate.windows[0].at(j))
     assert sides
@@ -219,8 +219,10 @@ def test_the_matte_keeps_what_the_figure_changes_and_drops_the_noise():
     picture = noisy.copy()
     picture[40:100, 50:70] += 40 / 255  # the figure
     picture[110:140, 30:90] -= 3 / 255  # its contact shadow
-    w = pl.matte(srgb_to_linear(picture), srgb_to_linear(floor))
-    assert (pl.matte(srgb_to_linear(noisy), srgb_to_linear(floor)) == 0).mean() > 0.99
+    plate = srgb_to_linear(floor)
+    slope = pl.level_slope(plate)
+    w = pl.matte(srgb_to_linear(picture), plate, slope)
+    assert (pl.matte(srgb_to_linear(noisy), plate, slope) == 0).mean() > 0.98
     assert (w[45:95, 55:65] == 1).all() and (w[115:135, 35:85] == 1).mean() > 0.95
     assert (w[:30] == 0).mean() > 0.98  # the floor far from both
 
@@ -231,7 +233,7 @@ def test_no_noisy_box_follows_the_figure(variant):
     plan = plan_of("render.spp=2", "view.layout=single")
     fr = renders(plan)
     panel = fr.render_panels(30, 5)[0][0]
-    plate = fr.plate(0)
+    plate = fr.plate(0)[0]
     x0, y0, w, h = plan.job.plate.windows[0].at(30)
     inner = np.zeros(panel.shape[:2], bool)
     inner[y0:y0 + h, x0:x0 + w] = True

@@ -20,7 +20,6 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from pipeline.colors import linear_to_srgb
 from pipeline.render.camera import CameraPath, project
 from pipeline.render.lights import _LUMA, sun_directions
 from pipeline.render.look import Look
@@ -213,20 +212,30 @@ MATTE_BOX = 9  # pixels: the difference is averaged over this box before it is j
 MATTE_SIGMAS = 3.0  # how far above the averaged noise a difference must be to be the figure's
 
 
-def matte(window: NDArray[np.float32], plate: NDArray[np.float32]) -> NDArray[np.float32]:
+def level_slope(plate: NDArray[np.float32]) -> NDArray[np.float32]:
+    """``(H, W)`` 8-bit sRGB levels per unit of linear light at each pixel of ``plate``
+    ``(H, W, 3)`` (the sRGB curve's slope there, channels averaged): a frame's small differences
+    from the plate, times this, are in levels."""
+    x = np.clip(plate.mean(axis=-1), 1e-4, 1.0)
+    return np.where(x <= 0.0031308, 12.92, 1.055 / 2.4 * np.power(x, 1 / 2.4 - 1)).astype(np.float32) * 255
+
+
+def matte(window: NDArray[np.float32], plate: NDArray[np.float32], slope: NDArray[np.float32]) -> NDArray[np.float32]:
     """``(h, w)`` weight of the rendered ``window`` against the ``plate``'s pixels under it (both
-    ``(h, w, 3)`` linear): 1 where the figures change the picture, 0 where the difference is
-    only the frame's noise, a ramp between (a difference matte). So the rectangle's floor away
-    from the figure shows the clean plate, and no noisy box follows the figure.
+    ``(h, w, 3)`` linear; ``slope`` their :func:`level_slope`): 1 where the figures change the
+    picture, 0 where the difference is only the frame's noise, a ramp between (a difference
+    matte). So the rectangle's floor away from the figure shows the clean plate, and no noisy
+    box follows the figure.
 
     The difference is judged in 8-bit sRGB levels, averaged over :data:`MATTE_BOX` pixels; a
-    pixel's noise is measured in the window itself (its median absolute difference: most of a
-    window is floor). Averaged differences under :data:`MATTE_SIGMAS` times the averaged noise,
-    and under half a level, are noise."""
+    pixel's noise is measured in the window itself (the median absolute difference of every
+    third pixel: most of a window is floor). Averaged differences under :data:`MATTE_SIGMAS`
+    times the averaged noise, and under half a level, are noise."""
     from scipy.ndimage import uniform_filter  # here: only render workers composite
 
-    d = 255.0 * (linear_to_srgb(window) - linear_to_srgb(plate)).mean(axis=-1)
-    sigma = 1.4826 * float(np.median(np.abs(d - np.median(d))))
+    d = (window - plate).mean(axis=-1) * slope
+    sample = d[::3, ::3]
+    sigma = 1.4826 * float(np.median(np.abs(sample - np.median(sample))))
     low = max(MATTE_SIGMAS * sigma / MATTE_BOX, HALF_LEVEL)
     level = np.abs(uniform_filter(d, MATTE_BOX, mode="nearest"))
     return np.clip((level - low) / low, 0.0, 1.0).astype(np.float32)

@@ -26,21 +26,23 @@ from pipeline.raster.text import FONT_BOLD, draw_text, label_metrics, label_pane
 from pipeline.render.denoise import denoise
 from pipeline.render.job import Figure, RenderJob
 from pipeline.render.renderer import SceneRenderer
-from pipeline.render.plate import PLATE_SEED, matte
+from pipeline.render.plate import PLATE_SEED, level_slope, matte
 from pipeline.render.scene import MeshSpec
 
 
 KEPT_PLATES = 4  # per process: a few cameras' worth (each 640x360 plate is 2.8 MB)
-_PLATES: dict[tuple, NDArray[np.float32]] = {}  # plates by what decides them, oldest first
+_PLATES: dict[tuple, tuple[NDArray[np.float32], NDArray[np.float32]]] = {}  # by what decides them, oldest first
 
 
-def paste(plate: NDArray[np.float32], window: NDArray[np.float32], at: tuple[int, int, int, int]) -> NDArray[np.float32]:
+def paste(plate: NDArray[np.float32], slope: NDArray[np.float32], window: NDArray[np.float32],
+          at: tuple[int, int, int, int]) -> NDArray[np.float32]:
     """``plate`` ``(H, W, 3)`` with ``window`` ``(h, w, 3)`` blended in at ``(x0, y0, w, h)``
-    where it differs from the plate by more than its noise (:func:`~pipeline.render.plate.matte`)."""
+    where it differs from the plate by more than its noise (:func:`~pipeline.render.plate.matte`;
+    ``slope``: the plate's :func:`~pipeline.render.plate.level_slope`)."""
     x0, y0, w, h = at
     out = plate.copy()
     under = plate[y0:y0 + h, x0:x0 + w]
-    weight = matte(window, under)[..., None]
+    weight = matte(window, under, slope[y0:y0 + h, x0:x0 + w])[..., None]
     out[y0:y0 + h, x0:x0 + w] = under + weight * (window - under)
     return out
 
@@ -100,15 +102,16 @@ class FrameRenderer:
             img, spent = renderer.render_timed(seed)
             rendering += spent
             if windows:
-                img = paste(plate, img, windows[k].at(j))
+                img = paste(*plate, img, windows[k].at(j))
             out.append(denoise(img) if self.denoise else img)
         return out, rendering, updating
 
-    def plate(self, k: int) -> NDArray[np.float32]:
+    def plate(self, k: int) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
         """Scene ``k``'s plate: the scene without its figures at the plate's spp, rendered on
         first use. It is kept by what decides it (look, film, camera, floor, spp), so scenes
         seen from the same camera (side by side) and the clips of a batch this process renders
-        next (a sweep over warps of one take, with the same framing) render it once."""
+        next (a sweep over warps of one take, with the same framing) render it once. Returns the
+        plate ``(H, W, 3)`` linear and its :func:`~pipeline.render.plate.level_slope` ``(H, W)``."""
         cam, job = self.job.cameras[k], self.job
         key = (repr(job.look), job.settings, cam.origin[0].tobytes(), cam.target[0].tobytes(), cam.up.tobytes(),
                cam.fov, job.ground, job.plate.spp, len(self.scenes[k].specs), job.rig.n_vertices)
@@ -121,7 +124,8 @@ class FrameRenderer:
             normals = np.tile(np.float32([0, 1, 0]), (self.job.rig.n_vertices, 1))
             renderer.update([(hidden, normals)] * len(renderer.specs),
                             cam.origin[0], cam.target[0], cam.up, cam.half_height)
-            _PLATES[key] = renderer.render(PLATE_SEED, self.job.plate.spp)
+            image = renderer.render(PLATE_SEED, self.job.plate.spp)
+            _PLATES[key] = image, level_slope(image)
             while len(_PLATES) > KEPT_PLATES:
                 _PLATES.pop(next(iter(_PLATES)))
             self.plate_spent += Spent.since(mark)
