@@ -61,10 +61,11 @@ def _plan(sets: list[str]):
 
 
 def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseline_frames: int = 6,
-                 reference_spp: int = 1024, workers: int = 2) -> list[Result]:
+                 reference_spp: int = 1024, workers: int = 2, target: bool = False) -> list[Result]:
     """End-to-end side-by-side frames, in-place updates vs load_dict per frame; and the job's
     ``workers`` processes in steady state on twice the frames, with plates (when the camera
-    allows them) against full frames, the plates' one-off cost apart."""
+    allows them) against full frames, the plates' one-off cost apart; ``target``: judge it by
+    :data:`TARGET_FPS` (the demo's)."""
     from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
 
     plan, full_plan = _plan(sets), _plan([*sets, "render.plate=off"])
@@ -103,7 +104,8 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
            f"frame over its {plan.n_output}), windows {', '.join('x'.join(map(str, w.size)) for w in plates.windows)}"
            if plates.used else f"full frames: {plates.reason}")
     job = Result("render", f"{what}, as the job", job_per_frame, full_per_frame, "s/frame",
-                 f">= {TARGET_FPS:g} fps at >= {TARGET_PSNR:g} dB", job_fps >= TARGET_FPS and quality >= TARGET_PSNR,
+                 f">= {TARGET_FPS:g} fps at >= {TARGET_PSNR:g} dB" if target else "-",
+                 job_fps >= TARGET_FPS and quality >= TARGET_PSNR if target else None,
                  f"{job_fps:.2f} frames/s with the job's default {workers} worker processes x 1 thread, in steady "
                  f"state ({2 * n_frames} frames), {how}; full frames {1 / full_per_frame:.2f} frames/s "
                  f"({full_per_frame / job_per_frame:.2f}x); PSNR {quality:.1f} dB vs {reference_spp} spp",

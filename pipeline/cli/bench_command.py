@@ -99,7 +99,7 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
             choice = select_variant(variant)
             click.echo(f"variant: {choice.variant} ({choice.reason})")
         if "render" in cases:
-            results.extend(render_bench.bench_render("demo", [], choice, reference_spp=reference_spp))
+            results.extend(render_bench.bench_render("demo", [], choice, reference_spp=reference_spp, target=True))
             pk = Path(asf).parent.parent / "nycu_ca2022_hw2"
             if (pk / "punch_kick.amc").exists():
                 results.extend(render_bench.bench_render("punch_kick", [
