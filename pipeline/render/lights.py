@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from pipeline.render.camera import view_direction
 from pipeline.render.look import Environment
 
-_LUMA = np.array([0.2126, 0.7152, 0.0722])
+LUMA = np.array([0.2126, 0.7152, 0.0722])
 
 
 def sun_directions(azimuth: float, elevation: float, lights: int, spread: float) -> NDArray[np.float64]:
@@ -43,7 +43,7 @@ def emitters(env: Environment) -> dict[str, dict]:
     dirs = sun_directions(sun.azimuth, sun.elevation, sun.lights, sun.spread)
     sin_el = np.maximum(dirs[:, 1], 0.0).mean()
     # horizontal irradiance, in units where a uniform sky of radiance 1 gives pi
-    horizontal = np.pi * float(_LUMA @ sky) + np.pi * sun.irradiance * float(_LUMA @ np.array(sun.color)) * sin_el
+    horizontal = np.pi * float(LUMA @ sky) + np.pi * sun.irradiance * float(LUMA @ np.array(sun.color)) * sin_el
     scale = np.pi * env.exposure / horizontal if horizontal > 0 else 1.0
     out = {"sky": {"type": "constant", "radiance": {"type": "rgb", "value": [float(c) for c in sky * scale]},
                    "sampling_weight": 1.0}}

@@ -10,7 +10,9 @@ largest capsule radius; their shadows, cast along each sun direction onto the fl
 every point where a figure stands over or shadows the floor, a ring of :func:`darkening_reach`
 metres, beyond which the sky light the figure takes from the floor darkens it by less than half
 an 8-bit level. Its size is one per clip (Dr.Jit compiles a kernel per film size), its place per
-frame (the camera's principal point moves it; that compiles nothing).
+frame (the camera's principal point moves it; that compiles nothing). Inside it, a difference
+matte (:func:`matte`) keeps the render only where it differs from the plate by more than its
+noise, so the rectangle itself never shows.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.render.camera import CameraPath, project
-from pipeline.render.lights import _LUMA, sun_directions
+from pipeline.render.lights import LUMA, sun_directions
 from pipeline.render.look import Look
 
 PLATE_SPP = 256  # the plate alone measures >= 50 dB against 1024 spp on every shipped look (tested)
@@ -38,6 +40,8 @@ DARKENING_AT_M = np.array([0.05, 0.15, 0.3, 0.5, 0.7, 0.9, 1.25, 1.75, 2.5, 4.0]
 DARKENING_SHARE = np.array([3.264, 2.118, 1.385, 0.978, 0.740, 0.562, 0.365, 0.213, 0.100, 0.033]) / 59.9
 CHUNK_FRAMES = 256
 MAX_SHADOW_M = 50.0  # a sun at the horizon: shadows this long at most (the window is then the panel)
+MATTE_BOX = 9  # pixels: the difference is averaged over this box before it is judged
+MATTE_SIGMAS = 3.0  # how far above the averaged noise a difference must be to be the figure's
 
 
 @dataclass(frozen=True)
@@ -80,11 +84,11 @@ def sky_light_levels(look: Look) -> float:
     the sky's share of the floor's light, times the floor's brightness, times the slope of the
     sRGB curve there."""
     env = look.environment
-    sky = np.pi * float(_LUMA @ (np.array(env.sky.color) * env.sky.intensity))
+    sky = np.pi * float(LUMA @ (np.array(env.sky.color) * env.sky.intensity))
     dirs = sun_directions(env.sun.azimuth, env.sun.elevation, env.sun.lights, env.sun.spread)
-    sun = np.pi * env.sun.irradiance * float(_LUMA @ np.array(env.sun.color)) * np.maximum(dirs[:, 1], 0).mean()
+    sun = np.pi * env.sun.irradiance * float(LUMA @ np.array(env.sun.color)) * np.maximum(dirs[:, 1], 0).mean()
     share = sky / (sky + sun) if sky + sun > 0 else 0.0
-    albedo = float(np.mean([_LUMA @ np.array(c) for c in look.ground.colors]))
+    albedo = float(np.mean([LUMA @ np.array(c) for c in look.ground.colors]))
     floor = max(env.exposure * albedo, 1e-4)  # linear
     slope = 1.055 / 2.4 * floor ** (1 / 2.4 - 1) if floor > 0.0031308 else 12.92
     return 255.0 * slope * floor * share
@@ -206,10 +210,6 @@ def _suns(look: Look) -> NDArray[np.float64]:
     if sun.irradiance <= 0:
         return np.zeros((0, 3))
     return sun_directions(sun.azimuth, sun.elevation, sun.lights, sun.spread)
-
-
-MATTE_BOX = 9  # pixels: the difference is averaged over this box before it is judged
-MATTE_SIGMAS = 3.0  # how far above the averaged noise a difference must be to be the figure's
 
 
 def level_slope(plate: NDArray[np.float32]) -> NDArray[np.float32]:
