@@ -26,14 +26,14 @@ from pipeline.render.camera import CameraPath, project
 from pipeline.render.lights import LUMA, sun_directions
 from pipeline.render.look import Look
 
-PLATE_SPP = 256  # the plate alone measures >= 50 dB against 1024 spp on every shipped look (tested)
+PLATE_SPP = 256  # chosen so the plate alone is >= 50 dB against 1024 spp on every shipped look (tests/test_plate.py)
 PLATE_SEED = 1 << 20  # the plate's own seed, apart from any frame's
 MOST_OF_PANEL = 0.7  # a window over this share of the panel saves too little: render full frames
 WINDOW_STEP = 16  # window sizes are rounded up to this many pixels (fewer kernels)
 HALF_LEVEL = 0.5  # 8-bit sRGB levels: darkening below this is invisible
-FIGURE_HEIGHT_M = 1.75  # the figure the darkening below was measured with
+FIGURE_HEIGHT_M = 1.75  # the height of the figure the darkening table below comes from
 # Floor darkening by one standing figure, as a share of the sky's light on the floor, at a
-# distance (m) from the nearest point the figure stands over or shadows: measured as the mean
+# distance (m) from the nearest point the figure stands over or shadows: the mean
 # difference of 1024-spp renders with and without the demo figure (white look, whose bright sky
 # and floor darken the most), divided by that look's sky light in levels (the model below).
 DARKENING_AT_M = np.array([0.05, 0.15, 0.3, 0.5, 0.7, 0.9, 1.25, 1.75, 2.5, 4.0])
@@ -96,7 +96,7 @@ def sky_light_levels(look: Look) -> float:
 
 def darkening_reach(look: Look, figure_height: float) -> float:
     """Metres around a figure's footprint and shadow beyond which it darkens the floor by less
-    than half an 8-bit level (the measured share above, scaled by the figure's height)."""
+    than half an 8-bit level (the share in the table above, scaled by the figure's height)."""
     levels = sky_light_levels(look) * DARKENING_SHARE
     scale = figure_height / FIGURE_HEIGHT_M
     if levels[0] <= HALF_LEVEL:
@@ -228,7 +228,7 @@ def matte(window: NDArray[np.float32], plate: NDArray[np.float32], slope: NDArra
     box follows the figure.
 
     The difference is judged in 8-bit sRGB levels, averaged over :data:`MATTE_BOX` pixels; a
-    pixel's noise is measured in the window itself (the median absolute difference of every
+    pixel's noise is estimated in the window itself (the median absolute difference of every
     third pixel: most of a window is floor). Averaged differences under :data:`MATTE_SIGMAS`
     times the averaged noise, and under half a level, are noise."""
     from scipy.ndimage import uniform_filter  # here: only render workers composite
