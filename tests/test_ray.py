@@ -70,7 +70,7 @@ def _frames(folder: Path) -> dict[str, str]:
 
 def assert_same_video(a: Path, b: Path) -> None:
     """Two encodings of the same frames: equal bytes, or (x264 is not bit-reproducible at these
-    tiny sizes even on one thread: 96x48 differed in 3 of 10 runs, 1280x360 in none of 8) the
+    tiny sizes even on one thread: 96x48 differed in 4 of 10 runs, 1280x360 in none of 8) the
     same number of frames, each within 3 levels on average."""
     if a.read_bytes() == b.read_bytes():
         return
