@@ -90,6 +90,7 @@ def test_composited_frames_are_at_least_as_close_to_1024_spp_as_full_frames(clip
     full = srgb(renders(plan, plates=False).render_panels(j, 5)[0])
     comp = srgb(renders(plan).render_panels(j, 5)[0])
     assert psnr(comp, ref) >= psnr(full, ref)
+    checked = 0
     for k, windows in enumerate(plan.job.plate.windows):
         x0, y0, w, h = windows.at(j)
         panel = slice(k * plan.job.settings.width, (k + 1) * plan.job.settings.width)
@@ -101,10 +102,12 @@ def test_composited_frames_are_at_least_as_close_to_1024_spp_as_full_frames(clip
         band = grown & ~inside
         if band.sum() < 50:
             continue  # the window reaches the panel's edges
+        checked += 1
         assert err[band].mean() <= 1.1 * err[inside].mean()
         signed = (comp - ref)[:, panel].mean(axis=-1)
         for side, strip in bands_outside(signed, (x0, y0, w, h), 4).items():
             assert abs(strip.mean()) < pl.HALF_LEVEL, side  # no step in brightness at the border
+    assert checked, "every window reached the panel's edges: no border to check"
 
 
 def test_the_plate_alone_measures_50_db_against_1024_spp_on_every_shipped_look(variant):
@@ -164,15 +167,29 @@ def test_where_a_plate_cannot_help_the_frames_are_full_and_the_plan_says_why():
 
 
 def test_a_low_sun_grows_the_window_over_the_long_shadow():
-    """Sun at 8 degrees: the shadow is about seven times the figure's height, and the window
-    reaches its tip (or the whole panel is rendered)."""
-    high = plan_of("scene.overrides.environment.sun.elevation=60")
-    low = plan_of("scene.overrides.environment.sun.elevation=8")
-    if not low.job.plate.used:
-        assert low.job.plate.reason == "the figures' windows would cover most of the panel"
-        return
+    """A sun to the side of the view: at 20 degrees the shadow is nearly three times as long as
+    the figure is tall, and every joint's shadow that falls in the panel falls in its frame's
+    window; at 8 degrees the shadow crosses most of the panel, which is then rendered whole."""
+    from pipeline.render.camera import project
+
+    side = "scene.overrides.environment.sun.azimuth=125"  # across the view: the shadow runs sideways
+    high = plan_of(side, "scene.overrides.environment.sun.elevation=60")
+    low = plan_of(side, "scene.overrides.environment.sun.elevation=20")
+    assert low.job.plate.used, low.job.plate.reason
     (wh, hh), (wl, hl) = high.job.plate.windows[0].size, low.job.plate.windows[0].size
     assert wl * hl > wh * hh
+    job, (sun,) = low.job, pl._suns(low.job.look)
+    fig, cam, windows = job.scenes[0][0], job.cameras[0], job.plate.windows[0]
+    w, h = job.settings.width, job.settings.height
+    for j in range(0, low.n_output, 5):
+        joints = np.concatenate([fig.poses.start[j], fig.poses.end[j]])
+        px = project(cam, j, joints - ((joints[:, 1] - job.ground) / sun[1])[:, None] * sun, w, h)
+        px = px[(px[:, 0] >= 0) & (px[:, 0] < w) & (px[:, 1] >= 0) & (px[:, 1] < h)]
+        x0, y0, ww, hh = windows.at(j)
+        assert (px[:, 0] >= x0).all() and (px[:, 0] <= x0 + ww).all(), j
+        assert (px[:, 1] >= y0).all() and (px[:, 1] <= y0 + hh).all(), j
+    lowest = plan_of(side, "scene.overrides.environment.sun.elevation=8").job.plate
+    assert lowest.reason == "the figures' windows would cover most of the panel"
 
 
 def test_a_figure_walking_across_the_panel_has_its_window_follow_it(mocap_dir):
