@@ -84,7 +84,7 @@ def headline(manifest: dict) -> str:
     fr, mo, warp = manifest["frames"], manifest["motion"], manifest["config"]["warp"]
     seconds = fr["count"] / fr["video_fps"]
     keys = ", ".join(f"{a}→{b}" for a, b in warp.get("keys") or []) or "none"
-    how = warp.get("align_to") and f"DTW onto {warp['align_to']}" or f"keys {keys} ({warp['curve']})"
+    how = f"DTW onto {warp['align_to']}" if warp.get("align_to") else f"keys {keys} ({warp['curve']})"
     if warp.get("speed", 1.0) != 1.0:
         how += f", speed ×{warp['speed']:g}"
     return (f"{fr['count']} frames at {fr['video_fps']:g} fps ({seconds:.2f} s) from {mo['frames']} input frames at "

@@ -12,6 +12,7 @@ same.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -113,8 +114,9 @@ class FrameRenderer:
         next (a sweep over warps of one take, with the same framing) render it once. Returns the
         plate ``(H, W, 3)`` linear and its :func:`~pipeline.render.plate.level_slope` ``(H, W)``."""
         cam, job = self.job.cameras[k], self.job
-        key = (repr(job.look), job.settings, cam.origin[0].tobytes(), cam.target[0].tobytes(), cam.up.tobytes(),
-               cam.fov, job.ground, job.plate.spp, len(self.scenes[k].specs), job.rig.n_vertices)
+        film = dataclasses.replace(job.settings, spp=job.plate.spp)  # the frames' spp does not decide it
+        key = (repr(job.look), film, cam.origin[0].tobytes(), cam.target[0].tobytes(), cam.up.tobytes(),
+               cam.fov, job.ground, len(self.scenes[k].specs), job.rig.n_vertices)
         if key not in _PLATES:
             mark = now()
             renderer = self.scenes[k]
