@@ -225,6 +225,19 @@ def test_the_manifest_says_whether_plates_were_used_and_why(tmp_path, preset, us
         assert plate["spp"] == pl.PLATE_SPP and len(plate["window_sizes"]) == 2
 
 
+def test_warps_of_one_take_share_their_framing_and_their_plate():
+    """A fixed camera frames the whole take, not the shown frames: every warp of a sweep is seen
+    from the same place (clips line up side by side in a figure) and reads one stored plate."""
+    a, b = plan_of("warp.keys=['100:80']"), plan_of("warp.keys=['130:200']", "warp.curve=linear")
+    assert not np.array_equal(a.job.scenes[1][0].poses.end, b.job.scenes[1][0].poses.end)  # other frames shown
+    for ca, cb in zip(a.job.cameras + b.job.cameras, b.job.cameras + a.job.cameras):
+        assert np.array_equal(ca.origin[0], cb.origin[0]) and np.array_equal(ca.target[0], cb.target[0])
+        assert ca.half_height == cb.half_height
+    assert a.job.ground == b.job.ground
+    follow = plan_of("camera.preset=follow").job.cameras  # a moving camera still follows what is shown
+    assert not np.array_equal(follow[0].target, follow[1].target)
+
+
 def test_the_matte_keeps_what_the_figure_changes_and_drops_the_noise():
     """Noise alone (8-bit sigma 4, as 2 spp on the floor) weighs 0 nearly everywhere; a figure
     (40 levels brighter) and a shadow 3 levels dark weigh 1."""

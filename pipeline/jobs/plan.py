@@ -47,6 +47,10 @@ from pipeline.rotations import matrix_to_quat, quat_multiply
 
 log = logging.getLogger(__name__)
 
+# Raised when the same config renders other pixels (revision 2: a fixed camera frames the whole
+# take), so that a run does not resume with frames of before.
+RENDER_REVISION = 2
+
 
 @dataclass(frozen=True)
 class Plan:
@@ -165,7 +169,7 @@ def make_plan(loaded: LoadedConfig) -> Plan:
     # capsule ends buried in joints are left open unless a figure is drawn see-through
     rig = build_rig(skel, radii, cfg.view.joint_scale, see_through=any(p.opacity < 1.0 for sc in scenes for p in sc))
     settings = _settings(loaded, len(scenes))
-    ground, cameras = _cameras(loaded, poses, scenes, rig, fps, settings)
+    ground, cameras = _cameras(loaded, poses, scenes, rig, fps, settings, take_bounds(original, rig, scale, up))
     job = RenderJob(scenes, rig, ground, cameras, _look(loaded), settings, fps, n_output, frames,
                     tuple(float(at) for _, at in tm.key_frames()), cfg.render.seed, cfg.render.denoise,
                     cfg.view.labels.counter)
@@ -235,18 +239,42 @@ def _settings(loaded: LoadedConfig, n_scenes: int) -> RenderSettings:
     return RenderSettings(panel_w, h, r.spp, r.integrator, r.max_depth, r.sampler)
 
 
+Box = tuple[NDArray[np.float64], NDArray[np.float64]]  # (lo, hi) corners, (3,) each
+
+
 def _cameras(loaded: LoadedConfig, poses: dict[str, Poses], scenes: list[list[Figure]], rig: CapsuleRig, fps: float,
-             settings: RenderSettings) -> tuple[float, list[CameraPath]]:
-    """The floor's height and a camera path per scene. The floor is under the lowest point of
-    either motion, shown or not, so that showing the other one does not move it."""
+             settings: RenderSettings, take: Box) -> tuple[float, list[CameraPath]]:
+    """The floor's height and a camera path per scene.
+
+    A camera that stays put (``fixed``, ``orbit``) frames ``take``, the box of the whole input
+    motion, not the shown frames: so every warp of one take is seen from the same place (clips
+    of a sweep line up, and share their background plate). The floor is under the lowest point
+    of the take and of both motions as played, whichever is shown, so no warped pose sinks into
+    it and showing the other one does not move it."""
     bounds_of = {k: mesh_bounds(rig, p) for k, p in poses.items()}
-    ground = float(min(b[0][1] for b in bounds_of.values()))  # the display is Y-up (_to_display)
+    ground = float(min(take[0][1], *(b[0][1] for b in bounds_of.values())))  # the display is Y-up (_to_display)
     roots = [np.mean([p.poses.root_position for p in sc], axis=0) for sc in scenes]
     bounds = [(np.min([bounds_of[p.key][0] for p in sc], axis=0), np.max([bounds_of[p.key][1] for p in sc], axis=0))
               for sc in scenes]
+    spec = camera_spec(loaded)
+    if spec.mode in ("fixed", "orbit"):
+        bounds = [take] * len(scenes)
     reach = max(_reach(p.poses, rig) for sc in scenes for p in sc)
-    return ground, camera_paths(camera_spec(loaded), roots, bounds, reach, fps, settings.width / settings.height,
+    return ground, camera_paths(spec, roots, bounds, reach, fps, settings.width / settings.height,
                                 shared=len(scenes) > 1)
+
+
+def take_bounds(original: Motion, rig: CapsuleRig, scale: float, up: str, chunk: int = 4096) -> Box:
+    """``(lo, hi)`` (3,) display-space box of the mesh over every input frame of ``original``,
+    ``chunk`` frames at a time (a long take's poses would not fit in memory at once)."""
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for a in range(0, original.n_frames, chunk):
+        channels = original.channels[a:a + chunk].copy()
+        channels.setflags(write=False)
+        part = Motion(original.skeleton, channels, original.frame_ids[a:a + chunk].copy(), original.fps, original.source)
+        b = mesh_bounds(rig, _to_display(forward_kinematics(part), scale, up))
+        lo, hi = np.minimum(lo, b[0]), np.maximum(hi, b[1])
+    return lo, hi
 
 
 def _notes(skel: Skeleton, up_note: str) -> tuple[str, ...]:
@@ -259,6 +287,7 @@ def _render_key(loaded: LoadedConfig, inputs: dict[str, str]) -> str:
     key_data = {k: val for k, val in loaded.resolved().items() if k not in ("outputs", "check", "name", "frames")}
     key_data["inputs"] = sorted(inputs.values())
     key_data["versions"] = _versions()
+    key_data["revision"] = RENDER_REVISION
     return config_hash(key_data)
 
 
