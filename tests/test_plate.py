@@ -210,19 +210,35 @@ def test_a_figure_walking_across_the_panel_has_its_window_follow_it(mocap_dir):
 
 
 @pytest.mark.parametrize("preset, used", [("three_quarter", True), ("follow", False)])
-def test_the_manifest_says_whether_plates_were_used_and_why(tmp_path, preset, used, variant):
+def test_the_manifest_says_whether_plates_were_used_and_why(tmp_path, preset, used, variant, monkeypatch):
+    """And how many this run rendered: the second run reads the plate the first one stored, and
+    its frames are the same bytes."""
     import json
 
     from pipeline.cli import main
+    from pipeline.render import views
 
-    assert main(["render", "--set", "render.resolution=[320,120]", "--set", "render.spp=1", "--set", "frames.stop=2",
-                 "--set", f"camera.preset={preset}", "--set", "outputs.gif=false", "--set", "outputs.onion_skin=false",
-                 "--out-dir", str(tmp_path), "--workers", "1", "--no-progress"]) == 0
-    plate = json.loads((tmp_path / "demo/manifest.json").read_text())["plate"]
+    monkeypatch.setenv("MOCAP_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(views, "_PLATES", {})  # this process may have rendered the plate for another test
+    args = ["render", "--set", "render.resolution=[320,120]", "--set", "render.spp=1", "--set", "frames.stop=2",
+            "--set", f"camera.preset={preset}", "--set", "outputs.gif=false", "--set", "outputs.onion_skin=false",
+            "--out-dir", str(tmp_path / "out"), "--workers", "1", "--no-progress"]
+    frame = tmp_path / "out/demo/frames/frame_00001.png"
+    runs = []
+    for again in (False, True):
+        views._PLATES.clear()  # as a new process would start
+        assert main(args + (["--force"] if again else [])) == 0
+        runs.append((json.loads((tmp_path / "out/demo/manifest.json").read_text())["plate"], frame.read_bytes()))
+    (plate, first), (second, again) = runs
     assert plate["used"] is used
     assert plate["reason"] == ("a fixed camera" if used else "the camera moves")
     if used:
         assert plate["spp"] == pl.PLATE_SPP and len(plate["window_sizes"]) == 2
+        assert plate["rendered"] == 1 and second["rendered"] == 0  # both panels share the camera: one plate
+        assert len(list((tmp_path / "cache/plates").glob("*.npy"))) == 1
+    else:
+        assert "rendered" not in plate
+    assert first == again
 
 
 def test_warps_of_one_take_share_their_framing_and_their_plate():
@@ -236,6 +252,23 @@ def test_warps_of_one_take_share_their_framing_and_their_plate():
     assert a.job.ground == b.job.ground
     follow = plan_of("camera.preset=follow").job.cameras  # a moving camera still follows what is shown
     assert not np.array_equal(follow[0].target, follow[1].target)
+
+
+def test_a_stored_plate_is_the_rendered_one_to_the_bit(tmp_path, variant, monkeypatch):
+    from pipeline.render import views
+    from pipeline.render.plate_store import PlateStore
+
+    monkeypatch.setattr(views, "_PLATES", {})
+    store, plan = PlateStore(tmp_path), plan_of("render.spp=2")
+    first = views.FrameRenderer(plan.job, denoise=False, plates=store)
+    made = first.frame(20)
+    assert made.plates_rendered == 1 and made.plate.wall > 0
+    assert first.frame(21).plates_rendered == 0  # kept in the process
+    views._PLATES.clear()
+    second = views.FrameRenderer(plan.job, denoise=False, plates=store)
+    read = second.frame(20)
+    assert read.plates_rendered == 0 and second.plates_made == {"rendered": 0, "loaded": 1}
+    assert np.array_equal(read.image, made.image)
 
 
 def test_the_matte_keeps_what_the_figure_changes_and_drops_the_noise():

@@ -24,7 +24,7 @@ def cpu_split(timings: dict[str, float], cores: int | None = None) -> dict[str, 
     """The machine's CPU time during the run (``cores`` over the whole wall time), in shares
     that add up to 1:
 
-    - ``render``: Mitsuba's render calls;
+    - ``render``: Mitsuba's render calls (the frames' and the background plates');
     - ``mitsuba_other``: Mitsuba's other work, its scene updates (the acceleration structure
       rebuilt for the moved meshes) and each worker's set-up (import, variant, scene build);
     - ``pipeline``: everything else the job's processes did (parse, FK, warp, capsule geometry,
@@ -40,7 +40,7 @@ def cpu_split(timings: dict[str, float], cores: int | None = None) -> dict[str, 
     capacity = cores * t.get("total_s", 0.0)
     if not capacity:
         return dict.fromkeys(("render", "mitsuba_other", "pipeline", "idle"), NAN)
-    render = t.get("mitsuba_render_cpu_s", 0.0)
+    render = t.get("mitsuba_render_cpu_s", 0.0) + t.get("plate_cpu_s", 0.0)
     other = t.get("mitsuba_update_cpu_s", 0.0) + t.get("worker_setup_cpu_s", 0.0)
     used = t.get("cpu_this_process_s", 0.0) + t.get("cpu_workers_s", 0.0)
     alone = (cores - 1) * (t.get("startup_s", 0.0) + t.get("finish_s", 0.0))

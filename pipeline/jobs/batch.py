@@ -255,7 +255,8 @@ def _finish_clip(feed: ClipFeed, a: _Active, workers: int) -> None:
         reused = not a.prep.render_onion and plan.config.outputs.onion_skin.enabled
         made = finish.after_frames_with_plots(plan, out_dir, feed.sink, a.prep.onion_path if reused else None)
         result = RunResult(out_dir, len(a.prep.order), len(a.prep.todo), len(a.prep.done), workers=workers,
-                           outputs=made, variant=a.prep.choice.variant, worker_start="batch")
+                           outputs=made, variant=a.prep.choice.variant, worker_start="batch",
+                           plates_rendered=a.spent.plates_rendered)
         now = time.perf_counter()
         result.timings = {"frames_s": t1 - a.started, "finish_s": now - t1, "total_s": now - a.started,
                           **a.spent.seconds}

@@ -120,6 +120,17 @@ def after_frames_with_plots(plan: Plan, out_dir: Path, sink, onion: Path | None)
     return after_frames(plan, out_dir, sink, ([onion] if onion else []) + plots(plan, out_dir / "figures"))
 
 
+def _plate_entry(plan: Plan, result) -> dict | None:
+    """The plan's plate decision, with how many plates this run rendered and what they took
+    (rendered or read from the store; on Ray, the tasks' times are not gathered)."""
+    if plan.job.plate is None:
+        return None
+    out = plan.job.plate.as_dict()
+    if out["used"] and result.plates_rendered is not None:
+        out.update(rendered=result.plates_rendered, seconds=round(result.timings.get("plate_s", 0.0), 3))
+    return out
+
+
 def write_run_manifest(plan: Plan, out_dir: Path, choice: VariantChoice, key: str, result) -> Path:
     """``manifest.json``: the resolved config, inputs, versions, frames, time map, timings, outputs."""
     t = result.timings
@@ -133,7 +144,7 @@ def write_run_manifest(plan: Plan, out_dir: Path, choice: VariantChoice, key: st
         "inputs": [{"path": p, "sha256": h} for p, h in plan.inputs.items()],
         "versions": package_versions(),
         "variant": choice.as_dict(),
-        "plate": plan.job.plate.as_dict() if plan.job.plate is not None else None,
+        "plate": _plate_entry(plan, result),
         "workers": result.workers,
         "worker_start": result.worker_start,
         "motion": _motion_entry(plan),

@@ -17,7 +17,7 @@ from pipeline.jobs.workers import ONION, RENDER_KEY_ATTR, Rendered
 from pipeline.jobs.writer import FrameWriter
 from pipeline.outputs.images import write_png
 
-WORKER_PARTS = ("mitsuba_render", "mitsuba_update", "worker_setup")
+WORKER_PARTS = ("mitsuba_render", "mitsuba_update", "worker_setup", "plate")
 
 
 @dataclass
@@ -28,10 +28,12 @@ class WorkerTime:
         [f"{p}{s}" for p in WORKER_PARTS for s in ("_s", "_cpu_s")] + ["worker_busy_s"], 0.0))
 
     builds: int = 0  # scenes built for these tasks (one per worker process and clip)
+    plates_rendered: int = 0  # background plates rendered, not read from the store
 
     def add(self, r: Rendered) -> None:
         self.builds += r.built
-        for name, spent in zip(WORKER_PARTS, (r.render, r.update, r.setup)):
+        self.plates_rendered += r.plates_rendered
+        for name, spent in zip(WORKER_PARTS, (r.render, r.update, r.setup, r.plate), strict=True):
             self.seconds[f"{name}_s"] += spent.wall
             self.seconds[f"{name}_cpu_s"] += spent.cpu
         self.seconds["worker_busy_s"] += r.busy.wall

@@ -87,7 +87,8 @@ def _set_up(choice: VariantChoice) -> None:
 
 def _scene(prep: Prepared):
     """The clip's frame renderer in this process (built on first use), and whether it was built now."""
-    from pipeline.render.views import FrameRenderer  # Mitsuba loads in the task, after the variant
+    from pipeline.render.plate_store import PlateStore  # Mitsuba loads in the task, after the variant
+    from pipeline.render.views import FrameRenderer
 
     scenes: OrderedDict = _process["scenes"]
     if prep.key in scenes:
@@ -95,7 +96,7 @@ def _scene(prep: Prepared):
         return scenes[prep.key], False
     while len(scenes) >= SCENES_PER_WORKER:
         scenes.popitem(last=False)
-    scenes[prep.key] = FrameRenderer(prep.plan.job)
+    scenes[prep.key] = FrameRenderer(prep.plan.job, plates=PlateStore.default())
     return scenes[prep.key], True
 
 

@@ -94,6 +94,8 @@ class Rendered:
     setup: Spent = Spent()
     clip: int = 0  # which of a batch's clips
     built: bool = False  # this task built the clip's scene in its worker
+    plate: Spent = Spent()  # background plates rendered or read from the store for this task
+    plates_rendered: int = 0
 
 
 def work(task) -> Rendered:
@@ -111,13 +113,15 @@ def work(task) -> Rendered:
     renderer, setup, built = _renderer(clip)
     frame = renderer.frame(int(j))
     linear = frame.linear if _worker["want_linear"][clip] else None
-    return Rendered(int(j), frame.image, linear, frame.render, frame.update, Spent.since(mark), setup, clip, built)
+    return Rendered(int(j), frame.image, linear, frame.render, frame.update, Spent.since(mark), setup, clip, built,
+                    frame.plate, frame.plates_rendered)
 
 
 def _renderer(clip: int):
     """The clip's frame renderer, built on first use, and what building it took; the scenes of
     the :data:`SCENES_PER_WORKER` clips used last stay built."""
-    from pipeline.render.views import FrameRenderer  # Mitsuba loads in the worker, never in the forking parent
+    from pipeline.render.plate_store import PlateStore  # Mitsuba loads in the worker, never in the forking parent
+    from pipeline.render.views import FrameRenderer
 
     cache: OrderedDict = _worker["renderers"]
     if clip in cache:
@@ -125,7 +129,7 @@ def _renderer(clip: int):
         return cache[clip], Spent(), False
     while len(cache) >= SCENES_PER_WORKER:
         cache.popitem(last=False)
-    cache[clip] = renderer = FrameRenderer(_worker["plans"][clip].job)
+    cache[clip] = renderer = FrameRenderer(_worker["plans"][clip].job, plates=PlateStore.default())
     return renderer, _worker.pop("init", Spent()) + renderer.build, True
 
 

@@ -191,7 +191,11 @@ def _plate_fact(plate: dict | None) -> str:
     if not plate["used"]:
         return f"full frames: {plate['reason']}"
     sizes = ", ".join("×".join(map(str, s)) for s in plate["window_sizes"])
-    return f"a plate at {plate['spp']} spp ({plate['reason']}), frames rendered in windows of {sizes}"
+    made = ""
+    if "rendered" in plate:
+        made = (f"; {plate['rendered']} plate(s) rendered in {plate['seconds']:.1f} s" if plate["rendered"]
+                else "; the plate read from the store, rendered by an earlier run")
+    return f"a plate at {plate['spp']} spp ({plate['reason']}), frames rendered in windows of {sizes}{made}"
 
 
 def _config_section(manifest: dict) -> str:

@@ -28,9 +28,11 @@ from pipeline.render.denoise import denoise
 from pipeline.render.job import Figure, RenderJob
 from pipeline.render.renderer import SceneRenderer
 from pipeline.render.plate import PLATE_SEED, level_slope, matte
+from pipeline.render.plate_store import PlateStore, digest
 from pipeline.render.scene import MeshSpec
 
 
+PLATE_VERSION = 1  # raise when what a plate looks like changes: stored plates of before are not used
 KEPT_PLATES = 4  # per process: a few cameras' worth (each 640x360 plate is 2.8 MB)
 _PLATES: dict[tuple, tuple[NDArray[np.float32], NDArray[np.float32]]] = {}  # by what decides them, oldest first
 
@@ -51,14 +53,16 @@ def paste(plate: NDArray[np.float32], slope: NDArray[np.float32], window: NDArra
 @dataclass(frozen=True)
 class Frame:
     """One output frame: ``panels`` (each (H, w, 3) float32 linear, as rendered), ``image``
-    (H, W, 3) uint8 sRGB with labels, and what Mitsuba's render calls took (``render``) and its
+    (H, W, 3) uint8 sRGB with labels, and what Mitsuba's render calls took (``render``), its
     scene updates (``update``: ``params.update()`` with new vertices, the acceleration structure
-    rebuilt; for a still that builds its own scene, the build too)."""
+    rebuilt; for a still that builds its own scene, the build too) and the plates (``plate``)."""
 
     panels: list[NDArray[np.float32]]
     image: NDArray[np.uint8]
     render: Spent = Spent()
     update: Spent = Spent()
+    plate: Spent = Spent()  # the background plates this frame was the first to need (rendered or read)
+    plates_rendered: int = 0  # of those, rendered (not read from the store)
 
     @property
     def linear(self) -> NDArray[np.float32]:
@@ -67,10 +71,12 @@ class Frame:
 
 
 class FrameRenderer:
-    """Renders the frames of ``job``; ``denoise`` overrides the job's choice (checks turn it off)."""
+    """Renders the frames of ``job``; ``denoise`` overrides the job's choice (checks turn it off);
+    ``plates`` keeps background plates between processes (none: rendered once per process)."""
 
-    def __init__(self, job: RenderJob, denoise: bool | None = None) -> None:
+    def __init__(self, job: RenderJob, denoise: bool | None = None, plates: PlateStore | None = None) -> None:
         mark = now()
+        self.store = plates
         self.job = job
         self.denoise = job.denoise if denoise is None else denoise
         self.scenes = []
@@ -79,7 +85,8 @@ class FrameRenderer:
                       for i, p in enumerate(scene)]
             self.scenes.append(SceneRenderer(job.look, meshes, job.settings, job.ground, cam.fov, cam.orthographic))
         self.build = Spent.since(mark)  # the scenes' mi.load_dict
-        self.plate_spent = Spent()  # rendering the plates (once per camera)
+        self.plate_spent = Spent()  # rendering the plates or reading them from the store
+        self.plates_made = {"rendered": 0, "loaded": 0}
         # an overlay's titles are drawn in their skeletons' colours, as sRGB in [0, 1]
         self._title_colors = [[tuple(float(c) for c in linear_to_srgb(np.array(p.color, dtype=np.float32)))
                                for p in scene] for scene in job.scenes]
@@ -108,42 +115,58 @@ class FrameRenderer:
         return out, rendering, updating
 
     def plate(self, k: int) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-        """Scene ``k``'s plate: the scene without its figures at the plate's spp, rendered on
-        first use. It is kept by what decides it (look, film, camera, floor, spp), so scenes
-        seen from the same camera (side by side) and the clips of a batch this process renders
-        next (a sweep over warps of one take, with the same framing) render it once. Returns the
-        plate ``(H, W, 3)`` linear and its :func:`~pipeline.render.plate.level_slope` ``(H, W)``."""
+        """Scene ``k``'s plate: the scene without its figures at the plate's spp, read from the
+        store or rendered on first use. It is kept by what decides it (look, film, camera, floor,
+        spp), so scenes seen from the same camera (side by side), the clips of a batch this
+        process renders next and, with a store, every process on this machine (the other
+        workers, a sweep over warps of one take, which share their framing, a resumed run)
+        render it once. Returns the plate ``(H, W, 3)`` linear and its
+        :func:`~pipeline.render.plate.level_slope` ``(H, W)``."""
         cam, job = self.job.cameras[k], self.job
         film = dataclasses.replace(job.settings, spp=job.plate.spp)  # the frames' spp does not decide it
-        key = (repr(job.look), film, cam.origin[0].tobytes(), cam.target[0].tobytes(), cam.up.tobytes(),
-               cam.fov, job.ground, len(self.scenes[k].specs), job.rig.n_vertices)
+        key = (PLATE_VERSION, PLATE_SEED, repr(job.look), film, cam.origin[0].tobytes(), cam.target[0].tobytes(),
+               cam.up.tobytes(), cam.fov, job.ground, len(self.scenes[k].specs), job.rig.n_vertices)
         if key not in _PLATES:
             mark = now()
-            renderer = self.scenes[k]
-            hidden = np.zeros((self.job.rig.n_vertices, 3), np.float32)
-            hidden[:, 1] = self.job.ground - 1.0  # every triangle a point under the floor: nothing to hit
-            renderer.set_window(None)
-            normals = np.tile(np.float32([0, 1, 0]), (self.job.rig.n_vertices, 1))
-            renderer.update([(hidden, normals)] * len(renderer.specs),
-                            cam.origin[0], cam.target[0], cam.up, cam.half_height)
-            image = renderer.render(PLATE_SEED, self.job.plate.spp)
+            name = digest(key) if self.store is not None else None
+            image = self.store.load(name) if name is not None else None
+            if image is None or image.shape != (film.height, film.width, 3):
+                image = self._render_plate(k)
+                self.plates_made["rendered"] += 1
+                if name is not None:
+                    self.store.save(name, image)
+            else:
+                self.plates_made["loaded"] += 1
             _PLATES[key] = image, level_slope(image)
             while len(_PLATES) > KEPT_PLATES:
                 _PLATES.pop(next(iter(_PLATES)))
             self.plate_spent += Spent.since(mark)
         return _PLATES[key]
 
+    def _render_plate(self, k: int) -> NDArray[np.float32]:
+        """Scene ``k`` without its figures, from frame 0's camera, at the plate's spp."""
+        cam, renderer, n = self.job.cameras[k], self.scenes[k], self.job.rig.n_vertices
+        hidden = np.zeros((n, 3), np.float32)
+        hidden[:, 1] = self.job.ground - 1.0  # every triangle a point under the floor: nothing to hit
+        normals = np.tile(np.float32([0, 1, 0]), (n, 1))
+        renderer.set_window(None)
+        renderer.update([(hidden, normals)] * len(renderer.specs), cam.origin[0], cam.target[0], cam.up, cam.half_height)
+        return renderer.render(PLATE_SEED, self.job.plate.spp)
+
     def frame(self, j: int, labels: bool = True) -> Frame:
         """Output frame ``j`` rendered, sRGB-encoded and labelled."""
         seed = self.job.seed + int(j)
+        before, rendered_before = self.plate_spent, self.plates_made["rendered"]
         panels, rendering, updating = self.render_panels(j, seed)
+        plating = Spent(self.plate_spent.wall - before.wall, self.plate_spent.cpu - before.cpu)
+        new_plates = self.plates_made["rendered"] - rendered_before
         images = []
         for lin, scene, colors in zip(panels, self.job.scenes, self._title_colors):
             srgb = linear_to_srgb8(lin)
             if labels:
                 srgb = self._label(srgb, scene, j, colors)
             images.append(srgb)
-        return Frame(panels, images[0] if len(images) == 1 else hstack(images), rendering, updating)
+        return Frame(panels, images[0] if len(images) == 1 else hstack(images), rendering, updating, plating, new_plates)
 
     def _label(self, srgb: NDArray[np.uint8], scene: list[Figure], j: int, colors: list) -> NDArray[np.uint8]:
         job = self.job
