@@ -176,7 +176,7 @@ def test_a_low_sun_grows_the_window_over_the_long_shadow():
     high = plan_of(side, "scene.overrides.environment.sun.elevation=60")
     low = plan_of(side, "scene.overrides.environment.sun.elevation=20")
     assert low.job.plate.used, low.job.plate.reason
-    (wh, hh), (wl, hl) = high.job.plate.windows[0].size, low.job.plate.windows[0].size
+    (wh, hh), (wl, hl) = high.job.plate.windows[0].largest, low.job.plate.windows[0].largest
     assert wl * hl > wh * hh
     job, (sun,) = low.job, pl._suns(low.job.look)
     fig, cam, windows = job.scenes[0][0], job.cameras[0], job.plate.windows[0]
@@ -197,7 +197,7 @@ def test_a_figure_walking_across_the_panel_has_its_window_follow_it(mocap_dir):
                    "warp.keys=['120:90']")
     windows = plan.job.plate.windows[0]
     xs = windows.offsets[:, 0]
-    assert xs.max() - xs.min() > windows.size[0] // 2  # it moves more than half its width
+    assert xs.max() - xs.min() > windows.largest[0] // 2  # it moves more than half its width
     cam, fig = plan.job.cameras[0], plan.job.scenes[0][0]
     w, h = plan.job.settings.width, plan.job.settings.height
     from pipeline.render.camera import project
@@ -233,7 +233,7 @@ def test_the_manifest_says_whether_plates_were_used_and_why(tmp_path, preset, us
     assert plate["used"] is used
     assert plate["reason"] == ("a fixed camera" if used else "the camera moves")
     if used:
-        assert plate["spp"] == pl.PLATE_SPP and len(plate["window_sizes"]) == 2
+        assert plate["spp"] == pl.PLATE_SPP and 1 <= len(plate["window_sizes"]) <= pl.MAX_SIZES
         assert plate["rendered"] == 1 and second["rendered"] == 0  # both panels share the camera: one plate
         assert len(list((tmp_path / "cache/plates").glob("*.npy"))) == 1
     else:
@@ -269,6 +269,22 @@ def test_a_stored_plate_is_the_rendered_one_to_the_bit(tmp_path, variant, monkey
     read = second.frame(20)
     assert read.plates_rendered == 0 and second.plates_made == {"rendered": 0, "loaded": 1}
     assert np.array_equal(read.image, made.image)
+
+
+def test_a_clip_has_a_few_window_sizes_each_frame_the_smallest_that_holds_its_box():
+    rng = np.random.default_rng(3)
+    need = np.stack([rng.integers(150, 215, 200), rng.integers(270, 310, 200)], axis=1)
+    sizes = pl.window_sizes(need)
+    distinct = np.unique(sizes, axis=0)
+    assert 1 < len(distinct) <= pl.MAX_SIZES
+    assert (sizes >= need).all() and (sizes % pl.WINDOW_STEP == 0).all()
+    assert (sizes.max(axis=0) == -(-need.max(axis=0) // pl.WINDOW_STEP) * pl.WINDOW_STEP).all()
+    fits = (distinct[None, :, 0] >= need[:, None, 0]) & (distinct[None, :, 1] >= need[:, None, 1])
+    smallest = np.where(fits, distinct[None, :, 0] * distinct[None, :, 1], np.inf).min(axis=1)
+    assert np.array_equal(sizes[:, 0] * sizes[:, 1], smallest)
+    one = pl.window_sizes(need, k=1)
+    assert (sizes.prod(axis=1).sum() < 0.95 * one.prod(axis=1).sum()) and len(np.unique(one, axis=0)) == 1
+    assert len(np.unique(pl.window_sizes(np.tile([[100, 100]], (5, 1))), axis=0)) == 1  # one box: one size
 
 
 def test_the_matte_keeps_what_the_figure_changes_and_drops_the_noise():

@@ -101,7 +101,7 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
                   "cycles_ratio": CYCLES_PANEL_S / panel_s})
     plates = plan.job.plate
     how = (f"plates ({plates.spp} spp, {plate_s:.1f} s once per clip, {plate_s / plan.n_output * 1000:.0f} ms per "
-           f"frame over its {plan.n_output}), windows {', '.join('x'.join(map(str, w.size)) for w in plates.windows)}"
+           f"frame over its {plan.n_output}), windows {', '.join('x'.join(map(str, s)) for s in plates.as_dict()['window_sizes'])}"
            if plates.used else f"full frames: {plates.reason}")
     job = Result("render", f"{what}, as the job", job_per_frame, full_per_frame, "s/frame",
                  f">= {TARGET_FPS:g} fps at >= {TARGET_PSNR:g} dB" if target else "-",

@@ -9,8 +9,8 @@ The window of a frame holds, projected into the panel: every joint of its figure
 largest capsule radius; their shadows, cast along each sun direction onto the floor; and around
 every point where a figure stands over or shadows the floor, a ring of :func:`darkening_reach`
 metres, beyond which the sky light the figure takes from the floor darkens it by less than half
-an 8-bit level. Its size is one per clip (Dr.Jit compiles a kernel per film size), its place per
-frame (the camera's principal point moves it; that compiles nothing). Inside it, a difference
+an 8-bit level. Its size is one of a few per clip (Dr.Jit compiles a kernel per film size), its
+place per frame (the camera's principal point moves it; that compiles nothing). Inside it, a difference
 matte (:func:`matte`) keeps the render only where it differs from the plate by more than its
 noise, so the rectangle itself never shows.
 """
@@ -29,7 +29,8 @@ from pipeline.render.look import Look
 PLATE_SPP = 256  # chosen so the plate alone is >= 50 dB against 1024 spp on every shipped look (tests/test_plate.py)
 PLATE_SEED = 1 << 20  # the plate's own seed, apart from any frame's
 MOST_OF_PANEL = 0.7  # a window over this share of the panel saves too little: render full frames
-WINDOW_STEP = 16  # window sizes are rounded up to this many pixels (fewer kernels)
+WINDOW_STEP = 16  # window sizes are rounded up to this many pixels
+MAX_SIZES = 3  # window sizes per clip: each compiles a kernel once per process (later runs read Dr.Jit's disk cache)
 HALF_LEVEL = 0.5  # 8-bit sRGB levels: darkening below this is invisible
 FIGURE_HEIGHT_M = 1.75  # the height of the figure the darkening table below comes from
 # Floor darkening by one standing figure, as a share of the sky's light on the floor, at a
@@ -46,15 +47,24 @@ MATTE_SIGMAS = 3.0  # how far above the averaged noise a difference must be to b
 
 @dataclass(frozen=True)
 class Windows:
-    """One scene's crop windows: ``size`` ``(w, h)`` pixels for the whole clip, ``offsets``
-    ``(n_output, 2)`` top-left corners, inside the panel."""
+    """One scene's crop windows: ``sizes`` ``(n_output, 2)`` and top-left ``offsets``
+    ``(n_output, 2)`` in pixels, inside the panel; a clip uses at most :data:`MAX_SIZES` sizes."""
 
-    size: tuple[int, int]
+    sizes: NDArray[np.int64]
     offsets: NDArray[np.int64]
 
     def at(self, j: int) -> tuple[int, int, int, int]:
         """``(x0, y0, w, h)`` of output frame ``j``."""
-        return int(self.offsets[j, 0]), int(self.offsets[j, 1]), *self.size
+        return int(self.offsets[j, 0]), int(self.offsets[j, 1]), int(self.sizes[j, 0]), int(self.sizes[j, 1])
+
+    @property
+    def distinct(self) -> list[tuple[int, int]]:
+        """The clip's window sizes ``(w, h)``, largest first."""
+        return sorted({(int(w), int(h)) for w, h in self.sizes}, key=lambda s: (-s[0] * s[1], s))
+
+    @property
+    def largest(self) -> tuple[int, int]:
+        return self.distinct[0]
 
 
 @dataclass(frozen=True)
@@ -75,7 +85,8 @@ class PlatePlan:
         out = {"used": self.used, "reason": self.reason}
         if self.used:
             out.update(spp=self.spp, darkening_reach_m=round(self.reach_m, 3),
-                       window_sizes=[list(w.size) for w in self.windows])
+                       window_sizes=[list(s) for s in sorted({s for w in self.windows for s in w.distinct},
+                                                             key=lambda s: (-s[0] * s[1], s))])
         return out
 
 
@@ -151,19 +162,48 @@ def frame_boxes(cam: CameraPath, points: NDArray[np.float64], width: int, height
                      np.minimum(hi[:, 1], height)], axis=1).astype(np.int64)
 
 
+def window_sizes(need: NDArray[np.int64], k: int = MAX_SIZES) -> NDArray[np.int64]:
+    """``(F, 2)`` window size of each frame, multiples of :data:`WINDOW_STEP` at least its
+    ``need`` ``(F, 2)`` ``(w, h)``, from at most ``k`` sizes for the clip (each size is a kernel
+    Dr.Jit compiles). The sizes are picked greedily for the fewest pixels in all: the largest
+    first (every frame fits it), then each time the size that saves the most."""
+    rounded = -(-need // WINDOW_STEP) * WINDOW_STEP
+    candidates = np.unique(rounded, axis=0)
+    chosen = [rounded.max(axis=0)]
+
+    def areas(sizes: list[NDArray[np.int64]]) -> NDArray[np.float64]:
+        """Each frame's pixels in the smallest chosen size it fits."""
+        best = np.full(len(rounded), np.inf)
+        for w, h in sizes:
+            fits = (rounded[:, 0] <= w) & (rounded[:, 1] <= h)
+            best = np.where(fits, np.minimum(best, float(w * h)), best)
+        return best
+
+    for _ in range(k - 1):
+        total = areas(chosen).sum()
+        saving, pick = max(((total - areas([*chosen, c]).sum(), tuple(c)) for c in candidates), key=lambda t: t[0])
+        if saving <= 0:
+            break
+        chosen.append(np.array(pick))
+    options = np.array(chosen)
+    cost = np.where((rounded[:, None, 0] <= options[None, :, 0]) & (rounded[:, None, 1] <= options[None, :, 1]),
+                    options[None, :, 0] * options[None, :, 1], np.iinfo(np.int64).max)
+    return options[np.argmin(cost, axis=1)]
+
+
 def scene_windows(boxes: NDArray[np.int64] | None, width: int, height: int) -> Windows | None:
-    """One window size for the clip (the largest box, rounded up), placed on each frame's box
-    centre inside the panel; None when it would cover most of the panel."""
+    """Each frame's window (:func:`window_sizes`, within the panel) centred on its box; None
+    when the largest would cover most of the panel."""
     if boxes is None:
         return None
     b = boxes
-    w = min(width, int(-(-(b[:, 2] - b[:, 0]).max() // WINDOW_STEP) * WINDOW_STEP))
-    h = min(height, int(-(-(b[:, 3] - b[:, 1]).max() // WINDOW_STEP) * WINDOW_STEP))
-    if w * h > MOST_OF_PANEL * width * height:
+    sizes = np.minimum(window_sizes(np.stack([b[:, 2] - b[:, 0], b[:, 3] - b[:, 1]], axis=1)), [width, height])
+    if sizes[:, 0].max() * sizes[:, 1].max() > MOST_OF_PANEL * width * height:
         return None
     cx, cy = (b[:, 0] + b[:, 2]) // 2, (b[:, 1] + b[:, 3]) // 2
-    offsets = np.stack([np.clip(cx - w // 2, 0, width - w), np.clip(cy - h // 2, 0, height - h)], axis=1)
-    return Windows((w, h), offsets)
+    offsets = np.stack([np.clip(cx - sizes[:, 0] // 2, 0, width - sizes[:, 0]),
+                        np.clip(cy - sizes[:, 1] // 2, 0, height - sizes[:, 1])], axis=1)
+    return Windows(sizes.astype(np.int64), offsets.astype(np.int64))
 
 
 def static(cam: CameraPath) -> bool:
