@@ -64,8 +64,8 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
                  reference_spp: int = 1024, workers: int = 2, target: bool = False) -> list[Result]:
     """End-to-end side-by-side frames, in-place updates vs load_dict per frame; and the job's
     ``workers`` processes in steady state on twice the frames, with plates (when the camera
-    allows them) against full frames, the plates' one-off cost apart; ``target``: judge it by
-    :data:`TARGET_FPS` (the demo's)."""
+    allows them) against full frames, the plates' one-off cost apart; ``target``: the demo's
+    case, also measured at equal quality (:func:`bench_equal_quality`, judged by :data:`TARGET_FPS`)."""
     from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
 
     plan, full_plan = _plan(sets), _plan([*sets, "render.plate=off"])
@@ -103,24 +103,78 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
     how = (f"plates ({plates.spp} spp, {plate_s:.1f} s once per clip, {plate_s / plan.n_output * 1000:.0f} ms per "
            f"frame over its {plan.n_output}), windows {', '.join('x'.join(map(str, s)) for s in plates.as_dict()['window_sizes'])}"
            if plates.used else f"full frames: {plates.reason}")
-    job = Result("render", f"{what}, as the job", job_per_frame, full_per_frame, "s/frame",
-                 f">= {TARGET_FPS:g} fps at >= {TARGET_PSNR:g} dB" if target else "-",
-                 job_fps >= TARGET_FPS and quality >= TARGET_PSNR if target else None,
+    job = Result("render", f"{what}, as the job", job_per_frame, full_per_frame, "s/frame", "-", None,
                  f"{job_fps:.2f} frames/s with the job's default {workers} worker processes x 1 thread, in steady "
                  f"state ({2 * n_frames} frames), {how}; full frames {1 / full_per_frame:.2f} frames/s "
                  f"({full_per_frame / job_per_frame:.2f}x); PSNR {quality:.1f} dB vs {reference_spp} spp",
                  {"fps": job_fps, "psnr": quality, "full_fps": 1 / full_per_frame, "plate_s": plate_s})
-    return [one, job]
+    out = [one, job]
+    if target:
+        out.append(bench_equal_quality(label, sets, choice, n_frames, reference_spp, workers))
+    return out
+
+
+SPP_LADDER = (2, 4, 6, 8, 12, 16, 24, 32)  # counts multijitter takes as they are
+
+
+def bench_equal_quality(label: str, sets: list[str], choice, n_frames: int = 24, reference_spp: int = 1024,
+                        workers: int = 2) -> Result:
+    """Frames per second at equal quality: for plates and for full frames, the fewest samples
+    per pixel (of :data:`SPP_LADDER`) whose frames reach :data:`TARGET_PSNR` against
+    ``reference_spp`` full frames, on every one of a few frames (the worst counts), and the
+    job's steady state at that count. A plate's clean background lifts a frame's PSNR, so it
+    needs fewer samples than a full frame for the same quality: the rendering comparison at
+    equal error, which the issue's target (frames/s at >= 40 dB) asks for."""
+    picks = _plan(sets).n_output * np.array([1, 2]) // 3
+    refs = _references(_plan(sets), picks, reference_spp)
+    found = {}
+    for mode in ("auto", "off"):
+        for spp in SPP_LADDER:
+            plan = _plan([*sets, f"render.spp={spp}", f"render.plate={mode}"])
+            worst = min(_quality_against(plan, j, ref) for j, ref in zip(picks, refs))
+            if worst >= TARGET_PSNR:
+                found[mode] = (plan, spp, worst)
+                break
+    if len(found) < 2:
+        return Result("render", f"{label} at >= {TARGET_PSNR:g} dB", float("nan"), None, "frames/s", "", None,
+                      f"no sample count up to {SPP_LADDER[-1]} reaches {TARGET_PSNR:g} dB")
+    tmp = Path(tempfile.mkdtemp(prefix="mocap-bench-"))
+    try:
+        steady = np.linspace(0, found["auto"][0].n_output - 1, 2 * n_frames).astype(int)
+        fps = {mode: 1.0 / _steady_state(plan, choice, steady, workers, tmp) for mode, (plan, _, _) in found.items()}
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    (_, spp_p, db_p), (_, spp_f, db_f) = found["auto"], found["off"]
+    note = (f"the fewest spp reaching {TARGET_PSNR:g} dB on frames {', '.join(map(str, picks))} (worst of them): plates "
+            f"{spp_p} spp ({db_p:.1f} dB) {fps['auto']:.2f} frames/s, full frames {spp_f} spp ({db_f:.1f} dB) "
+            f"{fps['off']:.2f} frames/s ({fps['auto'] / fps['off']:.2f}x at equal quality), as the job, steady state")
+    return Result("render", f"{label} at >= {TARGET_PSNR:g} dB, plates vs full frames", fps["auto"], fps["off"],
+                  "frames/s", f">= {TARGET_FPS:g} fps", fps["auto"] >= TARGET_FPS, note,
+                  {"plate_spp": spp_p, "plate_psnr": db_p, "full_spp": spp_f, "full_psnr": db_f,
+                   "full_fps": fps["off"], "fps": fps["auto"]})
+
+
+def _references(plan, frames, spp: int) -> list[np.ndarray]:
+    """Full frames of ``plan`` at ``spp`` (side by side, linear), one per frame of ``frames``."""
+    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
+
+    job = dataclasses.replace(plan.job, plate=None, settings=dataclasses.replace(plan.job.settings, spp=spp))
+    fr = FrameRenderer(job, denoise=False)
+    return [np.concatenate(fr.render_panels(int(j), 987654 + int(j))[0], axis=1) for j in frames]
+
+
+def _quality_against(plan, j: int, ref: np.ndarray) -> float:
+    """PSNR of frame ``j`` of ``plan`` (as its job renders it) against ``ref``."""
+    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
+
+    fr = FrameRenderer(plan.job)
+    return psnr(np.concatenate(fr.render_panels(int(j), plan.config.render.seed + int(j))[0], axis=1), ref)
 
 
 def _quality(plan, fr, j: int, reference_spp: int) -> float:
     """PSNR of frame ``j`` as ``fr`` renders it against a ``reference_spp`` full frame."""
-    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
-
     test = np.concatenate(fr.render_panels(j, plan.config.render.seed + j)[0], axis=1)
-    job = dataclasses.replace(plan.job, plate=None, settings=dataclasses.replace(plan.job.settings, spp=reference_spp))
-    ref = np.concatenate(FrameRenderer(job, denoise=False).render_panels(j, 987654)[0], axis=1)
-    return psnr(test, ref)
+    return psnr(test, _references(plan, [j], reference_spp)[0])
 
 
 def _writer(folder: Path):
@@ -146,7 +200,9 @@ def _timed_frames(render, frames: np.ndarray, folder: Path) -> tuple[float, floa
 def _steady_state(plan, choice, frames: np.ndarray, workers: int, tmp: Path) -> float:
     """Seconds per frame of ``workers`` render processes (one thread each) with this process
     writing the PNGs, as the job does, from the moment every worker has delivered its first
-    frame (start-up over, the e2e case measures it) to the last frame."""
+    frame (start-up over, the e2e case measures it) to the last frame. The kernels of every
+    window size are compiled first (:func:`_compile_kernels`)."""
+    _compile_kernels(plan)
 
     arrived, writer = [], _writer(tmp / "job")
     with RenderPool(plan, choice, workers, False, [int(j) for j in frames], threads=1) as pool:
@@ -156,6 +212,22 @@ def _steady_state(plan, choice, frames: np.ndarray, workers: int, tmp: Path) -> 
     writer.close()
     n = pool.size
     return (arrived[-1] - arrived[n - 1]) / (len(arrived) - n)
+
+
+def _compile_kernels(plan) -> None:
+    """Render, in this process, a frame of each window size ``plan``'s clip uses: Dr.Jit compiles
+    a kernel per film size, once per machine (its disk cache keeps them for every later process),
+    so a steady state that met a new size would time a one-off compile."""
+    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
+
+    if plan.job.plate is None or not plan.job.plate.used:
+        return  # full frames: one size, compiled by each worker's first frame
+    fr, seen = FrameRenderer(plan.job), set()
+    for j in range(plan.n_output):
+        sizes = {(k, *w.at(j)[2:]) for k, w in enumerate(plan.job.plate.windows)}
+        if sizes - seen:
+            fr.frame(j)
+            seen |= sizes
 
 
 def bench_memory(n_frames: int = 1000, baseline_frames: int = 100) -> Result:
