@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import percentile_filter
 
+from pipeline.filters import running_percentile
 from pipeline.kinematics.fk import Poses
 
 HEIGHT_M = 0.05  # above the local ground: a foot flat on the floor has its lowest point within this
@@ -75,7 +75,7 @@ def foot_state(poses: Poses, foot_bones: dict[str, list[int]], up_axis: int = 1)
     lowest = {f: p[..., up_axis].min(axis=1) for f, p in points.items()}
     window = 2 * max(1, int(round(GROUND_WINDOW_S * poses.fps))) + 1
     floor = np.min(list(lowest.values()), axis=0)
-    ground = percentile_filter(floor, GROUND_PERCENTILE, size=window, mode="reflect")
+    ground = running_percentile(floor, GROUND_PERCENTILE, window)
     out = {}
     for f, p in points.items():
         flat = np.delete(p, up_axis, axis=2)  # (F, P, 2)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from pipeline.filters import box_mean
 from pipeline.render.camera import CameraPath, project
 from pipeline.render.lights import LUMA, sun_directions
 from pipeline.render.look import Look
@@ -271,11 +272,9 @@ def matte(window: NDArray[np.float32], plate: NDArray[np.float32], slope: NDArra
     pixel's noise is estimated in the window itself (the median absolute difference of every
     third pixel: most of a window is floor). Averaged differences under :data:`MATTE_SIGMAS`
     times the averaged noise, and under half a level, are noise."""
-    from scipy.ndimage import uniform_filter  # here: only render workers composite
-
     d = (window - plate).mean(axis=-1) * slope
     sample = d[::3, ::3]
     sigma = 1.4826 * float(np.median(np.abs(sample - np.median(sample))))
     low = max(MATTE_SIGMAS * sigma / MATTE_BOX, HALF_LEVEL)
-    level = np.abs(uniform_filter(d, MATTE_BOX, mode="nearest"))
+    level = np.abs(box_mean(d, MATTE_BOX))
     return np.clip((level - low) / low, 0.0, 1.0).astype(np.float32)
