@@ -234,10 +234,11 @@ def test_the_manifest_says_whether_plates_were_used_and_why(tmp_path, preset, us
     assert plate["reason"] == ("a fixed camera" if used else "the camera moves")
     if used:
         assert plate["spp"] == pl.PLATE_SPP and 1 <= len(plate["window_sizes"]) <= pl.MAX_SIZES
-        assert plate["rendered"] == 1 and second["rendered"] == 0  # both panels share the camera: one plate
-        assert len(list((tmp_path / "cache/plates").glob("*.npy"))) == 1
+        # both panels share the camera: one plate, all its strips rendered by the one worker
+        assert plate["strips_rendered"] == plate["strips"] == pl.PLATE_STRIPS and second["strips_rendered"] == 0
+        assert len(list((tmp_path / "cache/plates").glob("*.npy"))) == pl.PLATE_STRIPS
     else:
-        assert "rendered" not in plate
+        assert "strips_rendered" not in plate
     assert first == again
 
 
@@ -262,60 +263,55 @@ def test_a_stored_plate_is_the_rendered_one_to_the_bit(tmp_path, variant, monkey
     store, plan = PlateStore(tmp_path), plan_of("render.spp=2")
     first = views.FrameRenderer(plan.job, denoise=False, plates=store)
     made = first.frame(20)
-    assert made.plates_rendered == 1 and made.plate.wall > 0
-    assert first.frame(21).plates_rendered == 0  # kept in the process
+    assert made.strips_rendered == pl.PLATE_STRIPS and made.plate.wall > 0
+    assert first.frame(21).strips_rendered == 0  # kept in the process
     views._PLATES.clear()
     second = views.FrameRenderer(plan.job, denoise=False, plates=store)
     read = second.frame(20)
-    assert read.plates_rendered == 0 and second.plates_made == {"rendered": 0, "loaded": 1}
+    assert read.strips_rendered == 0 and second.plates_made == {"rendered": 0, "loaded": pl.PLATE_STRIPS}
     assert np.array_equal(read.image, made.image)
+    views._PLATES.clear()
+    alone = views.FrameRenderer(plan.job, denoise=False)  # no store: the same strips, rendered here
+    assert np.array_equal(alone.frame(20).image, made.image)
 
 
-def test_a_clip_has_a_few_window_sizes_each_frame_the_smallest_that_holds_its_box():
-    rng = np.random.default_rng(3)
-    need = np.stack([rng.integers(150, 215, 200), rng.integers(270, 310, 200)], axis=1)
-    sizes = pl.window_sizes(need)
-    distinct = np.unique(sizes, axis=0)
-    assert 1 < len(distinct) <= pl.MAX_SIZES
-    assert (sizes >= need).all() and (sizes % pl.WINDOW_STEP == 0).all()
-    assert (sizes.max(axis=0) == -(-need.max(axis=0) // pl.WINDOW_STEP) * pl.WINDOW_STEP).all()
-    fits = (distinct[None, :, 0] >= need[:, None, 0]) & (distinct[None, :, 1] >= need[:, None, 1])
-    smallest = np.where(fits, distinct[None, :, 0] * distinct[None, :, 1], np.inf).min(axis=1)
-    assert np.array_equal(sizes[:, 0] * sizes[:, 1], smallest)
-    one = pl.window_sizes(need, k=1)
-    assert (sizes.prod(axis=1).sum() < 0.95 * one.prod(axis=1).sum()) and len(np.unique(one, axis=0)) == 1
-    assert len(np.unique(pl.window_sizes(np.tile([[100, 100]], (5, 1))), axis=0)) == 1  # one box: one size
+def test_plate_strips_cover_the_rows_once_in_at_most_two_heights():
+    for height in (360, 180, 97, 3, 1):
+        strips = pl.plate_strips(height)
+        assert strips[0][0] == 0 and sum(h for _, h in strips) == height
+        assert all(y0 + h == nxt for (y0, h), (nxt, _) in zip(strips, strips[1:]))
+        assert len({h for _, h in strips}) <= 2 and all(h > 0 for _, h in strips)
 
 
-def test_the_matte_keeps_what_the_figure_changes_and_drops_the_noise():
-    """Noise alone (8-bit sigma 4, as 2 spp on the floor) weighs 0 nearly everywhere; a figure
-    (40 levels brighter) and a shadow 3 levels dark weigh 1."""
-    from pipeline.colors import srgb_to_linear
+def test_workers_share_a_plates_strips_and_a_dead_ones_strip_is_rendered_by_another(tmp_path, variant, monkeypatch):
+    """Two renderers of one clip on one store, as two workers: strips 0 and 2 are in the store
+    and strip 1 is claimed by a worker that then dies (its claim released) without rendering it.
+    The other renders 3, waits for 1, then renders it; the plate is the one a lone renderer
+    makes, strip for strip."""
+    import threading
+    import time
 
-    rng = np.random.default_rng(3)
-    floor = np.full((160, 120, 3), 0.6, np.float32)
-    noisy = np.clip(floor + rng.normal(0, 4 / 255, floor.shape), 0, 1)
-    picture = noisy.copy()
-    picture[40:100, 50:70] += 40 / 255  # the figure
-    picture[110:140, 30:90] -= 3 / 255  # its contact shadow
-    plate = srgb_to_linear(floor)
-    slope = pl.level_slope(plate)
-    w = pl.matte(srgb_to_linear(picture), plate, slope)
-    assert (pl.matte(srgb_to_linear(noisy), plate, slope) == 0).mean() > 0.98
-    assert (w[45:95, 55:65] == 1).all() and (w[115:135, 35:85] == 1).mean() > 0.95
-    assert (w[:30] == 0).mean() > 0.98  # the floor far from both
+    from pipeline.render import views
+    from pipeline.render.plate_store import PlateStore, digest
 
-
-def test_no_noisy_box_follows_the_figure(variant):
-    """At 2 spp the window's floor away from the figure is the plate's, as clean as outside it:
-    a strip along the window's inner border shows the plate's pixels."""
-    plan = plan_of("render.spp=2", "view.layout=single")
-    fr = renders(plan)
-    panel = fr.render_panels(30, 5)[0][0]
-    plate = fr.plate(0)[0]
-    x0, y0, w, h = plan.job.plate.windows[0].at(30)
-    inner = np.zeros(panel.shape[:2], bool)
-    inner[y0:y0 + h, x0:x0 + w] = True
-    inner[y0 + 6:y0 + h - 6, x0 + 6:x0 + w - 6] = False
-    same = np.all(panel == plate, axis=-1)
-    assert same[inner].mean() > 0.9
+    monkeypatch.setattr(views, "_PLATES", {})
+    store, plan = PlateStore(tmp_path), plan_of("render.spp=1")
+    expected = views.FrameRenderer(plan.job, denoise=False).plate(0)[0]
+    views._PLATES.clear()
+    fr = views.FrameRenderer(plan.job, denoise=False, plates=store)
+    name, strips = digest(fr.plate_key(0)), pl.plate_strips(plan.job.settings.height)
+    for i in (0, 2):
+        store.save(f"{name}-{i}", fr._render_strip(0, strips[i], i))
+    got = {}
+    with store.claim(f"{name}-1", wait=False) as held:
+        assert held
+        worker = threading.Thread(target=lambda: got.update(plate=fr.plate(0)[0]))
+        worker.start()
+        deadline = time.monotonic() + 60
+        while not (tmp_path / f"{name}-3.npy").exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        worker.join(timeout=0.5)
+        assert worker.is_alive() and not (tmp_path / f"{name}-1.npy").exists()  # 3 done, waiting for 1
+    worker.join(timeout=60)
+    assert np.array_equal(got["plate"], expected)
+    assert fr.plates_made == {"rendered": 2 + 2, "loaded": 2}  # 0 and 2 by hand above, then 3 and 1

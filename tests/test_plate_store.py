@@ -62,3 +62,14 @@ def test_a_folder_it_cannot_write_costs_only_the_plate(tmp_path):
     store = PlateStore(blocked / "plates")
     store.save("a", plate(1.0))  # no exception: the next process renders the plate again
     assert store.load("a") is None
+
+
+def test_a_claim_is_held_by_one_process_at_a_time_and_released_on_exit(tmp_path):
+    store = PlateStore(tmp_path)
+    with store.claim("a-0", wait=False) as first:
+        with store.claim("a-0", wait=False) as second:  # another open file: as another process
+            assert first and not second
+        with store.claim("a-1", wait=False) as other_strip:
+            assert other_strip
+    with store.claim("a-0", wait=False) as again:
+        assert again

@@ -256,7 +256,7 @@ def _finish_clip(feed: ClipFeed, a: _Active, workers: int) -> None:
         made = finish.after_frames_with_plots(plan, out_dir, feed.sink, a.prep.onion_path if reused else None)
         result = RunResult(out_dir, len(a.prep.order), len(a.prep.todo), len(a.prep.done), workers=workers,
                            outputs=made, variant=a.prep.choice.variant, worker_start="batch",
-                           plates_rendered=a.spent.plates_rendered)
+                           strips_rendered=a.spent.strips_rendered)
         now = time.perf_counter()
         result.timings = {"frames_s": t1 - a.started, "finish_s": now - t1, "total_s": now - a.started,
                           **a.spent.seconds}

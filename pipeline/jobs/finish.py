@@ -22,6 +22,7 @@ from pipeline.outputs.bvh import write_bvh
 from pipeline.outputs import pages
 from pipeline.outputs.manifest import file_entry, write_manifest
 from pipeline.outputs.tables import csv_text, write_tables
+from pipeline.render.plate import PLATE_STRIPS
 from pipeline.render.variant import VariantChoice
 from pipeline.timewarp.resample import resample
 from pipeline.timewarp.spec import build_timemap, retime
@@ -121,13 +122,15 @@ def after_frames_with_plots(plan: Plan, out_dir: Path, sink, onion: Path | None)
 
 
 def _plate_entry(plan: Plan, result) -> dict | None:
-    """The plan's plate decision, with how many plates this run rendered and what they took
-    (rendered or read from the store; on Ray, the tasks' times are not gathered)."""
+    """The plan's plate decision, with how many plate strips this run rendered (of
+    :data:`~pipeline.render.plate.PLATE_STRIPS` a plate; the others were read from the store)
+    and what the plates took, rendered or read (on Ray, the tasks' counts are not gathered)."""
     if plan.job.plate is None:
         return None
     out = plan.job.plate.as_dict()
-    if out["used"] and result.plates_rendered is not None:
-        out.update(rendered=result.plates_rendered, seconds=round(result.timings.get("plate_s", 0.0), 3))
+    if out["used"] and result.strips_rendered is not None:
+        out.update(strips=PLATE_STRIPS, strips_rendered=result.strips_rendered,
+                   seconds=round(result.timings.get("plate_s", 0.0), 3))
     return out
 
 

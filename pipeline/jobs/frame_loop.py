@@ -28,11 +28,11 @@ class WorkerTime:
         [f"{p}{s}" for p in WORKER_PARTS for s in ("_s", "_cpu_s")] + ["worker_busy_s"], 0.0))
 
     builds: int = 0  # scenes built for these tasks (one per worker process and clip)
-    plates_rendered: int = 0  # background plates rendered, not read from the store
+    strips_rendered: int = 0  # background plate strips rendered, not read from the store
 
     def add(self, r: Rendered) -> None:
         self.builds += r.built
-        self.plates_rendered += r.plates_rendered
+        self.strips_rendered += r.strips_rendered
         for name, spent in zip(WORKER_PARTS, (r.render, r.update, r.setup, r.plate), strict=True):
             self.seconds[f"{name}_s"] += spent.wall
             self.seconds[f"{name}_cpu_s"] += spent.cpu

@@ -51,7 +51,7 @@ class RunResult:
     timings: dict[str, float] = field(default_factory=dict)
     variant: str = ""
     worker_start: str = "none"  # how worker processes started: fork, spawn, or none (this process rendered)
-    plates_rendered: int | None = None  # background plates this run rendered (others: read from the store); None: not counted (Ray)
+    strips_rendered: int | None = None  # plate strips this run rendered (others: read from the store); None: not counted (Ray)
 
 
 class Interrupted(Exception):
@@ -167,7 +167,7 @@ def _finish(state: _Run) -> None:
     own, kids = (b - a for a, b in zip(state.cpu_start, cpu_seconds()))
     t.update(cpu_this_process_s=own, cpu_workers_s=kids, total_s=time.perf_counter() - state.t_start)
     state.result.outputs, state.result.timings = made, t
-    state.result.plates_rendered = state.spent.plates_rendered
+    state.result.strips_rendered = state.spent.strips_rendered
     finish.write_run_manifest(prep.plan, prep.out_dir, prep.choice, prep.key, state.result)
 
 

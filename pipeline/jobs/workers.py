@@ -95,7 +95,7 @@ class Rendered:
     clip: int = 0  # which of a batch's clips
     built: bool = False  # this task built the clip's scene in its worker
     plate: Spent = Spent()  # background plates rendered or read from the store for this task
-    plates_rendered: int = 0
+    strips_rendered: int = 0  # of the plates' strips, those this task rendered
 
 
 def work(task) -> Rendered:
@@ -114,7 +114,7 @@ def work(task) -> Rendered:
     frame = renderer.frame(int(j))
     linear = frame.linear if _worker["want_linear"][clip] else None
     return Rendered(int(j), frame.image, linear, frame.render, frame.update, Spent.since(mark), setup, clip, built,
-                    frame.plate, frame.plates_rendered)
+                    frame.plate, frame.strips_rendered)
 
 
 def _renderer(clip: int):

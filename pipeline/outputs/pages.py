@@ -192,9 +192,9 @@ def _plate_fact(plate: dict | None) -> str:
         return f"full frames: {plate['reason']}"
     sizes = ", ".join("×".join(map(str, s)) for s in plate["window_sizes"])
     made = ""
-    if "rendered" in plate:
-        made = (f"; {plate['rendered']} plate(s) rendered in {plate['seconds']:.1f} s" if plate["rendered"]
-                else "; the plate read from the store, rendered by an earlier run")
+    if "strips_rendered" in plate:
+        made = (f"; {plate['strips_rendered']} plate strip(s) of {plate['strips']} rendered, the plates took "
+                f"{plate['seconds']:.1f} s" if plate["strips_rendered"] else "; the plate read from the store")
     return f"a plate at {plate['spp']} spp ({plate['reason']}), frames rendered in windows of {sizes}{made}"
 
 

@@ -28,7 +28,8 @@ from pipeline.render.lights import LUMA, sun_directions
 from pipeline.render.look import Look
 
 PLATE_SPP = 256  # chosen so the plate alone is >= 50 dB against 1024 spp on every shipped look (tests/test_plate.py)
-PLATE_SEED = 1 << 20  # the plate's own seed, apart from any frame's
+PLATE_SEED = 1 << 20  # the plate's own seed, apart from any frame's (strip i takes PLATE_SEED + i)
+PLATE_STRIPS = 4  # a plate is rendered in this many strips, which the workers share out
 MOST_OF_PANEL = 0.7  # a window over this share of the panel saves too little: render full frames
 WINDOW_STEP = 16  # window sizes are rounded up to this many pixels
 MAX_SIZES = 3  # window sizes per clip: each compiles a kernel once per process (later runs read Dr.Jit's disk cache)
@@ -205,6 +206,13 @@ def scene_windows(boxes: NDArray[np.int64] | None, width: int, height: int) -> W
     offsets = np.stack([np.clip(cx - sizes[:, 0] // 2, 0, width - sizes[:, 0]),
                         np.clip(cy - sizes[:, 1] // 2, 0, height - sizes[:, 1])], axis=1)
     return Windows(sizes.astype(np.int64), offsets.astype(np.int64))
+
+
+def plate_strips(height: int, n: int = PLATE_STRIPS) -> list[tuple[int, int]]:
+    """``(y0, h)`` of the horizontal strips a plate of ``height`` rows is rendered in: ``n`` of
+    near-equal height (two sizes at most, so two kernels), always the same, whoever renders them."""
+    edges = np.linspace(0, height, min(n, height) + 1).round().astype(int)
+    return [(int(a), int(b - a)) for a, b in zip(edges[:-1], edges[1:])]
 
 
 def static(cam: CameraPath) -> bool:

@@ -8,6 +8,11 @@ and floor, and where the pixels were made (the variant, its libLLVM, Mitsuba and
 CPU; :mod:`pipeline.machine`), since another machine's kernels give other last bits and frames
 must stay byte-identical to the ones this machine renders.
 
+A plate is rendered and kept as horizontal strips, each claimed by one process through a lock
+file (:meth:`PlateStore.claim`), so the workers that start a clip together share its plate's
+work instead of each rendering all of it; a worker killed while it holds a claim releases it
+(the kernel drops its ``flock``) and another renders that strip.
+
 Files are ``.npy`` (float32, exact), written atomically; the least recently used are removed
 once the folder holds more than :data:`BUDGET_BYTES`. A store that cannot be written (a
 read-only home) only costs the next process another plate.
@@ -15,11 +20,13 @@ read-only home) only costs the next process another plate.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import io
 import logging
 import os
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,6 +36,11 @@ from numpy.typing import NDArray
 from pipeline import atomic
 from pipeline.machine import cpu, package_versions
 from pipeline.render.variant import cache_dir
+
+try:
+    import fcntl
+except ImportError:  # Windows: no claims, each process renders the strips it does not find
+    fcntl = None
 
 log = logging.getLogger(__name__)
 
@@ -90,6 +102,29 @@ class PlateStore:
         except OSError as exc:
             log.debug("could not keep the plate in %s: %s", self.folder, exc)
 
+    @contextlib.contextmanager
+    def claim(self, name: str, wait: bool) -> Iterator[bool]:
+        """Hold the lock of ``name`` (a strip about to be rendered): yields True once held, False
+        when another process holds it and ``wait`` is False (or the lock file cannot be made:
+        then the caller renders it alone, as without a store)."""
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.folder / f"{name}.lock", os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            log.debug("no lock for the plate in %s: %s", self.folder, exc)
+            yield True
+            return
+        try:
+            if fcntl is not None:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+                except BlockingIOError:
+                    yield False
+                    return
+            yield True
+        finally:
+            os.close(fd)  # closing drops the flock
+
     def prune(self) -> None:
         """Remove the least recently used plates until the folder fits :attr:`budget`."""
         files, now = [], time.time()
@@ -107,4 +142,5 @@ class PlateStore:
             if total <= self.budget:
                 break
             p.unlink(missing_ok=True)
+            p.with_suffix(".lock").unlink(missing_ok=True)  # at worst two processes render it again
             total -= size

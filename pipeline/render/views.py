@@ -27,12 +27,12 @@ from pipeline.raster.text import FONT_BOLD, draw_text, label_metrics, label_pane
 from pipeline.render.denoise import denoise
 from pipeline.render.job import Figure, RenderJob
 from pipeline.render.renderer import SceneRenderer
-from pipeline.render.plate import PLATE_SEED, level_slope, matte
+from pipeline.render.plate import PLATE_SEED, PLATE_STRIPS, level_slope, matte, plate_strips
 from pipeline.render.plate_store import PlateStore, digest
 from pipeline.render.scene import MeshSpec
 
 
-PLATE_VERSION = 1  # raise when what a plate looks like changes: stored plates of before are not used
+PLATE_VERSION = 2  # (2: rendered in strips) raise when what a plate looks like changes: stored plates of before are not used
 KEPT_PLATES = 4  # per process: a few cameras' worth (each 640x360 plate is 2.8 MB)
 _PLATES: dict[tuple, tuple[NDArray[np.float32], NDArray[np.float32]]] = {}  # by what decides them, oldest first
 
@@ -62,7 +62,7 @@ class Frame:
     render: Spent = Spent()
     update: Spent = Spent()
     plate: Spent = Spent()  # the background plates this frame was the first to need (rendered or read)
-    plates_rendered: int = 0  # of those, rendered (not read from the store)
+    strips_rendered: int = 0  # plate strips this frame rendered (not read from the store)
 
     @property
     def linear(self) -> NDArray[np.float32]:
@@ -86,7 +86,7 @@ class FrameRenderer:
             self.scenes.append(SceneRenderer(job.look, meshes, job.settings, job.ground, cam.fov, cam.orthographic))
         self.build = Spent.since(mark)  # the scenes' mi.load_dict
         self.plate_spent = Spent()  # rendering the plates or reading them from the store
-        self.plates_made = {"rendered": 0, "loaded": 0}
+        self.plates_made = {"rendered": 0, "loaded": 0}  # plate strips
         # an overlay's titles are drawn in their skeletons' colours, as sRGB in [0, 1]
         self._title_colors = [[tuple(float(c) for c in linear_to_srgb(np.array(p.color, dtype=np.float32)))
                                for p in scene] for scene in job.scenes]
@@ -122,36 +122,67 @@ class FrameRenderer:
         workers, a sweep over warps of one take, which share their framing, a resumed run)
         render it once. Returns the plate ``(H, W, 3)`` linear and its
         :func:`~pipeline.render.plate.level_slope` ``(H, W)``."""
-        cam, job = self.job.cameras[k], self.job
-        film = dataclasses.replace(job.settings, spp=job.plate.spp)  # the frames' spp does not decide it
-        key = (PLATE_VERSION, PLATE_SEED, repr(job.look), film, cam.origin[0].tobytes(), cam.target[0].tobytes(),
-               cam.up.tobytes(), cam.fov, job.ground, len(self.scenes[k].specs), job.rig.n_vertices)
+        key = self.plate_key(k)
         if key not in _PLATES:
             mark = now()
-            name = digest(key) if self.store is not None else None
-            image = self.store.load(name) if name is not None else None
-            if image is None or image.shape != (film.height, film.width, 3):
-                image = self._render_plate(k)
-                self.plates_made["rendered"] += 1
-                if name is not None:
-                    self.store.save(name, image)
-            else:
-                self.plates_made["loaded"] += 1
+            image = self._fetch_plate(k, digest(key) if self.store is not None else None)
             _PLATES[key] = image, level_slope(image)
             while len(_PLATES) > KEPT_PLATES:
                 _PLATES.pop(next(iter(_PLATES)))
             self.plate_spent += Spent.since(mark)
         return _PLATES[key]
 
-    def _render_plate(self, k: int) -> NDArray[np.float32]:
-        """Scene ``k`` without its figures, from frame 0's camera, at the plate's spp."""
+    def plate_key(self, k: int) -> tuple:
+        """What decides scene ``k``'s plate: its look, film (at the plate's spp: the frames'
+        does not decide it), camera, floor and meshes, and how plates are made."""
+        cam, job = self.job.cameras[k], self.job
+        film = dataclasses.replace(job.settings, spp=job.plate.spp)
+        return (PLATE_VERSION, PLATE_SEED, PLATE_STRIPS, repr(job.look), film, cam.origin[0].tobytes(),
+                cam.target[0].tobytes(), cam.up.tobytes(), cam.fov, job.ground, len(self.scenes[k].specs),
+                job.rig.n_vertices)
+
+    def _fetch_plate(self, k: int, name: str | None) -> NDArray[np.float32]:
+        """Scene ``k``'s plate ``(H, W, 3)``, strip by strip (:func:`plate_strips`): from the
+        store where another process has rendered one, else rendered here. A first pass takes
+        the strips nobody is rendering; a second waits for the others (or renders them, if
+        their process died). Without a store, every strip is rendered here."""
+        strips = plate_strips(self.job.settings.height)
+        parts: list[NDArray[np.float32] | None] = [None] * len(strips)
+        for wait in (False, True):
+            for i, strip in enumerate(strips):
+                if parts[i] is None:
+                    parts[i] = self._strip(k, strip, i, None if name is None else f"{name}-{i}", wait)
+        return np.concatenate(parts, axis=0)
+
+    def _strip(self, k: int, strip: tuple[int, int], i: int, name: str | None, wait: bool) -> NDArray[np.float32] | None:
+        """Strip ``i`` ``(y0, h)`` of scene ``k``'s plate, kept in the store as ``name``; None
+        when another process is rendering it and ``wait`` is False."""
+        if name is None:
+            return self._render_strip(k, strip, i)
+        part = self.store.load(name)
+        if part is not None and part.shape == (strip[1], self.job.settings.width, 3):
+            self.plates_made["loaded"] += 1
+            return part
+        with self.store.claim(name, wait) as mine:
+            if not mine:
+                return None
+            part = self.store.load(name)  # rendered while this process waited for it
+            if part is None or part.shape != (strip[1], self.job.settings.width, 3):
+                part = self._render_strip(k, strip, i)
+                self.store.save(name, part)
+            return part
+
+    def _render_strip(self, k: int, strip: tuple[int, int], i: int) -> NDArray[np.float32]:
+        """Rows ``y0 .. y0 + h`` of scene ``k`` without its figures, from frame 0's camera, at
+        the plate's spp (each strip with a seed of its own)."""
         cam, renderer, n = self.job.cameras[k], self.scenes[k], self.job.rig.n_vertices
         hidden = np.zeros((n, 3), np.float32)
         hidden[:, 1] = self.job.ground - 1.0  # every triangle a point under the floor: nothing to hit
         normals = np.tile(np.float32([0, 1, 0]), (n, 1))
-        renderer.set_window(None)
+        renderer.set_window((0, strip[0], self.job.settings.width, strip[1]))
         renderer.update([(hidden, normals)] * len(renderer.specs), cam.origin[0], cam.target[0], cam.up, cam.half_height)
-        return renderer.render(PLATE_SEED, self.job.plate.spp)
+        self.plates_made["rendered"] += 1
+        return renderer.render(PLATE_SEED + i, self.job.plate.spp)
 
     def frame(self, j: int, labels: bool = True) -> Frame:
         """Output frame ``j`` rendered, sRGB-encoded and labelled."""
@@ -159,14 +190,14 @@ class FrameRenderer:
         before, rendered_before = self.plate_spent, self.plates_made["rendered"]
         panels, rendering, updating = self.render_panels(j, seed)
         plating = Spent(self.plate_spent.wall - before.wall, self.plate_spent.cpu - before.cpu)
-        new_plates = self.plates_made["rendered"] - rendered_before
+        new_strips = self.plates_made["rendered"] - rendered_before
         images = []
         for lin, scene, colors in zip(panels, self.job.scenes, self._title_colors):
             srgb = linear_to_srgb8(lin)
             if labels:
                 srgb = self._label(srgb, scene, j, colors)
             images.append(srgb)
-        return Frame(panels, images[0] if len(images) == 1 else hstack(images), rendering, updating, plating, new_plates)
+        return Frame(panels, images[0] if len(images) == 1 else hstack(images), rendering, updating, plating, new_strips)
 
     def _label(self, srgb: NDArray[np.uint8], scene: list[Figure], j: int, colors: list) -> NDArray[np.uint8]:
         job = self.job
