@@ -29,6 +29,9 @@ class Spent:
     def __add__(self, other: Spent) -> Spent:
         return Spent(self.wall + other.wall, self.cpu + other.cpu)
 
+    def __sub__(self, other: Spent) -> Spent:
+        return Spent(self.wall - other.wall, self.cpu - other.cpu)
+
     @classmethod
     def since(cls, mark: tuple[float, float]) -> Spent:
         """What passed since ``mark`` (from :func:`now`)."""

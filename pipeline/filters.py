@@ -2,8 +2,8 @@
 
 The same results as ``scipy.ndimage.uniform_filter(mode="nearest")`` and
 ``percentile_filter(mode="reflect")`` (the tests check them against scipy's), written here
-because importing ``scipy.ndimage`` takes about 0.4 s of CPU, which every render worker (the
-plate's matte) and every run's analysis paid for one filter each.
+because importing ``scipy.ndimage`` is slow (docs/design.md), and every run paid for it before
+its workers could start, for one filter in the plate's matte and one in the contacts.
 """
 
 from __future__ import annotations

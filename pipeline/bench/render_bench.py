@@ -65,7 +65,7 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
     """End-to-end side-by-side frames, in-place updates vs load_dict per frame; and the job's
     ``workers`` processes in steady state on twice the frames, with plates (when the camera
     allows them) against full frames, the plates' one-off cost apart; ``target``: the demo's
-    case, also measured at equal quality (:func:`bench_equal_quality`, judged by :data:`TARGET_FPS`)."""
+    case, also timed at equal quality (:func:`bench_equal_quality`, judged by :data:`TARGET_FPS`)."""
     from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
 
     plan, full_plan = _plan(sets), _plan([*sets, "render.plate=off"])

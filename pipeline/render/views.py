@@ -159,18 +159,23 @@ class FrameRenderer:
         when another process is rendering it and ``wait`` is False."""
         if name is None:
             return self._render_strip(k, strip, i)
+        part = self._stored(name, strip[1])
+        if part is None:
+            with self.store.claim(name, wait) as mine:
+                if not mine:
+                    return None
+                part = self._stored(name, strip[1])  # rendered while this process waited for it
+                if part is None:
+                    part = self._render_strip(k, strip, i)
+                    self.store.save(name, part)
+                    return part
+        self.plates_made["loaded"] += 1
+        return part
+
+    def _stored(self, name: str, rows: int) -> NDArray[np.float32] | None:
+        """The store's strip ``name`` if it has one of ``rows`` rows of this film's width."""
         part = self.store.load(name)
-        if part is not None and part.shape == (strip[1], self.job.settings.width, 3):
-            self.plates_made["loaded"] += 1
-            return part
-        with self.store.claim(name, wait) as mine:
-            if not mine:
-                return None
-            part = self.store.load(name)  # rendered while this process waited for it
-            if part is None or part.shape != (strip[1], self.job.settings.width, 3):
-                part = self._render_strip(k, strip, i)
-                self.store.save(name, part)
-            return part
+        return part if part is not None and part.shape == (rows, self.job.settings.width, 3) else None
 
     def _render_strip(self, k: int, strip: tuple[int, int], i: int) -> NDArray[np.float32]:
         """Rows ``y0 .. y0 + h`` of scene ``k`` without its figures, from frame 0's camera, at
@@ -189,7 +194,7 @@ class FrameRenderer:
         seed = self.job.seed + int(j)
         before, rendered_before = self.plate_spent, self.plates_made["rendered"]
         panels, rendering, updating = self.render_panels(j, seed)
-        plating = Spent(self.plate_spent.wall - before.wall, self.plate_spent.cpu - before.cpu)
+        plating = self.plate_spent - before
         new_strips = self.plates_made["rendered"] - rendered_before
         images = []
         for lin, scene, colors in zip(panels, self.job.scenes, self._title_colors):
