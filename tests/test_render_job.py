@@ -432,7 +432,20 @@ def test_dry_run_prints_the_plan_and_writes_nothing(tmp_path, capsys, variant):
     assert "# resolved config" in text and "spp: 8" in text
     assert "frames:     76 selected, 0 already rendered, 76 to render" in text
     assert "estimate:   about " in text and "memory:     the GIF holds 38 frames, at most 14 MB" in text
+    assert "background: a plate at 256 spp (a fixed camera" in text
     assert not out.exists()
+
+
+def test_the_estimate_counts_the_windows_samples_when_plates_are_used():
+    from pipeline.config.load import load_config
+    from pipeline.jobs.plan import make_plan
+
+    plates, full = (make_plan(load_config(None, [f"render.plate={m}"])) for m in ("auto", "off"))
+    w, h = full.resolution
+    assert full.estimate_seconds(1e6) == pytest.approx(76 * w * h * 8 / 1e6)
+    windows = sum(int((win.sizes[:, 0] * win.sizes[:, 1]).sum()) for win in plates.job.plate.windows)
+    assert plates.estimate_seconds(1e6) == pytest.approx(windows * 8 / 1e6)
+    assert plates.estimate_seconds(1e6) < 0.5 * full.estimate_seconds(1e6)
 
 
 def test_schema_is_json_schema_of_every_section(capsys):

@@ -260,6 +260,9 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
     click.echo(f"frames:     {len(plan.frames)} selected, {len(done)} already rendered, {todo} to render")
     click.echo(f"render:     {plan.resolution[0]}x{plan.resolution[1]}, {plan.config.view.layout}, {plan.settings.spp} spp "
                f"{plan.settings.sampler}, {choice.variant} ({choice.reason}), {n_workers} worker(s)")
+    p = plan.job.plate
+    click.echo(f"background: a plate at {p.spp} spp ({p.reason}; rendered once per machine), frames in windows"
+               if p is not None and p.used else f"background: full frames ({p.reason if p else 'no plate'})")
     if not todo:
         click.echo("estimate:   nothing to render (every frame is there; --force renders them again)")
     elif est is not None:

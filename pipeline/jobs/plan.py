@@ -100,10 +100,16 @@ class Plan:
         return float(out.fps) if out.fps else self.fps / self.config.frames.stride
 
     def estimate_seconds(self, samples_per_s: float) -> float:
-        """Rough render time of the selected frames at ``samples_per_s`` (this machine's, from
-        :func:`pipeline.jobs.throughput.samples_per_second`)."""
-        w, h = self.resolution
-        return len(self.frames) * w * h * self.settings.spp / samples_per_s
+        """Rough render time of the selected frames at ``samples_per_s`` (this machine's full
+        frames, from :func:`pipeline.jobs.throughput.samples_per_second`): with plates, the
+        samples of each frame's windows only (the plate, once per machine, is left out)."""
+        plate = self.job.plate
+        if plate is not None and plate.used:
+            pixels = sum(int(w.sizes[self.frames].prod(axis=1).sum()) for w in plate.windows)
+        else:
+            w, h = self.resolution
+            pixels = len(self.frames) * w * h
+        return pixels * self.settings.spp / samples_per_s
 
 
 def _to_display(poses: Poses, scale: float, up: str) -> Poses:

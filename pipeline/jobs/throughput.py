@@ -1,4 +1,4 @@
-"""How many samples a second this machine renders, for ``--dry-run``'s estimate.
+"""How many samples a second this machine renders in full frames, for ``--dry-run``'s estimate.
 
 Found on this machine, not assumed: a child process renders the built-in demo's first frame, small, a
 few times, and the answer is kept in the same cache as the libLLVM probe under what decides it
@@ -23,6 +23,8 @@ from pipeline.machine import package_versions
 
 log = logging.getLogger(__name__)
 
+CALIBRATION = 2  # raise when CALIBRATE measures something else (2: full frames, plates off)
+
 CALIBRATE = """
 import json, sys, time
 from pipeline.config.load import load_config
@@ -30,7 +32,7 @@ from pipeline.jobs.plan import make_plan
 from pipeline.render.variant import VariantChoice, apply_variant
 from pipeline.render.views import FrameRenderer
 apply_variant(VariantChoice(**json.loads(sys.argv[1])))
-plan = make_plan(load_config(None, ["render.resolution=[320,96]", "render.spp=8", "frames.stop=2"]))
+plan = make_plan(load_config(None, ["render.resolution=[320,96]", "render.spp=8", "frames.stop=2", "render.plate=off"]))
 renderer = FrameRenderer(plan.job, denoise=False)
 renderer.render_panels(0, 0)  # compiles the kernels
 best = min(renderer.render_panels(0, 0)[1].wall for _ in range(3))
@@ -41,7 +43,7 @@ print(320 * 96 * 8 / best)
 def _key(choice: VariantChoice) -> str:
 
     who = pixel_identity(choice.variant, choice.llvm_version, package_versions())
-    return json.dumps({**who, "cores": os.cpu_count()}, sort_keys=True)
+    return json.dumps({**who, "cores": os.cpu_count(), "calibration": CALIBRATION}, sort_keys=True)
 
 
 def samples_per_second(choice: VariantChoice, timeout: float = 120.0) -> float | None:
