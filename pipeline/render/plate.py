@@ -10,9 +10,9 @@ largest capsule radius; their shadows, cast along each sun direction onto the fl
 every point where a figure stands over or shadows the floor, a ring of :func:`darkening_reach`
 metres, beyond which the sky light the figure takes from the floor darkens it by less than half
 an 8-bit level. Its size is one of a few per clip (Dr.Jit compiles a kernel per film size), its
-place per frame (the camera's principal point moves it; that compiles nothing). Inside it, a difference
-matte (:func:`matte`) keeps the render only where it differs from the plate by more than its
-noise, so the rectangle itself never shows.
+place per frame (the camera's principal point moves it; that compiles nothing). Inside it, a
+difference matte (:func:`matte`) keeps the render only where it differs from the plate by more
+than its noise, so the rectangle itself never shows.
 """
 
 from __future__ import annotations
@@ -47,6 +47,11 @@ MATTE_BOX = 9  # pixels: the difference is averaged over this box before it is j
 MATTE_SIGMAS = 3.0  # how far above the averaged noise a difference must be to be the figure's
 
 
+def largest_first(sizes) -> list[tuple[int, int]]:
+    """Window sizes ``(w, h)`` by area, largest first (ties by width, then height)."""
+    return sorted(sizes, key=lambda s: (-s[0] * s[1], s))
+
+
 @dataclass(frozen=True)
 class Windows:
     """One scene's crop windows: ``sizes`` ``(n_output, 2)`` and top-left ``offsets``
@@ -62,7 +67,7 @@ class Windows:
     @property
     def distinct(self) -> list[tuple[int, int]]:
         """The clip's window sizes ``(w, h)``, largest first."""
-        return sorted({(int(w), int(h)) for w, h in self.sizes}, key=lambda s: (-s[0] * s[1], s))
+        return largest_first({(int(w), int(h)) for w, h in self.sizes})
 
     @property
     def largest(self) -> tuple[int, int]:
@@ -87,8 +92,7 @@ class PlatePlan:
         out = {"used": self.used, "reason": self.reason}
         if self.used:
             out.update(spp=self.spp, darkening_reach_m=round(self.reach_m, 3),
-                       window_sizes=[list(s) for s in sorted({s for w in self.windows for s in w.distinct},
-                                                             key=lambda s: (-s[0] * s[1], s))])
+                       window_sizes=[list(s) for s in largest_first({s for w in self.windows for s in w.distinct})])
         return out
 
 
