@@ -125,13 +125,17 @@ def bench_equal_quality(label: str, sets: list[str], choice, n_frames: int = 24,
     job's steady state at that count. A plate's clean background lifts a frame's PSNR, so it
     needs fewer samples than a full frame for the same quality: the rendering comparison at
     equal error, which the issue's target (frames/s at >= 40 dB) asks for."""
-    picks = _plan(sets).n_output * np.array([1, 2]) // 3
-    refs = _references(_plan(sets), picks, reference_spp)
+    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
+
+    base = _plan(sets)
+    picks = base.n_output * np.array([1, 2]) // 3
+    refs = _references(base, picks, reference_spp)
     found = {}
     for mode in ("auto", "off"):
         for spp in SPP_LADDER:
             plan = _plan([*sets, f"render.spp={spp}", f"render.plate={mode}"])
-            worst = min(_quality_against(plan, j, ref) for j, ref in zip(picks, refs))
+            fr = FrameRenderer(plan.job)
+            worst = min(_psnr_of(fr, plan, j, ref) for j, ref in zip(picks, refs))
             if worst >= TARGET_PSNR:
                 found[mode] = (plan, spp, worst)
                 break
@@ -163,18 +167,14 @@ def _references(plan, frames, spp: int) -> list[np.ndarray]:
     return [np.concatenate(fr.render_panels(int(j), 987654 + int(j))[0], axis=1) for j in frames]
 
 
-def _quality_against(plan, j: int, ref: np.ndarray) -> float:
-    """PSNR of frame ``j`` of ``plan`` (as its job renders it) against ``ref``."""
-    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
-
-    fr = FrameRenderer(plan.job)
+def _psnr_of(fr, plan, j: int, ref: np.ndarray) -> float:
+    """PSNR of frame ``j`` of ``plan`` as ``fr`` (its frame renderer) renders it, against ``ref``."""
     return psnr(np.concatenate(fr.render_panels(int(j), plan.config.render.seed + int(j))[0], axis=1), ref)
 
 
 def _quality(plan, fr, j: int, reference_spp: int) -> float:
     """PSNR of frame ``j`` as ``fr`` renders it against a ``reference_spp`` full frame."""
-    test = np.concatenate(fr.render_panels(j, plan.config.render.seed + j)[0], axis=1)
-    return psnr(test, _references(plan, [j], reference_spp)[0])
+    return _psnr_of(fr, plan, j, _references(plan, [j], reference_spp)[0])
 
 
 def _writer(folder: Path):

@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import io
+import json
 import logging
 import os
 import time
@@ -34,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline import atomic
-from pipeline.machine import cpu, package_versions
+from pipeline.machine import package_versions, pixel_identity
 from pipeline.render.variant import cache_dir
 
 try:
@@ -49,14 +50,14 @@ SUFFIX = ".npy"
 STALE_PARTIAL_S = 3600.0  # a half-written plate older than this is a killed write's
 
 
-def where_made() -> tuple:
-    """What decides a render's last bits besides the scene: this process's Mitsuba variant, the
-    libLLVM it runs on, the Mitsuba and Dr.Jit versions and the CPU."""
+def where_made() -> str:
+    """What decides a render's last bits besides the scene (:func:`~pipeline.machine.pixel_identity`
+    of this process's variant: the CPU, Mitsuba, Dr.Jit), with the libLLVM it runs on."""
     import mitsuba as mi  # the variant is set by now (plates are rendered in render workers)
 
-    versions = package_versions()
     llvm = os.environ.get("DRJIT_LIBLLVM_PATH")
-    return (mi.variant(), llvm and os.path.realpath(llvm), versions.get("mitsuba"), versions.get("drjit"), cpu())
+    who = pixel_identity(mi.variant(), None, package_versions()) | {"libllvm": llvm and os.path.realpath(llvm)}
+    return json.dumps(who, sort_keys=True)
 
 
 def digest(scene_key: tuple) -> str:

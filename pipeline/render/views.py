@@ -87,6 +87,7 @@ class FrameRenderer:
         self.build = Spent.since(mark)  # the scenes' mi.load_dict
         self.plate_spent = Spent()  # rendering the plates or reading them from the store
         self.plates_made = {"rendered": 0, "loaded": 0}  # plate strips
+        self._plate_keys = [self.plate_key(k) for k in range(len(self.scenes))] if job.plate is not None else []
         # an overlay's titles are drawn in their skeletons' colours, as sRGB in [0, 1]
         self._title_colors = [[tuple(float(c) for c in linear_to_srgb(np.array(p.color, dtype=np.float32)))
                                for p in scene] for scene in job.scenes]
@@ -122,7 +123,7 @@ class FrameRenderer:
         workers, a sweep over warps of one take, which share their framing, a resumed run)
         render it once. Returns the plate ``(H, W, 3)`` linear and its
         :func:`~pipeline.render.plate.level_slope` ``(H, W)``."""
-        key = self.plate_key(k)
+        key = self._plate_keys[k]
         if key not in _PLATES:
             mark = now()
             image = self._fetch_plate(k, digest(key) if self.store is not None else None)
