@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import stat
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -66,6 +67,43 @@ def _naming(exc: OSError, path: Path) -> OSError:
             return NotADirectoryError(errno.ENOTDIR, f"{other} is a file, not a folder", str(path))
         why = f"{why} ({other})"
     return type(exc)(exc.errno, why, str(path))
+
+
+NO_FOLLOW = getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+
+
+def open_regular(path: str | Path, flags: int = os.O_RDONLY, mode: int = 0o644) -> int:
+    """A descriptor of the regular file at ``path``, opened without following a link at its
+    last step and without blocking (a named pipe or a device would hang a plain ``open``);
+    anything that is not a regular file is an :class:`OSError` and is not touched. Every lock
+    and cache file the tool opens goes through here, so none writes through a link."""
+    try:
+        fd = os.open(path, flags | NO_FOLLOW, mode)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise OSError(errno.ELOOP, "is a symbolic link: refused", str(path)) from None
+        raise
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode):
+        os.close(fd)
+        raise OSError(errno.EINVAL, "is not a regular file: refused", str(path))
+    if getattr(os, "O_NONBLOCK", 0):
+        os.set_blocking(fd, True)  # regular files never block; later reads need no retry loop
+    return fd
+
+
+def read_regular(path: str | Path, limit: int) -> bytes:
+    """The bytes of the regular file at ``path`` (see :func:`open_regular`), at most ``limit``
+    of them (:class:`OSError` if it holds more)."""
+    fd = open_regular(path)
+    try:
+        size = os.fstat(fd).st_size
+        if size > limit:
+            raise OSError(errno.EFBIG, f"holds {size} bytes, more than {limit}", str(path))
+        with os.fdopen(os.dup(fd), "rb") as f:
+            return f.read(limit + 1)[:limit]
+    finally:
+        os.close(fd)
 
 
 def write_bytes(path: str | Path, data: bytes) -> None:

@@ -182,3 +182,29 @@ def test_a_mutated_bvh_is_read_or_refused_with_its_line(data):
     assert np.all(np.isfinite(bvh.values))
     poses = forward_kinematics(to_motion(bvh, 0.01))
     assert np.all(np.isfinite(poses.end)) and np.all(np.isfinite(poses.orientation))
+
+
+def _a_strip() -> bytes:
+    from pipeline.render.plate_store import encode
+
+    rng = np.random.default_rng(7)
+    return encode(rng.random((5, 7, 3)).astype(np.float32))
+
+
+@settings(max_examples=600, derandomize=True, database=None, deadline=timedelta(seconds=5),
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_a_mutated_plate_strip_is_used_only_if_it_is_the_stored_one(tmp_path_factory, data):
+    """Whatever a plate file holds, the store gives back either exactly the pixels that were
+    saved or nothing (and then has removed the file); it never raises or blocks."""
+    from pipeline.render.plate_store import PlateStore, decode
+
+    good = _a_strip()
+    text = data.draw(mutated(good))
+    folder = tmp_path_factory.mktemp("plates")
+    (folder / "s.plate").write_bytes(text)
+    got = PlateStore(folder).load("s")
+    if got is None:
+        assert not (folder / "s.plate").exists()
+    else:
+        assert np.array_equal(got[0], decode(good)[0]) and np.isfinite(got[0]).all()

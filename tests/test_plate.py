@@ -116,11 +116,11 @@ def test_the_plate_alone_measures_50_db_against_1024_spp_on_every_shipped_look(v
     for look in available_templates():
         plan = plan_of(f"scene.template={look}", "render.plate=auto")
         fr = renders(plan)
-        plate = linear_to_srgb8(fr.plate(0)[0]).astype(float)
+        plate = linear_to_srgb8(fr.plate(0).image).astype(float)
         ref_job = dataclasses.replace(plan.job, plate=dataclasses.replace(plan.job.plate, spp=1024))
         from pipeline.render.views import FrameRenderer
 
-        ref = linear_to_srgb8(FrameRenderer(ref_job, denoise=False).plate(0)[0]).astype(float)
+        ref = linear_to_srgb8(FrameRenderer(ref_job, denoise=False).plate(0).image).astype(float)
         assert psnr(plate, ref) >= 50.0, look
 
 
@@ -143,7 +143,7 @@ def test_beyond_the_reach_the_figure_darkens_the_floor_by_under_half_a_level(loo
     plan = plan_of(f"scene.template={look}", "view.layout=single")
     job, j = plan.job, 40
     with_figure = srgb(renders(plan, 1024, plates=False).render_panels(j, 1)[0])
-    plate = srgb([renders(plan, 1024).plate(0)[0]])
+    plate = srgb([renders(plan, 1024).plate(0).image])
     darker = (plate - with_figure).mean(axis=-1)
     sides = bands_outside(darker, job.plate.windows[0].at(j))
     assert sides
@@ -219,14 +219,12 @@ def test_the_manifest_says_whether_plates_were_used_and_why(tmp_path, preset, us
     from pipeline.render import views
 
     monkeypatch.setenv("MOCAP_CACHE_DIR", str(tmp_path / "cache"))
-    monkeypatch.setattr(views, "_PLATES", {})  # this process may have rendered the plate for another test
     args = ["render", "--set", "render.resolution=[320,120]", "--set", "render.spp=1", "--set", "frames.stop=2",
             "--set", f"camera.preset={preset}", "--set", "outputs.gif=false", "--set", "outputs.onion_skin=false",
             "--out-dir", str(tmp_path / "out"), "--workers", "1", "--no-progress"]
     frame = tmp_path / "out/demo/frames/frame_00001.png"
     runs = []
     for again in (False, True):
-        views._PLATES.clear()  # as a new process would start
         assert main(args + (["--force"] if again else [])) == 0
         runs.append((json.loads((tmp_path / "out/demo/manifest.json").read_text())["plate"], frame.read_bytes()))
     (plate, first), (second, again) = runs
@@ -236,7 +234,7 @@ def test_the_manifest_says_whether_plates_were_used_and_why(tmp_path, preset, us
         assert plate["spp"] == pl.PLATE_SPP and 1 <= len(plate["window_sizes"]) <= pl.MAX_SIZES
         # both panels share the camera: one plate, all its strips rendered by the one worker
         assert plate["strips_rendered"] == plate["strips"] == pl.PLATE_STRIPS and second["strips_rendered"] == 0
-        assert len(list((tmp_path / "cache/plates").glob("*.npy"))) == pl.PLATE_STRIPS
+        assert len(list((tmp_path / "cache/plates").glob("*.plate"))) == pl.PLATE_STRIPS
     else:
         assert "strips_rendered" not in plate
     assert first == again
@@ -259,18 +257,15 @@ def test_a_stored_plate_is_the_rendered_one_to_the_bit(tmp_path, variant, monkey
     from pipeline.render import views
     from pipeline.render.plate_store import PlateStore
 
-    monkeypatch.setattr(views, "_PLATES", {})
     store, plan = PlateStore(tmp_path), plan_of("render.spp=2")
     first = views.FrameRenderer(plan.job, denoise=False, plates=store)
     made = first.frame(20)
     assert made.strips_rendered == pl.PLATE_STRIPS and made.plate.wall > 0
     assert first.frame(21).strips_rendered == 0  # kept in the process
-    views._PLATES.clear()
     second = views.FrameRenderer(plan.job, denoise=False, plates=store)
     read = second.frame(20)
     assert read.strips_rendered == 0 and second.plates_made == {"rendered": 0, "loaded": pl.PLATE_STRIPS}
     assert np.array_equal(read.image, made.image)
-    views._PLATES.clear()
     alone = views.FrameRenderer(plan.job, denoise=False)  # no store: the same strips, rendered here
     assert np.array_equal(alone.frame(20).image, made.image)
 
@@ -292,26 +287,25 @@ def test_workers_share_a_plates_strips_and_a_dead_ones_strip_is_rendered_by_anot
     import time
 
     from pipeline.render import views
+    from pipeline.render.plate_source import plate_key
     from pipeline.render.plate_store import PlateStore, digest
 
-    monkeypatch.setattr(views, "_PLATES", {})
     store, plan = PlateStore(tmp_path), plan_of("render.spp=1")
-    expected = views.FrameRenderer(plan.job, denoise=False).plate(0)[0]
-    views._PLATES.clear()
+    expected = views.FrameRenderer(plan.job, denoise=False).plate(0).image
     fr = views.FrameRenderer(plan.job, denoise=False, plates=store)
-    name, strips = digest(fr.plate_key(0)), pl.plate_strips(plan.job.settings.height)
+    name, strips = digest(plate_key(plan.job, 0), fr.plates.where), pl.plate_strips(plan.job.settings.height)
     for i in (0, 2):
         store.save(f"{name}-{i}", fr._render_strip(0, strips[i], i))
     got = {}
     with store.claim(f"{name}-1", wait=False) as held:
         assert held
-        worker = threading.Thread(target=lambda: got.update(plate=fr.plate(0)[0]))
+        worker = threading.Thread(target=lambda: got.update(plate=fr.plate(0).image))
         worker.start()
         deadline = time.monotonic() + 60
-        while not (tmp_path / f"{name}-3.npy").exists() and time.monotonic() < deadline:
+        while not (tmp_path / f"{name}-3.plate").exists() and time.monotonic() < deadline:
             time.sleep(0.05)
         worker.join(timeout=0.5)
-        assert worker.is_alive() and not (tmp_path / f"{name}-1.npy").exists()  # 3 done, waiting for 1
+        assert worker.is_alive() and not (tmp_path / f"{name}-1.plate").exists()  # 3 done, waiting for 1
     worker.join(timeout=60)
     assert np.array_equal(got["plate"], expected)
-    assert fr.plates_made == {"rendered": 2 + 2, "loaded": 2}  # 0 and 2 by hand above, then 3 and 1
+    assert fr.plates_made == {"rendered": 2, "loaded": 2}  # 3 and 1 (0 and 2 were rendered by hand above)

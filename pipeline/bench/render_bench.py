@@ -72,7 +72,7 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
     frames = np.linspace(0, plan.n_output - 1, n_frames).astype(int)
     fr = FrameRenderer(plan.job)
     fr.frame(int(frames[0]))  # JIT compile (and the plates) outside the timing, one-offs per run
-    plate_s = fr.plate_spent.wall
+    plate_s = fr.plates.spent.wall
     tmp = Path(tempfile.mkdtemp(prefix="mocap-bench-"))  # the frames' PNGs, written as the job writes them
     try:
         total, inside = _timed_frames(fr.frame, frames, tmp / "one")

@@ -228,7 +228,7 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
 
     from pipeline.jobs import render_job  # a stage's imports wait until its command runs (fast --help)
     from pipeline.jobs.plan import make_plan  # a stage's imports wait until its command runs (fast --help)
-    from pipeline.jobs.prepare import done_frames, frame_key
+    from pipeline.jobs.prepare import done_frames, frame_key, plate_to_match
     from pipeline.jobs.sink import GIF_MEMORY_WARNING, gif_frames_bytes
     from pipeline.jobs.workers import FrameFiles
     from pipeline.jobs.plan import choose_variant_of
@@ -236,7 +236,7 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
     plan = make_plan(loaded)
     choice = choose_variant_of(loaded)
     files = FrameFiles(out_dir / plan.name / "frames", loaded.config.outputs.frames.exr)
-    done = set() if force else done_frames(plan, files, frame_key(plan, choice.variant))
+    done = set() if force else done_frames(plan, files, frame_key(plan, choice.variant), plate_to_match(plan, choice))
     buf = io.StringIO()
     yaml = YAML()
     yaml.default_flow_style = None

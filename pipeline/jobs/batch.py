@@ -28,7 +28,7 @@ from pipeline.config.sweep import Clip, ClipError
 from pipeline.errors import InputError, stop_signal
 from pipeline.jobs import finish
 from pipeline.jobs.frame_loop import ClipFeed, WorkerTime
-from pipeline.jobs.lock import FolderInUse, run_lock
+from pipeline.jobs.lock import run_lock
 from pipeline.jobs.plan import choose_variant_of, make_plan
 from pipeline.jobs.prepare import Prepared, prepare, run_folders
 from pipeline.jobs.progress import Progress
@@ -50,6 +50,7 @@ class ClipOutcome:
     error: str | None = None
     out_dir: Path | None = None
     config_hash: str | None = None
+    source: str = ""  # the config it comes from, in words
     frames: dict[str, int] = field(default_factory=dict)  # total, rendered, reused
     outputs: list[Path] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
@@ -136,15 +137,27 @@ def _plan_all(items, out_root: Path, fail_fast: bool) -> tuple[list[ClipOutcome]
                     outcome.error = (f"it renders with {choice.variant}, the batch with {first.variant}: "
                                      "render it on its own")
                 else:
-                    outcome.out_dir = out_root / item.folder / plan.name
-                    outcome.config_hash = item.loaded.hash()
-                    planned.append((outcome, (plan, choice)))
+                    out_dir = out_root / item.folder / plan.name
+                    clash = next((o for o, _ in planned if o.out_dir == out_dir), None)
+                    if clash is not None:
+                        outcome.error = (f"{_source(item)} renders into {out_dir} as {clash.name} does "
+                                         f"({clash.source}): give one of them another name")
+                    else:
+                        outcome.out_dir, outcome.source = out_dir, _source(item)
+                        outcome.config_hash = item.loaded.hash()
+                        planned.append((outcome, (plan, choice)))
         if fail_fast and outcomes[-1].error:
             break
     for o in outcomes:
         if o.error:
             log.error("%s: %s", o.name, o.error)
     return outcomes, planned
+
+
+def _source(item: Clip) -> str:
+    """Which config a clip comes from, in words."""
+    path = item.loaded.path
+    return f"the config {path}" if path is not None else "the built-in demo config"
 
 
 def _prepare_all(planned, choice: VariantChoice | None, force: bool, locks: contextlib.ExitStack) -> list[_Active]:
@@ -154,7 +167,7 @@ def _prepare_all(planned, choice: VariantChoice | None, force: bool, locks: cont
         atomic.inside(outcome.out_dir.parent, outcome.out_dir)
         try:
             locks.enter_context(run_lock(outcome.out_dir))
-        except FolderInUse as exc:
+        except OSError as exc:  # another run has it (FolderInUse), or the lock is a link or no file
             outcome.error = str(exc)
             log.error("%s: %s", outcome.name, exc)
             continue

@@ -54,7 +54,7 @@ class ClipFeed:
         if r.task == ONION:
             self.sink.submit(write_png, self.prep.onion_path, r.image, {RENDER_KEY_ATTR: self.prep.onion_key})
             return
-        self.writer.save(r.task, r.image, r.linear)  # on disk now, whatever comes before it
+        self.writer.save(r.task, r.image, r.linear, r.plate_checksum)  # on disk now, whatever comes before it
         self.pending[r.task] = r.image
         self.progress.advance()
         order, done = self.prep.order, self.prep.done

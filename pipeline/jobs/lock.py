@@ -4,7 +4,9 @@ Two runs rendering into one folder overwrite each other's frames and remove each
 unfinished files. A run holds an exclusive ``flock`` on a lock file in its folder for as long as
 it runs; the kernel lets go of it when the process ends, however it ends (``kill -9`` included),
 so a stale lock never blocks a rerun. The file holds the PID of the run that has it, for the
-message of the run that does not. Where there is no ``fcntl`` (Windows) runs are not locked.
+message of the run that does not. It is opened without following links
+(:func:`~pipeline.atomic.open_regular`): a lock that is a link, a pipe or a folder is refused,
+never written through. Where there is no ``fcntl`` (Windows) runs are not locked.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import errno
 import os
 from collections.abc import Iterator
 from pathlib import Path
+
+from pipeline import atomic
 
 try:
     import fcntl
@@ -35,7 +39,7 @@ def run_lock(folder: Path) -> Iterator[None]:
     if fcntl is None:
         yield
         return
-    fd = os.open(folder / LOCK_NAME, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+    fd = atomic.open_regular(folder / LOCK_NAME, os.O_RDWR | os.O_CREAT)
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)

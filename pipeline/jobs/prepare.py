@@ -1,7 +1,9 @@
 """Phase 1 of a run: what is left to do in an output folder.
 
 A frame file is reused when it carries the frame key (the plan's render key and the Mitsuba
-variant) and is whole; the onion-skin still likewise with its own key. Unfinished files of an
+variant) and is whole, and, when it was composited on a background plate, when that plate is the
+one this machine's plate store proves now (its checksum, :func:`plate_to_match`); the
+onion-skin still likewise with its own key. Unfinished files of an
 interrupted run are removed first, and so are the manifest, MP4 and GIF of an earlier run with
 another config, which would otherwise describe pictures that are no longer there.
 """
@@ -19,6 +21,8 @@ from pipeline.jobs.plan import Plan
 from pipeline.jobs.sink import GIF_MEMORY_WARNING, gif_frames_bytes
 from pipeline.jobs.workers import ONION, FrameFiles, carries_key
 from pipeline.outputs.pages import REPORT
+from pipeline.render.plate_source import stored_checksum
+from pipeline.render.plate_store import PlateStore
 from pipeline.render.variant import VariantChoice
 
 log = logging.getLogger(__name__)
@@ -37,6 +41,11 @@ class Prepared:
     done: frozenset[int]  # frames reused from an earlier run
     onion_key: str
     render_onion: bool  # the onion-skin still is wanted and not reusable
+    plate: str | None = None  # the plates' checksum a reused frame must carry (None: full frames)
+
+    def reusable(self, j: int) -> bool:
+        """Frame ``j``'s files are on disk with this run's keys (a retried Ray segment asks)."""
+        return self.plate != UNPROVEN and self.files.done(j, self.key, self.plate)
 
     @property
     def todo(self) -> list[int]:
@@ -52,7 +61,8 @@ class Prepared:
         return self.out_dir / "figures" / "onion_skin.png"
 
     def frames_on_disk(self) -> int:
-        """Frames of the run whose files are complete now."""
+        """Frames of the run whose files are complete now (a stopped run's message counts them;
+        those on a plate that turns out other are rendered again when the run resumes)."""
         return len(done_frames(self.plan, self.files, self.key))
 
 
@@ -74,9 +84,26 @@ def onion_key(plan: Plan, frame_key_: str) -> str:
                         "range": [int(plan.frames[0]), int(plan.frames[-1])]})
 
 
-def done_frames(plan: Plan, files: FrameFiles, key: str) -> set[int]:
-    """Frames whose files exist and carry ``key`` (complete by construction: writes are atomic)."""
-    return {j for j in map(int, plan.frames) if files.done(j, key)}
+def done_frames(plan: Plan, files: FrameFiles, key: str, plate: str | None = None) -> set[int]:
+    """Frames whose files exist and carry ``key`` (and ``plate``; complete by construction:
+    writes are atomic)."""
+    if plate == UNPROVEN:
+        return set()
+    return {j for j in map(int, plan.frames) if files.done(j, key, plate)}
+
+
+UNPROVEN = "unproven"  # frames on a plate the store cannot show: rendered again, never reused
+
+
+def plate_to_match(plan: Plan, choice: VariantChoice) -> str | None:
+    """The checksum of the plates a reused frame must have been composited on: None for full
+    frames; :data:`UNPROVEN` when the store on this machine does not hold them whole (pruned,
+    found bad, or made elsewhere), since a frame can then not be shown to be on the plate the
+    run would use."""
+    job = plan.job
+    if job.plate is None or not job.plate.used:
+        return None
+    return stored_checksum(job, PlateStore.default(), choice.variant, choice.llvm_path) or UNPROVEN
 
 
 def prepare(plan: Plan, choice: VariantChoice, out_dir: Path, force: bool) -> Prepared:
@@ -88,13 +115,14 @@ def prepare(plan: Plan, choice: VariantChoice, out_dir: Path, force: bool) -> Pr
         log.info("removed unfinished files of an interrupted run")
     key = frame_key(plan, choice.variant)
     forget_other_run(plan, out_dir)
-    done = frozenset() if force else frozenset(done_frames(plan, files, key))
+    plate = plate_to_match(plan, choice)
+    done = frozenset() if force else frozenset(done_frames(plan, files, key, plate))
     o_key = onion_key(plan, key)
     onion = plan.config.outputs.onion_skin.enabled
     if onion and not force and carries_key(out_dir / "figures" / "onion_skin.png", o_key):
         onion = False  # the same still as last time
     warn_gif_memory(plan)
-    return Prepared(plan, choice, out_dir, files, key, [int(j) for j in plan.frames], done, o_key, onion)
+    return Prepared(plan, choice, out_dir, files, key, [int(j) for j in plan.frames], done, o_key, onion, plate)
 
 
 def forget_other_run(plan: Plan, out_dir: Path) -> None:

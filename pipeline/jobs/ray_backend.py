@@ -37,7 +37,7 @@ from pipeline.jobs import finish
 from pipeline.jobs.prepare import Prepared, run_folders
 from pipeline.jobs.render_job import RunResult
 from pipeline.jobs.sink import FrameSink
-from pipeline.jobs.workers import RENDER_KEY_ATTR, SCENES_PER_WORKER
+from pipeline.jobs.workers import RENDER_KEY_ATTR, SCENES_PER_WORKER, plate_source
 from pipeline.jobs.writer import FrameWriter
 from pipeline.outputs.images import read_image, write_png
 from pipeline.render.variant import VariantChoice, apply_variant
@@ -82,13 +82,12 @@ def _set_up(choice: VariantChoice) -> None:
 
     cpus = ray.get_runtime_context().get_assigned_resources().get("CPU", 1)
     dr.set_thread_count(max(1, int(cpus)))
-    _process.update(variant=choice.variant, scenes=OrderedDict())
+    _process.update(variant=choice.variant, scenes=OrderedDict(), plates=plate_source(choice))
 
 
 def _scene(prep: Prepared):
     """The clip's frame renderer in this process (built on first use), and whether it was built now."""
-    from pipeline.render.plate_store import PlateStore  # Mitsuba loads in the task, after the variant
-    from pipeline.render.views import FrameRenderer
+    from pipeline.render.views import FrameRenderer  # Mitsuba loads in the task, after the variant
 
     scenes: OrderedDict = _process["scenes"]
     if prep.key in scenes:
@@ -96,7 +95,7 @@ def _scene(prep: Prepared):
         return scenes[prep.key], False
     while len(scenes) >= SCENES_PER_WORKER:
         scenes.popitem(last=False)
-    scenes[prep.key] = FrameRenderer(prep.plan.job, plates=PlateStore.default())
+    scenes[prep.key] = FrameRenderer(prep.plan.job, plates=_process["plates"])
     return scenes[prep.key], True
 
 
@@ -109,12 +108,12 @@ def render_segment(prep: Prepared, frames: list[int]) -> dict:
     writer = FrameWriter(prep.files, prep.key, sink=None)  # a frame is written while the next renders
     try:
         for j in frames:
-            if prep.files.done(j, prep.key):
+            if prep.reusable(j):
                 continue
             renderer, new = _scene(prep)
             built |= new
             frame = renderer.frame(int(j))
-            writer.save(j, frame.image, frame.linear if prep.files.exr else None)
+            writer.save(j, frame.image, frame.linear if prep.files.exr else None, frame.plate_checksum)
             rendered.append(j)
     finally:
         writer.close()

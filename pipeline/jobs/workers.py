@@ -22,23 +22,29 @@ from numpy.typing import NDArray
 
 from pipeline.clock import Spent, now
 from pipeline.jobs.pool import WorkerDied, WorkerPool, start_method
-from pipeline.outputs.images import read_metadata
+from pipeline.outputs.images import read_attributes
 from pipeline.outputs.integrity import is_whole
-from pipeline.render.variant import apply_variant
+from pipeline.render.plate_source import PlateSource
+from pipeline.render.plate_store import PlateStore, where_made
+from pipeline.render.variant import VariantChoice, apply_variant
 from pipeline.jobs.plan import camera_spec
 
-__all__ = ["ONION", "RENDER_KEY_ATTR", "FrameFiles", "RenderPool", "Rendered", "WorkerDied", "carries_key", "init",
+__all__ = ["ONION", "PLATE_ATTR", "RENDER_KEY_ATTR", "FrameFiles", "RenderPool", "Rendered", "WorkerDied", "carries_key", "init",
            "start_method", "work"]
 
 RENDER_KEY_ATTR = "mocap:render_key"
+PLATE_ATTR = "mocap:plate"  # the checksum of the background plates a frame was composited on
 ONION = -1  # the task number of the onion-skin still
 
 
-def carries_key(path: Path, key: str) -> bool:
-    """Whether the image file at ``path`` exists, was written with render key ``key`` and is
-    whole (its checksums hold), so that it can be reused; a damaged one is rendered again."""
-
-    return path.is_file() and read_metadata(path, RENDER_KEY_ATTR) == key and is_whole(path)
+def carries_key(path: Path, key: str, plate: str | None = None) -> bool:
+    """Whether the image file at ``path`` exists, was written with render key ``key`` (and, with
+    ``plate``, composited on plates of that checksum) and is whole (its checksums hold), so that
+    it can be reused; a damaged one is rendered again."""
+    if not path.is_file():
+        return False
+    stated_key, stated_plate = read_attributes(path, (RENDER_KEY_ATTR, PLATE_ATTR))
+    return stated_key == key and (plate is None or stated_plate == plate) and is_whole(path)
 
 
 @dataclass(frozen=True)
@@ -54,13 +60,20 @@ class FrameFiles:
     def exr_path(self, j: int) -> Path:
         return self.folder / f"frame_{j:05d}.exr"
 
-    def done(self, j: int, key: str) -> bool:
-        """Frame ``j``'s files (PNG, and EXR when wanted) are there with ``key``."""
-        return carries_key(self.png(j), key) and (not self.exr or carries_key(self.exr_path(j), key))
+    def done(self, j: int, key: str, plate: str | None = None) -> bool:
+        """Frame ``j``'s files (PNG, and EXR when wanted) are there with ``key`` (and made on
+        plates of checksum ``plate``, when given)."""
+        return carries_key(self.png(j), key, plate) and (not self.exr or carries_key(self.exr_path(j), key, plate))
 
 
 _worker: dict = {}  # this worker process's plans, scenes and targets (set once by init)
 SCENES_PER_WORKER = 2  # scenes a worker keeps built, for the clips it rendered last (a batch's clips follow each other)
+
+
+def plate_source(choice: VariantChoice) -> PlateSource:
+    """The background plates of a render process with variant ``choice``: its own last few, then
+    the machine's store, shared by every frame renderer the process makes (the clips of a batch)."""
+    return PlateSource(PlateStore.default(), where_made(choice.variant, choice.llvm_path))
 
 
 def init(plans, choice, threads: int, want_linear) -> None:
@@ -75,7 +88,7 @@ def init(plans, choice, threads: int, want_linear) -> None:
         dr.set_thread_count(int(threads))
     plans = tuple(plans) if isinstance(plans, (list, tuple)) else (plans,)
     linear = tuple(want_linear) if isinstance(want_linear, (list, tuple)) else (want_linear,) * len(plans)
-    _worker.update(plans=plans, renderers=OrderedDict(), want_linear=linear)
+    _worker.update(plans=plans, renderers=OrderedDict(), want_linear=linear, plates=plate_source(choice))
     _worker["init"] = Spent.since(mark)
 
 
@@ -96,6 +109,7 @@ class Rendered:
     built: bool = False  # this task built the clip's scene in its worker
     plate: Spent = Spent()  # background plates rendered or read from the store for this task
     strips_rendered: int = 0  # of the plates' strips, those this task rendered
+    plate_checksum: str | None = None  # of the plates the frame was composited on (None: a full frame)
 
 
 def work(task) -> Rendered:
@@ -114,14 +128,13 @@ def work(task) -> Rendered:
     frame = renderer.frame(int(j))
     linear = frame.linear if _worker["want_linear"][clip] else None
     return Rendered(int(j), frame.image, linear, frame.render, frame.update, Spent.since(mark), setup, clip, built,
-                    frame.plate, frame.strips_rendered)
+                    frame.plate, frame.strips_rendered, frame.plate_checksum)
 
 
 def _renderer(clip: int):
     """The clip's frame renderer, built on first use, and what building it took; the scenes of
     the :data:`SCENES_PER_WORKER` clips used last stay built."""
-    from pipeline.render.plate_store import PlateStore  # Mitsuba loads in the worker, never in the forking parent
-    from pipeline.render.views import FrameRenderer
+    from pipeline.render.views import FrameRenderer  # Mitsuba loads in the worker, never in the forking parent
 
     cache: OrderedDict = _worker["renderers"]
     if clip in cache:
@@ -129,7 +142,7 @@ def _renderer(clip: int):
         return cache[clip], Spent(), False
     while len(cache) >= SCENES_PER_WORKER:
         cache.popitem(last=False)
-    cache[clip] = renderer = FrameRenderer(_worker["plans"][clip].job, plates=PlateStore.default())
+    cache[clip] = renderer = FrameRenderer(_worker["plans"][clip].job, plates=_worker["plates"])
     return renderer, _worker.pop("init", Spent()) + renderer.build, True
 
 

@@ -14,7 +14,7 @@ import threading
 import numpy as np
 
 from pipeline.jobs.sink import FrameSink
-from pipeline.jobs.workers import RENDER_KEY_ATTR, FrameFiles
+from pipeline.jobs.workers import PLATE_ATTR, RENDER_KEY_ATTR, FrameFiles
 from pipeline.outputs.images import read_image, write_exr, write_png
 
 
@@ -42,8 +42,8 @@ class FrameWriter:
             except BaseException as exc:  # noqa: BLE001 - handed to the main thread
                 self.error = exc
 
-    def _write(self, j: int, image: np.ndarray, linear: np.ndarray | None) -> None:
-        meta = {RENDER_KEY_ATTR: self.key}
+    def _write(self, j: int, image: np.ndarray, linear: np.ndarray | None, plate: str | None) -> None:
+        meta = {RENDER_KEY_ATTR: self.key} | ({PLATE_ATTR: plate} if plate is not None else {})
         if self.files.exr and linear is not None:
             write_exr(self.files.exr_path(j), linear, meta)
         write_png(self.files.png(j), image, meta, fast=True)
@@ -58,9 +58,10 @@ class FrameWriter:
             raise self.error
         self.queue.put(item)
 
-    def save(self, j: int, image, linear) -> None:
-        """Write frame ``j``'s PNG (and EXR, with ``linear``)."""
-        self._put(("save", j, image, linear))
+    def save(self, j: int, image, linear, plate: str | None = None) -> None:
+        """Write frame ``j``'s PNG (and EXR, with ``linear``); ``plate``: the checksum of the
+        plates it was composited on, which it records."""
+        self._put(("save", j, image, linear, plate))
 
     def feed(self, k: int, j: int, image) -> None:
         """Hand frame ``j``, the ``k``-th of the run, to the sink (``image`` None: read it back)."""

@@ -110,11 +110,17 @@ def read_image(path: str | Path, dtype=np.float32) -> NDArray:
 
 def read_metadata(path: str | Path, key: str) -> str | None:
     """One metadata attribute of an image file, reading only its header."""
+    return read_attributes(path, (key,))[0]
+
+
+def read_attributes(path: str | Path, keys: tuple[str, ...]) -> tuple[str | None, ...]:
+    """Metadata attributes of an image file (None for each where it has none), reading only its
+    header."""
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
-        return None
+        return (None,) * len(keys)
     try:
-        v = inp.spec().getattribute(key)
-        return None if v is None else str(v)
+        spec = inp.spec()
+        return tuple(None if (v := spec.getattribute(k)) is None else str(v) for k in keys)
     finally:
         inp.close()

@@ -13,9 +13,15 @@ file (:meth:`PlateStore.claim`), so the workers that start a clip together share
 work instead of each rendering all of it; a worker killed while it holds a claim releases it
 (the kernel drops its ``flock``) and another renders that strip.
 
-Files are ``.npy`` (float32, exact), written atomically; the least recently used are removed
+A stored strip proves itself before it is used (:func:`decode`): its file starts with the
+SHA-256 of its pixels, which must match, and the pixels must be a finite, non-negative
+``(h, w, 3)`` float32 image. A file that fails is removed with one warning and the strip is
+rendered again, so a torn, corrupted or hand-made file never reaches a frame. Files are opened
+only if they are regular files (no link is followed, no pipe blocks:
+:func:`~pipeline.atomic.open_regular`), written atomically; the least recently used are removed
 once the folder holds more than :data:`BUDGET_BYTES`. A store that cannot be written (a
-read-only home) only costs the next process another plate.
+read-only home) only costs the next process another plate; one that cannot be touched (a
+read-only cache filled before) is still read.
 """
 
 from __future__ import annotations
@@ -46,24 +52,60 @@ except ImportError:  # Windows: no claims, each process renders the strips it do
 log = logging.getLogger(__name__)
 
 BUDGET_BYTES = 512 * 2**20  # about 180 plates of 640x360
-SUFFIX = ".npy"
+SUFFIX = ".plate"
+OLD_SUFFIXES = (".npy",)  # plates of before the checksums: never read, pruned as any other
+MAGIC = b"mocap-plate 1 sha256 "  # then 64 hex digits of the pixels' SHA-256, a newline and the .npy bytes
+MAX_STRIP_BYTES = 16384 * 4096 * 12 + 4096  # a strip of the largest film (pipeline.limits) and its header
 STALE_PARTIAL_S = 3600.0  # a half-written plate older than this is a killed write's
+_warned: set[Path] = set()  # bad files this process has warned about (a read-only store keeps them)
 
 
-def where_made() -> str:
+def where_made(variant: str, llvm_path: str | None) -> str:
     """What decides a render's last bits besides the scene (:func:`~pipeline.machine.pixel_identity`
-    of this process's variant: the CPU, Mitsuba, Dr.Jit), with the libLLVM it runs on."""
-    import mitsuba as mi  # the variant is set by now (plates are rendered in render workers)
-
-    llvm = os.environ.get("DRJIT_LIBLLVM_PATH")
-    who = pixel_identity(mi.variant(), None, package_versions()) | {"libllvm": llvm and os.path.realpath(llvm)}
+    of ``variant``: the CPU, Mitsuba, Dr.Jit), with the libLLVM it runs on (``llvm_path``, as the
+    variant choice names it). The parent process computes it as the workers do, without Mitsuba."""
+    who = pixel_identity(variant, None, package_versions()) | {"libllvm": llvm_path and os.path.realpath(llvm_path)}
     return json.dumps(who, sort_keys=True)
 
 
-def digest(scene_key: tuple) -> str:
+def digest(scene_key: tuple, where: str) -> str:
     """The file name stem of a plate decided by ``scene_key`` (a tuple with a stable ``repr``)
-    on this machine."""
-    return hashlib.sha256(repr((scene_key, where_made())).encode()).hexdigest()[:32]
+    made ``where`` (:func:`where_made`)."""
+    return hashlib.sha256(repr((scene_key, where)).encode()).hexdigest()[:32]
+
+
+def checksum(pixels: NDArray[np.float32]) -> str:
+    """The SHA-256 (hex) of a strip's float32 pixels, C order: what its file states and what a
+    frame made on it records."""
+    return hashlib.sha256(np.ascontiguousarray(pixels, dtype=np.float32).data).hexdigest()
+
+
+def encode(pixels: NDArray[np.float32]) -> bytes:
+    """A strip's file: :data:`MAGIC`, the pixels' :func:`checksum`, a newline, the ``.npy``."""
+    buf = io.BytesIO()
+    np.save(buf, np.ascontiguousarray(pixels, dtype=np.float32), allow_pickle=False)
+    return MAGIC + checksum(pixels).encode() + b"\n" + buf.getvalue()
+
+
+def decode(data: bytes) -> tuple[NDArray[np.float32], str]:
+    """A strip's pixels ``(h, w, 3)`` and checksum from its file's bytes; :class:`ValueError`
+    saying what is wrong unless the header, the checksum, the shape, the type and every value
+    (finite, not negative: light) hold."""
+    head, sep, body = data.partition(b"\n")
+    if not sep or not head.startswith(MAGIC) or len(head) != len(MAGIC) + 64:
+        raise ValueError("no plate header")
+    stated = head[len(MAGIC):].decode("ascii", errors="replace")
+    try:
+        pixels = np.load(io.BytesIO(body), allow_pickle=False)
+    except Exception as exc:  # noqa: BLE001 - numpy's header parser raises SyntaxError, TokenError, ...
+        raise ValueError(f"not a .npy array ({type(exc).__name__}: {exc})") from None
+    if pixels.dtype != np.float32 or pixels.ndim != 3 or pixels.shape[-1] != 3:
+        raise ValueError(f"{pixels.dtype} {pixels.shape} is not an (H, W, 3) float32 image")
+    if checksum(pixels) != stated:
+        raise ValueError("its pixels do not match their checksum")
+    if not np.isfinite(pixels).all() or (pixels < 0).any():
+        raise ValueError("it holds values that are not light (NaN, infinite or negative)")
+    return pixels, stated
 
 
 @dataclass(frozen=True)
@@ -78,27 +120,40 @@ class PlateStore:
     def default(cls) -> PlateStore:
         return cls(cache_dir() / "plates")
 
-    def load(self, name: str) -> NDArray[np.float32] | None:
-        """The plate ``name`` (a :func:`digest`), or None when it is not kept (or unreadable)."""
-        path = self.folder / f"{name}{SUFFIX}"
-        try:
-            plate = np.load(path, allow_pickle=False)
-            os.utime(path)  # recently used: pruned last
-        except (OSError, ValueError) as exc:
-            if path.exists():
-                log.warning("ignoring the unreadable plate %s: %s", path, exc)
-            return None
-        if plate.dtype != np.float32 or plate.ndim != 3 or plate.shape[-1] != 3:
-            log.warning("ignoring the plate %s: %s %s is not an (H, W, 3) float32 image", path, plate.dtype, plate.shape)
-            return None
-        return plate
+    def path(self, name: str) -> Path:
+        return self.folder / f"{name}{SUFFIX}"
 
-    def save(self, name: str, plate: NDArray[np.float32]) -> None:
-        """Keep ``plate`` ``(H, W, 3)`` float32 under ``name``, then prune to the budget."""
-        buf = io.BytesIO()
-        np.save(buf, np.ascontiguousarray(plate, dtype=np.float32), allow_pickle=False)
+    def load(self, name: str) -> tuple[NDArray[np.float32], str] | None:
+        """The strip ``name`` and its checksum, or None when it is not kept or fails to prove
+        itself (then its file is removed, with a warning, and the caller renders it again)."""
+        path = self.path(name)
         try:
-            atomic.write_bytes(self.folder / f"{name}{SUFFIX}", buf.getvalue())
+            data = atomic.read_regular(path, MAX_STRIP_BYTES)
+        except FileNotFoundError:
+            return None
+        except OSError as exc:
+            self._discard(path, exc.strerror or str(exc))
+            return None
+        try:
+            strip = decode(data)
+        except ValueError as exc:
+            self._discard(path, str(exc))
+            return None
+        with contextlib.suppress(OSError):  # a read-only store is read all the same
+            os.utime(path, follow_symlinks=False)  # recently used: pruned last
+        return strip
+
+    def _discard(self, path: Path, why: str) -> None:
+        if path not in _warned:
+            _warned.add(path)
+            log.warning("the stored plate %s cannot be used (%s): rendering it again", path, why)
+        with contextlib.suppress(OSError):
+            path.unlink()  # a link itself, never what it points to
+
+    def save(self, name: str, pixels: NDArray[np.float32]) -> None:
+        """Keep ``pixels`` ``(h, w, 3)`` float32 under ``name``, then prune to the budget."""
+        try:
+            atomic.write_bytes(self.path(name), encode(pixels))
             self.prune()
         except OSError as exc:
             log.debug("could not keep the plate in %s: %s", self.folder, exc)
@@ -106,11 +161,11 @@ class PlateStore:
     @contextlib.contextmanager
     def claim(self, name: str, wait: bool) -> Iterator[bool]:
         """Hold the lock of ``name`` (a strip about to be rendered): yields True once held, False
-        when another process holds it and ``wait`` is False (or the lock file cannot be made:
-        then the caller renders it alone, as without a store)."""
+        when another process holds it and ``wait`` is False (or the lock file cannot be made,
+        or is not a regular file: then the caller renders it alone, as without a store)."""
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
-            fd = os.open(self.folder / f"{name}.lock", os.O_RDWR | os.O_CREAT, 0o644)
+            fd = atomic.open_regular(self.folder / f"{name}.lock", os.O_RDWR | os.O_CREAT)
         except OSError as exc:
             log.debug("no lock for the plate in %s: %s", self.folder, exc)
             yield True
@@ -129,15 +184,16 @@ class PlateStore:
     def prune(self) -> None:
         """Remove the least recently used plates until the folder fits :attr:`budget`."""
         files, now = [], time.time()
-        for p in self.folder.glob(f"*{SUFFIX}"):
-            try:
-                st = p.stat()
-            except FileNotFoundError:  # another process pruned it
-                continue
-            if not p.name.startswith(atomic.PARTIAL_PREFIX):
-                files.append((st.st_mtime, st.st_size, p))
-            elif now - st.st_mtime > STALE_PARTIAL_S:  # a write that was killed, long ago
-                p.unlink(missing_ok=True)
+        for suffix in (SUFFIX, *OLD_SUFFIXES):
+            for p in self.folder.glob(f"*{suffix}"):
+                try:
+                    st = p.lstat()
+                except FileNotFoundError:  # another process pruned it
+                    continue
+                if not p.name.startswith(atomic.PARTIAL_PREFIX):
+                    files.append((st.st_mtime, st.st_size, p))
+                elif now - st.st_mtime > STALE_PARTIAL_S:  # a write that was killed, long ago
+                    p.unlink(missing_ok=True)
         total = sum(size for _, size, _ in files)
         for _, size, p in sorted(files):
             if total <= self.budget:

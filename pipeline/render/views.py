@@ -12,7 +12,7 @@ same.
 
 from __future__ import annotations
 
-import dataclasses
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,14 +27,10 @@ from pipeline.raster.text import FONT_BOLD, draw_text, label_metrics, label_pane
 from pipeline.render.denoise import denoise
 from pipeline.render.job import Figure, RenderJob
 from pipeline.render.renderer import SceneRenderer
-from pipeline.render.plate import PLATE_SEED, PLATE_STRIPS, level_slope, matte, plate_strips
-from pipeline.render.plate_store import PlateStore, digest
+from pipeline.render.plate import PLATE_SEED, matte
+from pipeline.render.plate_source import Plate, PlateSource, frame_plate_checksum, plate_key
+from pipeline.render.plate_store import PlateStore, where_made
 from pipeline.render.scene import MeshSpec
-
-
-PLATE_VERSION = 2  # (2: rendered in strips) raise when what a plate looks like changes: stored plates of before are not used
-KEPT_PLATES = 4  # per process: a few cameras' worth (each 640x360 plate is 2.8 MB)
-_PLATES: dict[tuple, tuple[NDArray[np.float32], NDArray[np.float32]]] = {}  # by what decides them, oldest first
 
 
 def paste(plate: NDArray[np.float32], slope: NDArray[np.float32], window: NDArray[np.float32],
@@ -63,6 +59,7 @@ class Frame:
     update: Spent = Spent()
     plate: Spent = Spent()  # the background plates this frame was the first to need (rendered or read)
     strips_rendered: int = 0  # plate strips this frame rendered (not read from the store)
+    plate_checksum: str | None = None  # of the plates it was composited on (None: full frames)
 
     @property
     def linear(self) -> NDArray[np.float32]:
@@ -72,11 +69,17 @@ class Frame:
 
 class FrameRenderer:
     """Renders the frames of ``job``; ``denoise`` overrides the job's choice (checks turn it off);
-    ``plates`` keeps background plates between processes (none: rendered once per process)."""
+    ``plates`` is where background plates come from (a :class:`PlateSource`, shared by the
+    renderers of a process; a :class:`PlateStore` or None: a source of this renderer's own,
+    with that store or none)."""
 
-    def __init__(self, job: RenderJob, denoise: bool | None = None, plates: PlateStore | None = None) -> None:
+    def __init__(self, job: RenderJob, denoise: bool | None = None,
+                 plates: PlateSource | PlateStore | None = None) -> None:
         mark = now()
-        self.store = plates
+        import mitsuba as mi  # set by now: a renderer is made after the variant
+
+        self.plates = plates if isinstance(plates, PlateSource) else PlateSource(plates, where_made(
+            mi.variant(), os.environ.get("DRJIT_LIBLLVM_PATH")))
         self.job = job
         self.denoise = job.denoise if denoise is None else denoise
         self.scenes = []
@@ -85,21 +88,27 @@ class FrameRenderer:
                       for i, p in enumerate(scene)]
             self.scenes.append(SceneRenderer(job.look, meshes, job.settings, job.ground, cam.fov, cam.orthographic))
         self.build = Spent.since(mark)  # the scenes' mi.load_dict
-        self.plate_spent = Spent()  # rendering the plates or reading them from the store
-        self.plates_made = {"rendered": 0, "loaded": 0}  # plate strips
-        self._plate_keys = [self.plate_key(k) for k in range(len(self.scenes))] if job.plate is not None else []
+        self._last_plates: list[Plate] = []  # the plates the last render_panels composited on
+        self._plate_keys = [plate_key(job, k) for k in range(len(self.scenes))] if job.plate is not None else []
         # an overlay's titles are drawn in their skeletons' colours, as sRGB in [0, 1]
         self._title_colors = [[tuple(float(c) for c in linear_to_srgb(np.array(p.color, dtype=np.float32)))
                                for p in scene] for scene in job.scenes]
+
+    @property
+    def plates_made(self) -> dict[str, int]:
+        """Plate strips ``rendered`` and ``loaded`` by this renderer's source."""
+        return self.plates.made
 
     def render_panels(self, j: int, seed: int) -> tuple[list[NDArray[np.float32]], Spent, Spent]:
         """Linear ``(H, w, 3)`` of each scene at output frame ``j``, what the render calls took
         and what the scene updates took. With plates, only the frame's window is rendered and
         pasted into its scene's plate (:mod:`pipeline.render.plate`)."""
-        out, rendering, updating = [], Spent(), Spent()
+        out, rendering, updating, plates = [], Spent(), Spent(), []
         windows = self.job.plate.windows if self.job.plate is not None and self.job.plate.used else None
         for k, (renderer, scene, cam) in enumerate(zip(self.scenes, self.job.scenes, self.job.cameras)):
             plate = self.plate(k) if windows else None
+            if plate is not None:
+                plates.append(plate)
             verts = []
             for p in scene:
                 pos, nrm = rig_mesh(self.job.rig, p.poses[[j]])
@@ -111,72 +120,16 @@ class FrameRenderer:
             img, spent = renderer.render_timed(seed)
             rendering += spent
             if windows:
-                img = paste(*plate, img, windows[k].at(j))
+                img = paste(plate.image, plate.slope, img, windows[k].at(j))
             out.append(denoise(img) if self.denoise else img)
+        self._last_plates = plates
         return out, rendering, updating
 
-    def plate(self, k: int) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-        """Scene ``k``'s plate: the scene without its figures at the plate's spp, read from the
-        store or rendered on first use. It is kept by what decides it (look, film, camera, floor,
-        spp), so scenes seen from the same camera (side by side), the clips of a batch this
-        process renders next and, with a store, every process on this machine (the other
-        workers, a sweep over warps of one take, which share their framing, a resumed run)
-        render it once. Returns the plate ``(H, W, 3)`` linear and its
-        :func:`~pipeline.render.plate.level_slope` ``(H, W)``."""
-        key = self._plate_keys[k]
-        if key not in _PLATES:
-            mark = now()
-            image = self._fetch_plate(k, digest(key) if self.store is not None else None)
-            _PLATES[key] = image, level_slope(image)
-            while len(_PLATES) > KEPT_PLATES:
-                _PLATES.pop(next(iter(_PLATES)))
-            self.plate_spent += Spent.since(mark)
-        return _PLATES[key]
-
-    def plate_key(self, k: int) -> tuple:
-        """What decides scene ``k``'s plate: its look, film (at the plate's spp: the frames'
-        does not decide it), camera, floor and meshes, and how plates are made."""
-        cam, job = self.job.cameras[k], self.job
-        film = dataclasses.replace(job.settings, spp=job.plate.spp)
-        return (PLATE_VERSION, PLATE_SEED, PLATE_STRIPS, repr(job.look), film, cam.origin[0].tobytes(),
-                cam.target[0].tobytes(), cam.up.tobytes(), cam.fov, job.ground, len(self.scenes[k].specs),
-                job.rig.n_vertices)
-
-    def _fetch_plate(self, k: int, name: str | None) -> NDArray[np.float32]:
-        """Scene ``k``'s plate ``(H, W, 3)``, strip by strip (:func:`plate_strips`): from the
-        store where another process has rendered one, else rendered here. A first pass takes
-        the strips nobody is rendering; a second waits for the others (or renders them, if
-        their process died). Without a store, every strip is rendered here."""
-        strips = plate_strips(self.job.settings.height)
-        parts: list[NDArray[np.float32] | None] = [None] * len(strips)
-        for wait in (False, True):
-            for i, strip in enumerate(strips):
-                if parts[i] is None:
-                    parts[i] = self._strip(k, strip, i, None if name is None else f"{name}-{i}", wait)
-        return np.concatenate(parts, axis=0)
-
-    def _strip(self, k: int, strip: tuple[int, int], i: int, name: str | None, wait: bool) -> NDArray[np.float32] | None:
-        """Strip ``i`` ``(y0, h)`` of scene ``k``'s plate, kept in the store as ``name``; None
-        when another process is rendering it and ``wait`` is False."""
-        if name is None:
-            return self._render_strip(k, strip, i)
-        part = self._stored(name, strip[1])
-        if part is None:
-            with self.store.claim(name, wait) as mine:
-                if not mine:
-                    return None
-                part = self._stored(name, strip[1])  # rendered while this process waited for it
-                if part is None:
-                    part = self._render_strip(k, strip, i)
-                    self.store.save(name, part)
-                    return part
-        self.plates_made["loaded"] += 1
-        return part
-
-    def _stored(self, name: str, rows: int) -> NDArray[np.float32] | None:
-        """The store's strip ``name`` if it has one of ``rows`` rows of this film's width."""
-        part = self.store.load(name)
-        return part if part is not None and part.shape == (rows, self.job.settings.width, 3) else None
+    def plate(self, k: int) -> Plate:
+        """Scene ``k``'s plate: the scene without its figures at the plate's spp, from the
+        source (:class:`~pipeline.render.plate_source.PlateSource`), rendered on first need."""
+        return self.plates.plate(self._plate_keys[k], self.job.settings.height, self.job.settings.width,
+                                 self._render_strip, k)
 
     def _render_strip(self, k: int, strip: tuple[int, int], i: int) -> NDArray[np.float32]:
         """Rows ``y0 .. y0 + h`` of scene ``k`` without its figures, from frame 0's camera, at
@@ -187,23 +140,24 @@ class FrameRenderer:
         normals = np.tile(np.float32([0, 1, 0]), (n, 1))
         renderer.set_window((0, strip[0], self.job.settings.width, strip[1]))
         renderer.update([(hidden, normals)] * len(renderer.specs), cam.origin[0], cam.target[0], cam.up, cam.half_height)
-        self.plates_made["rendered"] += 1
         return renderer.render(PLATE_SEED + i, self.job.plate.spp)
 
     def frame(self, j: int, labels: bool = True) -> Frame:
         """Output frame ``j`` rendered, sRGB-encoded and labelled."""
         seed = self.job.seed + int(j)
-        before, rendered_before = self.plate_spent, self.plates_made["rendered"]
+        before, rendered_before = self.plates.spent, self.plates_made["rendered"]
         panels, rendering, updating = self.render_panels(j, seed)
-        plating = self.plate_spent - before
+        plating = self.plates.spent - before
         new_strips = self.plates_made["rendered"] - rendered_before
+        plate_sum = frame_plate_checksum([p.checksum for p in self._last_plates]) if self._last_plates else None
         images = []
         for lin, scene, colors in zip(panels, self.job.scenes, self._title_colors):
             srgb = linear_to_srgb8(lin)
             if labels:
                 srgb = self._label(srgb, scene, j, colors)
             images.append(srgb)
-        return Frame(panels, images[0] if len(images) == 1 else hstack(images), rendering, updating, plating, new_strips)
+        return Frame(panels, images[0] if len(images) == 1 else hstack(images), rendering, updating, plating, new_strips,
+                     plate_sum)
 
     def _label(self, srgb: NDArray[np.uint8], scene: list[Figure], j: int, colors: list) -> NDArray[np.uint8]:
         job = self.job
