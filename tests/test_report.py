@@ -11,6 +11,7 @@ import json
 import os
 import shutil
 from pathlib import Path
+from urllib.parse import unquote
 
 import pytest
 
@@ -135,3 +136,72 @@ def test_report_text_is_escaped():
 
     table = html_table(rows, ["motion", "foot", "contacts"])
     assert "&lt;script&gt;" in table and "<td class=\"num\">1</td>" in table
+
+
+FOREIGN = {"empty": "{}", "list": "[]", "zero-fps": json.dumps({"frames": {"count": 3, "video_fps": 0, "files": []}}),
+           "not-json": "{", "string-keys": json.dumps({"frames": {"count": "x", "video_fps": 30}})}
+
+
+def test_foreign_manifests_in_the_root_are_listed_unreadable_with_the_reason(tmp_path):
+    """A sibling's manifest of ``{}``, ``[]``, ``video_fps: 0``, ... made every run into the root
+    exit 4 once its own outputs were done; an ``index.json`` with a list for a name likewise."""
+    for name, text in FOREIGN.items():
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "manifest.json").write_text(text)
+    (tmp_path / "index.json").write_text(json.dumps({"clips": [{"name": ["a", "list"], "status": "failed"}]}))
+    rows = {r.name: r for r in pages.scan_runs(tmp_path)}
+    assert set(rows) == set(FOREIGN)
+    assert all(r.status == "unreadable" and r.error.startswith("manifest.json: ") for r in rows.values())
+    assert "video_fps" in rows["zero-fps"].error and "not JSON" in rows["not-json"].error
+    assert "unreadable" in pages.index_html(list(rows.values()))
+
+
+@pytest.mark.render
+def test_a_run_into_a_root_with_foreign_manifests_succeeds(tmp_path):
+    for name, text in FOREIGN.items():
+        (tmp_path / "out" / name).mkdir(parents=True)
+        (tmp_path / "out" / name / "manifest.json").write_text(text)
+    (tmp_path / "out" / "index.json").write_text(json.dumps({"clips": [{"name": ["a", "list"]}]}))
+    assert render(tmp_path, "--set", "frames.stop=2") == 0
+    assert render(tmp_path, str(DEMO), str(DEMO.parent / "preview.yaml"), "--set", "frames.stop=2") == 0  # a batch
+
+
+def hostile_root(root: Path) -> None:
+    """A root holding a run folder whose name is a ``javascript:`` URL and a run whose manifest
+    points its thumbnail out of the root."""
+    evil = root / "javascript:document.title='PWNED';x"
+    (evil / "frames").mkdir(parents=True)
+    (evil / "report.html").write_text("<p>a report</p>")
+    frame = {"count": 1, "video_fps": 30, "files": [{"path": "frames/frame_00000.png"}]}
+    (evil / "manifest.json").write_text(json.dumps({"frames": frame}))
+    shutil.copy(Path(__file__).parent / "goldens" / "demo_side_by_side" / sorted(
+        p.name for p in (Path(__file__).parent / "goldens" / "demo_side_by_side").glob("*.png"))[0],
+        evil / "frames" / "frame_00000.png")
+    out = root / "escape"
+    out.mkdir()
+    (out / "manifest.json").write_text(json.dumps(
+        {"frames": {"count": 1, "video_fps": 30, "files": [{"path": "../../../../etc/hostname"}]}}))
+
+
+def test_index_links_stay_in_the_root_and_run_no_script(tmp_path):
+    hostile_root(tmp_path)
+    page = pages.index_html(pages.scan_runs(tmp_path))
+    assert 'href="javascript:' not in page and "etc/hostname" not in page
+    assert "javascript%3Adocument.title%3D%27PWNED%27%3Bx/report.html" in page
+
+
+def test_hostile_index_links_in_a_browser(tmp_path, browser):
+    """Clicked in Chromium, the ``javascript:`` folder's link opens its report, not a script;
+    every link and image resolves to a file inside the root."""
+    hostile_root(tmp_path)
+    pages.write_index(tmp_path)
+    page, problems = open_page(browser, tmp_path / "index.html")
+    assert problems == []
+    for src, w, _ in image_sizes(page):
+        target = (tmp_path / unquote(src)).resolve()
+        assert tmp_path.resolve() in target.parents and w > 0, src
+    hrefs = page.eval_on_selector_all("a", "as => as.map(a => a.href)")
+    assert hrefs and all(h.startswith(tmp_path.resolve().as_uri()) for h in hrefs), hrefs
+    page.click("text=javascript:document.title='PWNED';x")
+    page.wait_for_load_state()
+    assert page.title() != "PWNED" and page.url.endswith("/report.html")

@@ -4,6 +4,7 @@ nothing stale, poisoned or foreign reaches a frame or a page, nothing is written
 from __future__ import annotations
 
 import io
+import os
 import json
 from pathlib import Path
 
@@ -104,3 +105,53 @@ def test_a_resumed_run_whose_plate_was_pruned_renders_its_frames_again(tmp_path,
     status, manifest = render(tmp_path, "out", monkeypatch)
     assert status == 0 and manifest["frames"]["rendered"] == len(frames) and frames_of(tmp_path / "out") == frames
     assert manifest["plate"]["strips_rendered"] == pl.PLATE_STRIPS
+
+
+TINY = ["render", "--set", "render.resolution=[32,16]", "--set", "render.spp=1", "--set", "frames.stop=2",
+        "--set", "outputs.gif=false", "--set", "outputs.onion_skin=false", "--set", "outputs.contact_sheet=false",
+        "--workers", "1", "--no-progress"]
+
+
+@pytest.mark.render
+@pytest.mark.parametrize("target", ["file", "missing", "fifo"])
+def test_a_run_lock_that_is_a_link_or_a_pipe_is_refused_not_written_through(tmp_path, capsys, variant, target):
+    victim = tmp_path / "victim.txt"
+    if target == "file":
+        victim.write_text("keep me")
+    elif target == "fifo":
+        os.mkfifo(victim)
+    run = tmp_path / "out" / "demo"
+    run.mkdir(parents=True)
+    (run / ".mocap-run.lock").symlink_to(victim)
+    assert main([*TINY, "--out-dir", str(tmp_path / "out")]) == 3
+    err = capsys.readouterr().err
+    assert ".mocap-run.lock" in err and "symbolic link" in err
+    if target == "file":
+        assert victim.read_text() == "keep me"
+    else:
+        assert not victim.exists() or not victim.is_file()
+    assert not (run / "frames").exists() or not list((run / "frames").iterdir())
+
+
+@pytest.mark.render
+def test_a_batch_fails_only_the_clip_whose_lock_is_a_link(tmp_path, capsys, variant):
+    (tmp_path / "a.yaml").write_text("name: a\nrender: {resolution: [32, 16], spp: 1}\nframes: {stop: 2}\n")
+    (tmp_path / "b.yaml").write_text("name: b\nrender: {resolution: [32, 16], spp: 1}\nframes: {stop: 2}\n")
+    (tmp_path / "out" / "a").mkdir(parents=True)
+    (tmp_path / "out" / "a" / ".mocap-run.lock").symlink_to(tmp_path / "elsewhere")
+    status = main(["render", str(tmp_path / "a.yaml"), str(tmp_path / "b.yaml"), "--out-dir", str(tmp_path / "out"),
+                   "--workers", "1", "--no-progress"])
+    assert status == 2  # a failed clip, as for a bad config
+    clips = {c["name"]: c for c in json.loads((tmp_path / "out" / "index.json").read_text())["clips"]}
+    assert clips["a"]["status"] == "failed" and "symbolic link" in clips["a"]["error"]
+    assert clips["b"]["status"] == "done" and not (tmp_path / "elsewhere").exists()
+
+
+@pytest.mark.render
+def test_two_configs_of_one_name_in_a_batch_are_said_to_clash(tmp_path, capsys, variant):
+    for stem in ("one", "two"):
+        (tmp_path / f"{stem}.yaml").write_text("name: same\nrender: {resolution: [32, 16], spp: 1}\nframes: {stop: 2}\n")
+    main(["render", str(tmp_path / "one.yaml"), str(tmp_path / "two.yaml"), "--out-dir", str(tmp_path / "out"),
+          "--workers", "1", "--no-progress"])
+    err = capsys.readouterr().err
+    assert "two.yaml renders into" in err and "one.yaml" in err and "another run (PID" not in err

@@ -25,7 +25,7 @@ from pathlib import Path
 
 from pipeline import atomic
 from pipeline.config.sweep import Clip, ClipError
-from pipeline.errors import InputError, stop_signal
+from pipeline.errors import InputError, os_error_line, stop_signal
 from pipeline.jobs import finish
 from pipeline.jobs.frame_loop import ClipFeed, WorkerTime
 from pipeline.jobs.lock import run_lock
@@ -168,7 +168,7 @@ def _prepare_all(planned, choice: VariantChoice | None, force: bool, locks: cont
         try:
             locks.enter_context(run_lock(outcome.out_dir))
         except OSError as exc:  # another run has it (FolderInUse), or the lock is a link or no file
-            outcome.error = str(exc)
+            outcome.error = os_error_line(exc)
             log.error("%s: %s", outcome.name, exc)
             continue
         for note in plan.motion_notes:

@@ -10,7 +10,6 @@ another config, which would otherwise describe pictures that are no longer there
 
 from __future__ import annotations
 
-import json
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +19,7 @@ from pipeline.config.load import config_hash
 from pipeline.jobs.plan import Plan
 from pipeline.jobs.sink import GIF_MEMORY_WARNING, gif_frames_bytes
 from pipeline.jobs.workers import ONION, FrameFiles, carries_key
+from pipeline.outputs.manifest import MANIFEST, read_summary
 from pipeline.outputs.pages import REPORT
 from pipeline.render.plate_source import stored_checksum
 from pipeline.render.plate_store import PlateStore
@@ -127,11 +127,13 @@ def prepare(plan: Plan, choice: VariantChoice, out_dir: Path, force: bool) -> Pr
 
 def forget_other_run(plan: Plan, out_dir: Path) -> None:
     """Remove the manifest, report, MP4 and GIF of an earlier run with another config."""
-    manifest = out_dir / "manifest.json"
+    manifest = out_dir / MANIFEST
     try:
-        same = json.loads(manifest.read_text()).get("config_hash") == plan.loaded.hash()
-    except (OSError, ValueError):  # none yet, or unreadable: nothing to trust either way
-        same = not manifest.exists()
+        same = read_summary(out_dir).config_hash == plan.loaded.hash()
+    except FileNotFoundError:  # none yet
+        same = True
+    except (OSError, ValueError):  # unreadable, or not a manifest: nothing to trust
+        same = False
     if not same:
         for p in (manifest, out_dir / REPORT, out_dir / f"{plan.name}.mp4", out_dir / f"{plan.name}.gif"):
             p.unlink(missing_ok=True)

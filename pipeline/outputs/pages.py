@@ -12,9 +12,11 @@ import html
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from urllib.parse import quote
 
 from pipeline import atomic
 from pipeline.analysis.contacts import HEIGHT_M, SPEED_MS
+from pipeline.outputs.manifest import MANIFEST, RunSummary, read_batch, read_summary, safe_relative
 from pipeline.outputs.tables import html_table
 
 REPORT = "report.html"
@@ -31,6 +33,7 @@ img, video { max-width: 100%; height: auto; border: 1px solid #ddd; }
 figcaption { font-size: 0.85em; color: #555; }
 pre { background: #f6f6f6; padding: 0.8em; overflow: auto; font-size: 0.85em; }
 .done { color: #070; } .reused { color: #070; } .failed { color: #b00; font-weight: bold; } .incomplete { color: #a60; }
+.unreadable { color: #a60; }
 """
 FIGURES = {  # stem in figures/ -> caption, in the report's order
     "warp_curve": "The time map: the input time each output frame shows, and the playback speed.",
@@ -47,8 +50,15 @@ def _page(title: str, body: str) -> str:
             f"<title>{html.escape(title)}</title>\n<style>{STYLE}</style></head>\n<body>\n{body}\n</body></html>\n")
 
 
+def url(path: str) -> str:
+    """A relative link to ``path`` (POSIX, relative: :func:`~pipeline.outputs.manifest.safe_relative`)
+    with every segment percent-encoded, so no name reads as a scheme (``javascript:``), a query
+    or a fragment; escaped for an attribute."""
+    return html.escape("/".join(quote(part, safe="") for part in path.split("/")))
+
+
 def _link(path: str, text: str | None = None) -> str:
-    return f"<a href=\"{html.escape(path)}\">{html.escape(text or path)}</a>"
+    return f"<a href=\"{url(path)}\">{html.escape(text or path)}</a>"
 
 
 def _read_csv(path: Path) -> tuple[list[str], list[dict]]:
@@ -75,7 +85,7 @@ def report_html(folder: Path, manifest: dict) -> str:
                 _clip_section(name, files, manifest), _numbers_section(folder, files),
                 _figures_section(files), _timemap_section(folder, files, manifest),
                 _facts_section(manifest), _config_section(manifest)]
-    sections.append(f"<p>Everything about the run: {_link('manifest.json')}</p>")
+    sections.append(f"<p>Everything about the run: {_link(MANIFEST)}</p>")
     return _page(f"{name}: report", "\n".join(s for s in sections if s))
 
 
@@ -97,14 +107,14 @@ def _clip_section(name: str, files: set[str], manifest: dict) -> str:
     poster = frames[0]["path"] if frames else None
     parts = []
     if f"{name}.mp4" in files:
-        poster_attr = f" poster=\"{html.escape(poster)}\"" if poster else ""
+        poster_attr = f" poster=\"{url(poster)}\"" if poster else ""
         parts.append(f"<video controls loop muted playsinline preload=\"metadata\"{poster_attr} "
-                     f"src=\"{html.escape(name)}.mp4\"></video>")
+                     f"src=\"{url(name + '.mp4')}\"></video>")
     if f"{name}.gif" in files:
-        parts.append(f"<figure><img src=\"{html.escape(name)}.gif\" alt=\"{html.escape(name)}: the clip as a GIF\">"
+        parts.append(f"<figure><img src=\"{url(name + '.gif')}\" alt=\"{html.escape(name)}: the clip as a GIF\">"
                      f"<figcaption>{_link(name + '.gif')} (looping, for slides)</figcaption></figure>")
     if not parts and poster:  # a still, or a run without video and GIF
-        parts.append(f"<img src=\"{html.escape(poster)}\" alt=\"{html.escape(name)}: frame\">")
+        parts.append(f"<img src=\"{url(poster)}\" alt=\"{html.escape(name)}: frame\">")
     return "<h2>Clip</h2>\n" + "\n".join(parts) if parts else ""
 
 
@@ -244,34 +254,50 @@ def scan_runs(out_root: Path) -> list[RunRow]:
 
 
 def _last_batch(out_root: Path) -> dict[str, dict]:
+    """The last batch's clips by folder; none when there is no ``index.json`` or it is not one."""
     try:
-        clips = json.loads((out_root / "index.json").read_text())["clips"]
-    except (OSError, ValueError, KeyError, TypeError):
+        clips = read_batch(out_root).clips
+    except (OSError, ValueError):
         return {}
-    return {c.get("out_dir") or c["name"]: c for c in clips if isinstance(c, dict) and "name" in c}
+    return {c.out_dir or c.name: c.model_dump() for c in clips}
 
 
 def _run_row(folder: Path, rel: str, batch: dict) -> RunRow:
     try:
-        manifest = json.loads((folder / "manifest.json").read_text())
-    except (OSError, ValueError):
+        manifest = read_summary(folder)
+    except FileNotFoundError:
         return RunRow(rel, batch.get("status") if batch.get("status") == "failed" else "incomplete",
                       error=batch.get("error") or "")
-    fr, files, warp = manifest["frames"], manifest["frames"]["files"], manifest["config"]["warp"]
-    keys = ", ".join(f"{a}→{b}" for a, b in warp.get("keys") or [])
-    how = f"{keys} {warp['curve']}" if keys else ("DTW" if warp.get("align_to") else "none")
-    thumb = files[len(files) // 2]["path"] if files else None
+    except ValueError as exc:
+        return RunRow(rel, "unreadable", error=f"{MANIFEST}: {exc}")
+    fr, warp = manifest.frames, manifest.config.warp
+    keys = ", ".join(f"{a}→{b}" for a, b in warp.keys or [])
+    how = f"{keys} {warp.curve}" if keys else ("DTW" if warp.align_to else "none")
+    thumb = _thumbnail(folder, rel, manifest)
     has_report = (folder / REPORT).is_file()
-    return RunRow(rel, batch.get("status", "done"), fr["count"] / fr["video_fps"], how,
-                  f"{rel}/{thumb}" if thumb else None, f"{rel}/{REPORT}" if has_report else None,
-                  batch.get("error") or "")
+    return RunRow(rel, batch.get("status", "done"), fr.count / fr.video_fps, how, thumb,
+                  f"{rel}/{REPORT}" if has_report else None, batch.get("error") or "")
+
+
+def _thumbnail(folder: Path, rel: str, manifest: RunSummary) -> str | None:
+    """The middle frame, relative to the root, if the manifest names one that is a file inside
+    the run's folder (a foreign manifest may name anything)."""
+    files = manifest.frames.files
+    path = safe_relative(files[len(files) // 2].path) if files else None
+    if path is None or not path.startswith("frames/"):
+        return None
+    try:
+        atomic.inside(folder, folder / path)
+    except ValueError:
+        return None
+    return f"{rel}/{path}" if (folder / path).is_file() else None
 
 
 def index_html(runs: list[RunRow]) -> str:
     """The table of runs: thumbnail, name, duration, warp, status, link to the report."""
     rows = []
     for r in runs:
-        thumb = (f"<img src=\"{html.escape(r.thumbnail)}\" width=\"240\" loading=\"lazy\" alt=\"{html.escape(r.name)}\">"
+        thumb = (f"<img src=\"{url(r.thumbnail)}\" width=\"240\" loading=\"lazy\" alt=\"{html.escape(r.name)}\">"
                  if r.thumbnail else "")
         name = _link(r.report, r.name) if r.report else html.escape(r.name)
         duration = f"{r.duration_s:.2f} s" if r.duration_s is not None else ""
