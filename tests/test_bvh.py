@@ -376,3 +376,39 @@ def test_align_on_a_bvh_pair_finds_the_warp_between_them(mocap_dir, tmp_path):
     assert len(times) == reference.n_frames
     np.testing.assert_allclose(times, 2 * np.arange(len(times)), atol=2.5)  # each fast frame is two of the walk
     assert read_bvh(resampled).n_frames == reference.n_frames
+
+
+def _chain_bvh(n_joints: int, frames: int = 2) -> bytes:
+    """A chain of ``n_joints`` joints with three rotations each."""
+    head = ["HIERARCHY", "ROOT j0", "{", "OFFSET 0 0 0", "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"]
+    for i in range(1, n_joints):
+        head += [f"JOINT j{i}", "{", "OFFSET 0 1 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
+    head += ["End Site", "{", "OFFSET 0 1 0", "}"] + ["}"] * n_joints
+    n_channels = 6 + 3 * (n_joints - 1)
+    data = [" ".join(["0"] * n_channels)] * frames
+    return "\n".join(head + ["MOTION", f"Frames: {frames}", "Frame Time: 0.033333"] + data + [""]).encode()
+
+
+def test_a_short_frame_line_before_a_long_one_is_refused_at_the_short_one():
+    """The totals agree (one value missing, one too many), so a reader of the whole block would
+    take every later value one channel late."""
+    from pipeline.mocap.bvh import parse_bvh
+
+    text = _chain_bvh(3, frames=4).decode().splitlines()
+    first = next(i for i, line in enumerate(text) if line.startswith("Frame Time")) + 1
+    text[first + 1] = " ".join(text[first + 1].split()[:-1])
+    text[first + 2] += " 0"
+    with pytest.raises(InputError, match="frame line 2 is too short") as err:
+        parse_bvh("\n".join(text).encode(), "shifted.bvh")
+    assert err.value.line == first + 2
+
+
+def test_the_joint_count_has_a_limit():
+    """Parsing was quadratic in joints (10 000 took 10.1 s, 20 000 29.2 s, with no limit); it is
+    linear now (docs/safety.md), and past the limit a file is refused at once, at its line."""
+    from pipeline import limits
+    from pipeline.mocap.bvh import parse_bvh
+
+    with pytest.raises(InputError, match=f"more than {limits.JOINTS} joints") as err:
+        parse_bvh(_chain_bvh(limits.JOINTS + 1), "big.bvh")
+    assert err.value.line == 2 + 4 * limits.JOINTS

@@ -228,6 +228,8 @@ def _parse_bonedata(reader: _Reader) -> list[_Bone]:
         line, s = reader.next()
         if s.lower() != "begin":
             raise reader.error(line, f"expected 'begin' of a bone block, got {s!r}")
+        if len(bones) >= limits.JOINTS:
+            raise reader.error(line, f"more than {limits.JOINTS} bones: expected a skeleton of at most that many")
         bones.append(_parse_bone(reader, line))
     return bones
 

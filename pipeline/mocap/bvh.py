@@ -104,6 +104,7 @@ class _Tokens:
         self.items = [(w.decode("utf-8", "replace"), i + 1) for i, line in enumerate(lines) for w in line.split()]
         self.pos, self.path = 0, path
         self.last_line = max(1, len(lines))
+        self.names: set[str] = set()  # the joints' so far
 
     def peek(self) -> str | None:
         return self.items[self.pos][0] if self.pos < len(self.items) else None
@@ -168,8 +169,12 @@ def _open_joint(tokens: _Tokens, parent: int, out: list[dict]) -> int:
     name = tokens.rest_of_line(line)
     if not name:
         raise InputError("expected a joint name after ROOT or JOINT", tokens.path, line)
-    if any(j["name"] == name for j in out):
+    if name in tokens.names:
         raise InputError(f"joint name {name!r} is used twice: expected unique names", tokens.path, line)
+    if len(out) >= limits.JOINTS:
+        raise InputError(f"more than {limits.JOINTS} joints: expected a skeleton of at most that many", tokens.path,
+                         line)
+    tokens.names.add(name)
     tokens.expect("{")
     offset = _offset(tokens)
     channels = _channels(tokens) if tokens.peek() == "CHANNELS" else ()
@@ -272,9 +277,27 @@ def _frame_values(lines: list[bytes], first: int, n_frames: int, n_channels: int
             values = np.fromstring(body, sep=" ") if body.strip() else np.zeros(0)
     except (ValueError, DeprecationWarning):
         values = None
-    if values is not None and values.size == n_frames * n_channels and np.all(np.abs(values) <= limits.MOTION_VALUE):
+    if (values is not None and values.size == n_frames * n_channels and np.all(np.abs(values) <= limits.MOTION_VALUE)
+            and _every_line_holds(body, n_channels)):
         return values.reshape(n_frames, n_channels)
     raise _locate(lines, first, n_frames, n_channels, path)
+
+
+_BLANK = np.zeros(256, bool)
+_BLANK[list(b" \t\r\n\v\f")] = True
+
+
+def _every_line_holds(body: bytes, n_channels: int) -> bool:
+    """Whether every line of ``body`` that is not blank holds ``n_channels`` words (a short line
+    followed by a long one adds up to the right total, and would shift every later value)."""
+    text = np.frombuffer(body, np.uint8)
+    if text.size == 0:
+        return True
+    blank = _BLANK[text]
+    starts = ~blank & np.concatenate(([True], blank[:-1]))  # the first byte of each word
+    line_of = np.cumsum(text == ord("\n"))  # the line each byte is on
+    words = np.bincount(line_of[starts], minlength=int(line_of[-1]) + 1)
+    return bool(np.all((words == 0) | (words == n_channels)))
 
 
 def _locate(lines: list[bytes], first: int, n_frames: int, n_channels: int, path: str) -> InputError:
@@ -320,6 +343,9 @@ def _skeleton(bvh: BvhFile, unit_m: float, unit_note: str) -> tuple[Skeleton, ND
     file_dofs: list[list[tuple[int, str]]] = []  # per bone: (file column, dof)
     shift = np.zeros(sum(len(j.channels) for j in bvh.joints))
     segment_of: dict[int, int] = {}  # joint -> the segment bone it hangs from
+    children_of: dict[int, list[int]] = {}
+    for i, j in enumerate(bvh.joints):
+        children_of.setdefault(j.parent, []).append(i)
     col = 0
     for k, joint in enumerate(bvh.joints):
         me = len(names)
@@ -334,7 +360,7 @@ def _skeleton(bvh: BvhFile, unit_m: float, unit_note: str) -> tuple[Skeleton, ND
         for c, dof in moves:
             shift[c] = joint.offset["xyz".index(dof[1])]
         file_dofs.append(moves + turns[::-1])
-        children = [i for i, j in enumerate(bvh.joints) if j.parent == k]
+        children = children_of.get(k, [])
         for child in children + ([None] if joint.end_site is not None else []):
             segment_of[child] = len(names)
             names.append(f"{joint.name}>{END if child is None else bvh.joints[child].name}")
