@@ -10,6 +10,7 @@ thresholds (:mod:`pipeline.checks.compare`), which is what every check does anyw
 
 from __future__ import annotations
 
+import functools
 import platform
 import re
 from importlib.metadata import PackageNotFoundError, version
@@ -24,13 +25,19 @@ _ISA = re.compile(r"^(sse\d?\w*|ssse3|avx\w*|fma\w*|f16c|bmi\d|amx\w*|neon|sve\w
 
 def package_versions() -> dict[str, str]:
     """Python's version and every installed library's that the run's files depend on."""
+    return dict(_versions())
+
+
+@functools.cache
+def _versions() -> tuple[tuple[str, str], ...]:
+    """Read once per process: importlib.metadata parses every package's METADATA file each time."""
     out = {"python": platform.python_version()}
     for name in PACKAGES:
         try:
             out[name] = version(name)
         except PackageNotFoundError:
             pass
-    return out
+    return tuple(out.items())
 
 
 def cpu() -> tuple[str, list[str]]:

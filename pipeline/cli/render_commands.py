@@ -275,17 +275,40 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
 
 
 @click.command()
-@config_options
-def validate(config, sets, data_root, skeleton_file, motion_file, warp_keys):
+@(lambda fn: config_options(fn, many=True))
+def validate(configs, sets, data_root, skeleton_file, motion_file, warp_keys):
     """Check CONFIG without rendering: keys, types, files, warp and frame range (of every point
-    of its sweep, if it has one)."""
-    from pipeline.jobs.plan import make_plan  # a stage's imports wait until its command runs (fast --help)
+    of its sweep, if it has one). Several configs, or quoted patterns ('course/*.yaml'), as for
+    render: each is checked, and every bad one is reported (exit 2 if any is)."""
+    from pipeline.jobs.plan import check_config  # a stage's imports wait until its command runs (fast --help)
 
-    for clip in expand(config, cli_sets(sets, skeleton_file, motion_file, warp_keys), data_root):
-        loaded, plan = clip.loaded, make_plan(clip.loaded)
-        name = f"{clip.folder}/{plan.name}" if clip.folder else plan.name
-        click.echo(f"ok: {loaded.path or 'built-in demo'}: {name}, {len(plan.frames)} frames of {plan.n_output} "
-                   f"at {plan.fps:g} fps, {plan.config.view.layout} {plan.resolution[0]}x{plan.resolution[1]}")
+    files = config_files(configs)
+    bad = 0
+    for f in files:
+        try:
+            _validate_one(f, cli_sets(sets, skeleton_file, motion_file, warp_keys), data_root, check_config)
+        except InputError as exc:
+            if len(files) == 1:
+                raise
+            bad += 1
+            click.echo(f"error: {exc}", err=True)
+    if bad:
+        raise InputError(f"{bad} of {len(files)} configs have errors (above)")
+
+
+def _validate_one(config, sets, data_root, check_config) -> None:
+    for clip in expand(config, sets, data_root):
+        loaded = clip.loaded
+        try:
+            checked, cfg = check_config(loaded), loaded.config
+        except InputError as exc:
+            if not clip.folder:
+                raise
+            raise InputError(f"sweep point {loaded.name}: {exc.message}", exc.path, exc.line, exc.key) from None
+        name = f"{clip.folder}/{loaded.name}" if clip.folder else loaded.name
+        w, h = cfg.render.resolution
+        click.echo(f"ok: {loaded.path or 'built-in demo'}: {name}, {len(checked.frames)} frames of "
+                   f"{checked.n_output} at {checked.fps:g} fps, {cfg.view.layout} {w}x{h}")
 
 
 @click.command()

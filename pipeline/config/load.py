@@ -72,27 +72,41 @@ def apply_sets(data: dict, sets: list[str], doc: YamlDoc) -> dict:
         parts = [p for p in key.strip().split(".")]
         if any(not p for p in parts):
             raise InputError(f"expected --set KEY.PATH=VALUE with a dotted key, got {item!r}")
-        node = data
-        for p in parts[:-1]:
-            if isinstance(node.get(p), bool):  # the shorthand 'onion_skin: false' for {enabled: false}
-                node[p] = {"enabled": node[p]}
-            if not isinstance(node.get(p, {}), dict):
-                raise InputError(f"--set {key}: {p!r} is not a section")
-            node = node.setdefault(p, {})
-        node[parts[-1]] = _parse_value(value)
-        for i in range(1, len(parts) + 1):
-            doc.lines[tuple(parts[:i])] = COMMAND_LINE
+        set_value(data, parts, _parse_value(value), doc, COMMAND_LINE)
     return data
+
+
+def set_value(data: dict, parts: list[str], value, doc: YamlDoc, line: int) -> None:
+    """``data[parts[0]][parts[1]]... = value`` (creating sections as needed), said to come from
+    ``line`` (:data:`COMMAND_LINE` for ``--set``)."""
+    node = data
+    for p in parts[:-1]:
+        if isinstance(node.get(p), bool):  # the shorthand 'onion_skin: false' for {enabled: false}
+            node[p] = {"enabled": node[p]}
+        if not isinstance(node.get(p, {}), dict):
+            raise InputError(f"--set {'.'.join(parts)}: {p!r} is not a section")
+        node = node.setdefault(p, {})
+    node[parts[-1]] = value
+    key = tuple(parts)
+    for stale in [k for k in doc.lines if len(k) > len(key) and k[:len(key)] == key]:
+        del doc.lines[stale]  # the lines of the value it replaces
+    for i in range(1, len(parts) + 1):
+        doc.lines[tuple(parts[:i])] = line
 
 
 def load_config(path: str | Path | None = None, sets: list[str] | tuple[str, ...] = (), root: str | Path | None = None) -> LoadedConfig:
     """Read, override and validate a run config; ``path=None`` is the built-in demo config."""
     path = Path(path) if path is not None else default_config()
     doc = read_yaml(path)
-    base = path.resolve().parent
     if not isinstance(doc.data, dict):
         raise InputError("expected a mapping of sections (motion, warp, view, ...) at the top level", doc.path, 1)
-    data = apply_sets(doc.data, list(sets), doc)
+    return validate_doc(doc, path, apply_sets(doc.data, list(sets), doc), sets, root)
+
+
+def validate_doc(doc: YamlDoc, path: Path, data: dict, sets: list[str] | tuple[str, ...] = (),
+                 root: str | Path | None = None) -> LoadedConfig:
+    """``data`` (``doc``'s, overridden) validated as the config at ``path``."""
+    base = path.resolve().parent
     try:
         config = Config.model_validate(data)
     except ValidationError as exc:

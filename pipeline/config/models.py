@@ -7,6 +7,7 @@ Every section is optional (defaults in the field descriptions); unknown keys are
 from __future__ import annotations
 
 import copy
+import math
 from typing import Annotated, Literal
 
 from pydantic import AfterValidator, Field, PositiveFloat, create_model, field_validator, model_validator
@@ -337,18 +338,17 @@ class Config(Model):
                 raise ValueError(f"{key!r} cannot be swept")
             if not values:
                 raise ValueError(f"{key}: expected a list of at least one value")
-        n = 1
-        for values in v.values():
-            n *= len(values)
-        if n > limits.SWEEP_POINTS:
-            raise ValueError(f"{n} points: expected at most {limits.SWEEP_POINTS}")
         return v
 
     @model_validator(mode="after")
-    def _zip(self):
-        if self.sweep_mode == "zip" and len({len(v) for v in self.sweep.values()}) > 1:
+    def _points(self):
+        lengths = [len(v) for v in self.sweep.values()]
+        if self.sweep_mode == "zip" and len(set(lengths)) > 1:
             raise ValueError("sweep_mode zip: expected lists of one length, got " +
                              ", ".join(f"{k}: {len(v)}" for k, v in self.sweep.items()))
+        n = (lengths[0] if lengths else 0) if self.sweep_mode == "zip" else math.prod(lengths)
+        if n > limits.SWEEP_POINTS:
+            raise ValueError(f"sweep: {n} points ({self.sweep_mode}): expected at most {limits.SWEEP_POINTS}")
         return self
 
     @field_validator("name")

@@ -21,6 +21,7 @@ from pipeline.config.base import Model, validation_error
 from pipeline.config.models import Camera
 from pipeline.config.yaml_source import read_yaml
 from pipeline.errors import InputError
+from pipeline.memo import per_file
 from pipeline.resources import scenes_dir
 
 
@@ -124,10 +125,13 @@ def template_path(name: str, base: Path | None = None) -> Path:
                      "or a path to a .yaml file", key="scene.template")
 
 
+_read_template = per_file(read_yaml)  # a batch's clips mostly share a template; its doc is only read
+
+
 def load_template(name: str = "studio", overrides: dict | None = None, base: Path | None = None) -> SceneTemplate:
     """Read a template and apply ``overrides`` (a nested dict merged into it) before validating."""
     path = template_path(name, base)
-    doc = read_yaml(path)
+    doc = _read_template(path)
     data = _merge(doc.data or {}, overrides or {})
     try:
         return SceneTemplate.model_validate(data)
@@ -141,11 +145,11 @@ def load_template(name: str = "studio", overrides: dict | None = None, base: Pat
 def camera_presets() -> dict[str, dict]:
     """The named camera presets of ``scenes/cameras.yaml``: each the fields it sets, checked
     against the :class:`~pipeline.config.models.Camera` model."""
-    doc = read_yaml(scenes_dir() / "cameras.yaml")
+    doc = _read_template(scenes_dir() / "cameras.yaml")
     presets = doc.data or {}
     for name, values in presets.items():
         try:
             Camera.model_validate(values)
         except ValidationError as exc:
             raise validation_error(exc, doc, (name,)) from None
-    return {name: dict(values) for name, values in presets.items()}
+    return {name: copy.deepcopy(dict(values)) for name, values in presets.items()}

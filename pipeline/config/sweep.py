@@ -11,6 +11,7 @@ from its values and rendered into ``outputs/<name>/<point>/``.
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import itertools
 import json
@@ -18,7 +19,8 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from pipeline.config.load import LoadedConfig, load_config
+from pipeline.config.load import LoadedConfig, load_config, set_value, validate_doc
+from pipeline.config.yaml_source import YamlDoc
 from pipeline.errors import InputError
 from pipeline.names import MAX_LENGTH
 
@@ -61,29 +63,44 @@ def points(sweep: dict[str, list], mode: str) -> list[dict[str, object]]:
     return [dict(zip(keys, row)) for row in rows]
 
 
+def point_names(values: list[dict[str, object]]) -> list[str]:
+    """A unique folder name for each point (:func:`point_name`); points whose names coincide
+    (``-30`` and ``30`` both read ``30``) each get a short hash of their values."""
+    names = [point_name(v) for v in values]
+    counts = {n: names.count(n) for n in set(names)}
+    out = []
+    for name, v in zip(names, values):
+        if counts[name] > 1:
+            tag = hashlib.sha256(json.dumps(v, sort_keys=True).encode()).hexdigest()[:6]
+            name = f"{name[:MAX_LENGTH - 7]}-{tag}"
+        out.append(name)
+    return out
+
+
 def expand(path: str | Path | None, sets: list[str] | tuple[str, ...] = (), root: str | Path | None = None) -> list[Clip]:
     """The clips of a config: itself, or one per point of its sweep (each validated here, so a
-    bad point stops the batch before anything renders)."""
+    bad point stops the batch before anything renders). The file is read once; each point is
+    the config's data with its values set, said to come from the sweep's lines."""
     base = load_config(path, sets, root)
     sweep = base.config.sweep
     if not sweep:
         return [Clip(base)]
-    clips, seen = [], set()
-    for values in points(sweep, base.config.sweep_mode):
-        name = point_name(values)
-        if name in seen:
-            raise InputError(f"two sweep points are both named {name!r}: give them values that differ",
-                             base.path, base.doc.line_of(("sweep",)), "sweep")
-        seen.add(name)
-        clips.append(Clip(_point(base, path, sets, root, values, name), base.name))
-    return clips
+    template = {k: v for k, v in base.doc.data.items() if k not in ("sweep", "sweep_mode")}
+    values = points(sweep, base.config.sweep_mode)
+    return [Clip(_point(base, template, v, name), base.name) for v, name in zip(values, point_names(values))]
 
 
-def _point(base: LoadedConfig, path, sets, root, values: dict[str, object], name: str) -> LoadedConfig:
-    extra = [f"{key}={json.dumps(value)}" for key, value in values.items()]
+def _point(base: LoadedConfig, template: dict, values: dict[str, object], name: str) -> LoadedConfig:
+    """The config of one sweep point: ``template`` (the base's data) with ``values`` set."""
+    doc = YamlDoc(copy.deepcopy(template), base.doc.path, dict(base.doc.lines))
+    sweep_line = base.doc.line_of(("sweep",))
     try:
-        return load_config(path, [*sets, *extra, "sweep={}", f"name={name}"], root)
+        for key, value in values.items():
+            set_value(doc.data, key.split("."), copy.deepcopy(value), doc, base.doc.line_of(("sweep", key)))
+        set_value(doc.data, ["name"], name, doc, sweep_line)
+        # the point as --set options too, so that a check re-reads the file as this point
+        sets = [*base.sets, *(f"{k}={json.dumps(v)}" for k, v in values.items()), "sweep={}", f"name={name}"]
+        return validate_doc(doc, base.path, doc.data, sets, base.data_root)
     except InputError as exc:
-        key = next((k for k in values if (exc.key or "").startswith(k.split("[")[0])), next(iter(values)))
-        raise InputError(f"sweep point {name}: {exc.message.removesuffix(' (from --set)')}", base.path, base.doc.line_of(("sweep", key)),
-                         f"sweep.{key}") from None
+        raise InputError(f"sweep point {name}: {exc.message.removesuffix(' (from --set)')}", exc.path or base.path,
+                         exc.line or sweep_line, exc.key) from None

@@ -10,6 +10,7 @@ from pipeline.config.load import LoadedConfig, where
 from pipeline.config.paths import resolve_input
 from pipeline.config.warp_model import AlignTo, read_warp_file, to_spec
 from pipeline.errors import InputError
+from pipeline.memo import per_file
 from pipeline.mocap.amc import read_amc
 from pipeline.mocap.asf import read_asf
 from pipeline.kinematics.fk import forward_kinematics
@@ -26,14 +27,27 @@ def load_motions(loaded: LoadedConfig) -> tuple[Skeleton, Motion, dict[str, str]
     m = loaded.config.motion
     if m.is_bvh:
         bvh = resolve_input(m.bvh, "bvh", loaded.base, loaded.data_root, where(loaded, "motion", "bvh"))
-        motion, files = read_bvh(bvh, m.units, m.fps), [bvh]
+        motion, files = _read_bvh(bvh, m.units, m.fps), [bvh]
     else:
         asf = resolve_input(m.asf, "asf", loaded.base, loaded.data_root, where(loaded, "motion", "asf"))
         amc = resolve_input(m.amc, "amc", loaded.base, loaded.data_root, where(loaded, "motion", "amc"))
-        motion, files = read_amc(amc, read_asf(asf), fps=m.fps or DEFAULT_FPS), [asf, amc]
+        motion, files = _read_amc(amc, asf, m.fps or DEFAULT_FPS), [asf, amc]
     if motion.n_frames < 1:
         raise InputError("the motion has no frames: expected at least one to render", files[-1])
-    return motion.skeleton, motion, {str(f): sha256(f) for f in files}
+    return motion.skeleton, motion, {str(f): _sha256(f) for f in files}
+
+
+# the clips of a sweep or a batch mostly share their take: each file is read and hashed once
+_read_bvh = per_file(read_bvh)
+_sha256 = per_file(sha256)
+
+
+@per_file
+def _read_amc(amc: Path, asf: Path, fps: float) -> Motion:
+    return read_amc(amc, _read_asf(asf), fps=fps)
+
+
+_read_asf = per_file(read_asf)
 
 
 def display_scale(loaded: LoadedConfig, skel: Skeleton) -> float:

@@ -149,39 +149,74 @@ def choose_variant_of(loaded: LoadedConfig) -> VariantChoice:
         raise InputError(exc.message, **where(loaded, "render", "variant")) from None
 
 
-def make_plan(loaded: LoadedConfig) -> Plan:
-    """Everything a render of ``loaded`` needs (see the module docstring)."""
+@dataclass(frozen=True)
+class Checked:
+    """A config whose inputs are read and whose every value is checked against them: the motion,
+    its warp and time maps, the output length and frames, the look and the film. What
+    ``validate`` needs; :func:`make_plan` goes on from it to poses, rig and cameras."""
+
+    skeleton: Skeleton
+    original: Motion
+    inputs: dict[str, str]
+    up: str
+    up_note: str
+    spec: WarpSpec
+    warped: Motion
+    timemap: TimeMap
+    played: dict[str, TimeMap]
+    n_output: int
+    frames: NDArray[np.int64]
+    look: look.Look
+    camera: CameraSpec
+
+    @property
+    def fps(self) -> float:
+        return self.timemap.fps_out
+
+
+def check_config(loaded: LoadedConfig) -> Checked:
+    """Read the config's inputs and check every value against them (see :class:`Checked`)."""
     cfg = loaded.config
     skel, original, inputs = load_motions(loaded)
     up, up_note = up_axis(loaded, original)
     spec, extra = warp_of(loaded, original, UP_AXES[up])
     inputs.update(extra)
     warped, tm = _warp(loaded, original, spec)
-    fps = tm.fps_out
     played = {"original": tm if original.n_frames == 1 else from_keys([], original.n_frames, fps_in=original.fps,
-                                                                        fps_out=fps), "warped": tm}
-    shown_original = resample(original, played["original"])
+                                                                        fps_out=tm.fps_out), "warped": tm}
     n_output = _output_length(cfg.view, played)
     frames = _frame_selection(loaded, n_output)
     _check_references(loaded, skel, n_output)
     if cfg.render.denoise and not denoiser_installed():
         raise InputError(NO_DENOISER, **where(loaded, "render", "denoise"))
+    bone_radii(skel, cfg.view.radii, cfg.view.radius_scale, up_axis=UP_AXES[up])  # names every bone it sets
+    _settings(loaded, 1 if cfg.view.layout in ("overlay", "single") else 2)
+    return Checked(skel, original, inputs, up, up_note, spec, warped, tm, played, n_output, frames, _look(loaded),
+                   camera_spec(loaded))
 
+
+def make_plan(loaded: LoadedConfig, checked: Checked | None = None) -> Plan:
+    """Everything a render of ``loaded`` needs (see the module docstring), from its
+    :func:`check_config` (made here unless given)."""
+    cfg = loaded.config
+    c = checked or check_config(loaded)
+    skel, up, fps, n_output, played = c.skeleton, c.up, c.fps, c.n_output, c.played
+    shown_original = resample(c.original, played["original"])
     scale = display_scale(loaded, skel)
     poses = {"original": _hold(_to_display(forward_kinematics(shown_original), scale, up), n_output),
-             "warped": _hold(_to_display(forward_kinematics(warped), scale, up), n_output)}
+             "warped": _hold(_to_display(forward_kinematics(c.warped), scale, up), n_output)}
     scenes = _scenes(cfg.view, poses, played, n_output)
     radii = bone_radii(skel, cfg.view.radii, cfg.view.radius_scale, up_axis=UP_AXES[up]) * scale
     # capsule ends buried in joints are left open unless a figure is drawn see-through
     rig = build_rig(skel, radii, cfg.view.joint_scale, see_through=any(p.opacity < 1.0 for sc in scenes for p in sc))
     settings = _settings(loaded, len(scenes))
-    ground, cameras = _cameras(loaded, poses, scenes, rig, fps, settings, take_bounds(original, rig, scale, up))
-    job = RenderJob(scenes, rig, ground, cameras, _look(loaded), settings, fps, n_output, frames,
-                    tuple(float(at) for _, at in tm.key_frames()), cfg.render.seed, cfg.render.denoise,
+    ground, cameras = _cameras(loaded, poses, scenes, rig, fps, settings, take_bounds(c.original, rig, scale, up))
+    job = RenderJob(scenes, rig, ground, cameras, c.look, settings, fps, n_output, c.frames,
+                    tuple(float(at) for _, at in c.timemap.key_frames()), cfg.render.seed, cfg.render.denoise,
                     cfg.view.labels.counter)
     job = dataclasses.replace(job, plate=plan_plates(job, cfg.render.plate))
-    return Plan(loaded, skel, original, warped, tm, spec, fps, n_output, frames, job, tuple(cfg.render.resolution),
-                inputs, _render_key(loaded, inputs), up, _notes(skel, up_note))
+    return Plan(loaded, skel, c.original, c.warped, c.timemap, c.spec, fps, n_output, c.frames, job,
+                tuple(cfg.render.resolution), c.inputs, _render_key(loaded, c.inputs), up, _notes(skel, c.up_note))
 
 
 def _warp(loaded: LoadedConfig, original: Motion, spec: WarpSpec) -> tuple[Motion, TimeMap]:
