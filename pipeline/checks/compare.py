@@ -1,7 +1,11 @@
 """Comparing a rendered image with its reference (OpenImageIO's compare), and pictures of the
 difference.
 
-Images are compared as displayed: sRGB values in [0, 1] (8-bit files scaled). An image fails
+Images are compared as displayed: sRGB values in [0, 1] (8-bit files scaled; a linear EXR set
+against an 8- or 16-bit file is encoded as sRGB first, :mod:`pipeline.checks.report`). The
+metrics are OpenImageIO's (``oiiotool --diff``: mean and RMS error over every channel value,
+PSNR from the RMS, the largest channel error and its first pixel, the pixels with a channel
+over ``fail``), summed over bands of rows so that large images need little memory. An image fails
 when more than ``failpercent`` % of its pixels differ by more than ``fail`` in some channel, or
 when its PSNR is below ``psnr`` dB (the spirit of ``oiiotool --fail/--failpercent``), or when
 either image has a pixel that is not a finite number (NaN or Inf: a broken render, never a match).
@@ -18,12 +22,10 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-import OpenImageIO as oiio
 from numpy.typing import NDArray
 
 from pipeline.config.models import Thresholds
 from pipeline.errors import InputError
-from pipeline.raster.buffers import image_buf
 
 
 @dataclass(frozen=True)
@@ -66,27 +68,63 @@ def as_float(img: NDArray) -> NDArray[np.float32]:
     return a[..., :3] if a.shape[-1] >= 3 else np.repeat(a[..., :1], 3, axis=-1)
 
 
+@dataclass
+class Sums:
+    """Running sums of a comparison over bands of rows, so that two large images are compared
+    without holding either whole as floats (:func:`compare_files`)."""
+
+    n_pixels: int = 0
+    abs_sum: float = 0.0
+    sq_sum: float = 0.0
+    max_error: float = 0.0
+    max_at: tuple[int, int] = (0, 0)
+    n_fail: int = 0
+    n_bad: tuple[int, int] = (0, 0)
+    channels: int = 3
+
+    def add(self, ref: NDArray[np.float32], cand: NDArray[np.float32], y0: int, fail: float) -> None:
+        """Rows ``y0 ..`` of both images, float RGB ``(h, W, 3)``."""
+        bad = [int((~np.isfinite(a)).any(axis=-1).sum()) for a in (ref, cand)]
+        if any(bad):  # the metrics are of the finite pixels; the others fail in metrics()
+            ref, cand = (np.nan_to_num(a, nan=0.0, posinf=0.0, neginf=0.0) for a in (ref, cand))
+        d = np.abs(cand.astype(np.float64) - ref)
+        per_pixel = d.max(axis=-1)
+        at = int(np.argmax(per_pixel))
+        if per_pixel.size and per_pixel.flat[at] > self.max_error:
+            self.max_error = float(per_pixel.flat[at])
+            self.max_at = (at % per_pixel.shape[1], y0 + at // per_pixel.shape[1])
+        self.n_pixels += per_pixel.size
+        self.abs_sum += float(d.sum())
+        self.sq_sum += float(np.square(d).sum())
+        self.n_fail += int((per_pixel > fail).sum())
+        self.n_bad = (self.n_bad[0] + bad[0], self.n_bad[1] + bad[1])
+        self.channels = d.shape[-1]
+
+    def metrics(self, thresholds: Thresholds) -> Metrics:
+        n, values = self.n_pixels, max(1, self.n_pixels * self.channels)
+        rms = float(np.sqrt(self.sq_sum / values))
+        psnr = 20.0 * float(np.log10(1.0 / rms)) if rms > 0 else float("inf")
+        pct = 100.0 * self.n_fail / max(n, 1)
+        reasons = [f"{k} pixels of the {role} are not finite numbers (NaN or Inf)"
+                   for k, role in zip(self.n_bad, ("reference", "candidate")) if k]
+        if pct > thresholds.failpercent:
+            reasons.append(f"{pct:.3g}% of pixels differ by more than {thresholds.fail:g} "
+                           f"(limit {thresholds.failpercent:g}%)")
+        if psnr < thresholds.psnr:
+            reasons.append(f"PSNR {psnr:.1f} dB is below {thresholds.psnr:g} dB")
+        return Metrics(self.abs_sum / values, rms, psnr, self.max_error, self.max_at, self.n_fail, pct, n,
+                       not reasons, tuple(reasons), self.n_bad)
+
+
 def compare(reference: NDArray, candidate: NDArray, thresholds: Thresholds = Thresholds(), name: str = "image") -> Metrics:
     """Metrics of ``candidate`` against ``reference`` (both ``(H, W, C)``) and whether it passes."""
     ref, cand = as_float(reference), as_float(candidate)
     if ref.shape != cand.shape:
         raise InputError(f"size mismatch for {name}: reference {ref.shape[1]}x{ref.shape[0]}, "
                          f"candidate {cand.shape[1]}x{cand.shape[0]}")
-    bad = tuple(int((~np.isfinite(a)).any(axis=-1).sum()) for a in (ref, cand))
-    if any(bad):  # the metrics are of the finite pixels; the others fail below
-        ref, cand = (np.nan_to_num(a, nan=0.0, posinf=0.0, neginf=0.0) for a in (ref, cand))
-    r = oiio.ImageBufAlgo.compare(image_buf(cand), image_buf(ref), thresholds.fail, thresholds.fail / 2)
-    n = ref.shape[0] * ref.shape[1]
-    pct = 100.0 * r.nfail / n
-    psnr = float(r.PSNR) if np.isfinite(r.PSNR) else float("inf")
-    reasons = [f"{k} pixels of the {role} are not finite numbers (NaN or Inf)"
-               for k, role in zip(bad, ("reference", "candidate")) if k]
-    if pct > thresholds.failpercent:
-        reasons.append(f"{pct:.3g}% of pixels differ by more than {thresholds.fail:g} (limit {thresholds.failpercent:g}%)")
-    if psnr < thresholds.psnr:
-        reasons.append(f"PSNR {psnr:.1f} dB is below {thresholds.psnr:g} dB")
-    return Metrics(float(r.meanerror), float(r.rms_error), psnr, float(r.maxerror), (int(r.maxx), int(r.maxy)),
-                   int(r.nfail), pct, n, not reasons, tuple(reasons), bad)
+    sums = Sums()
+    sums.add(ref, cand, 0, thresholds.fail)
+    return sums.metrics(thresholds)
 
 
 def difference_image(reference: NDArray, candidate: NDArray, fail: float) -> NDArray[np.float32]:

@@ -9,16 +9,19 @@ from __future__ import annotations
 
 import html
 import json
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from urllib.parse import quote
 
 import numpy as np
 import OpenImageIO as oiio
 
 from pipeline import atomic, limits
-from pipeline.checks.compare import Metrics, Thresholds, as_float, compare, difference_image, heat_map
+from pipeline.checks.compare import Metrics, Sums, Thresholds, as_float, compare, difference_image, heat_map
+from pipeline.colors import linear_to_srgb
 from pipeline.errors import InputError
-from pipeline.outputs.images import read_image, write_png
+from pipeline.outputs.images import write_png
 from pipeline.raster.compose import resize
 from pipeline.raster.srgb import to_uint8
 
@@ -32,6 +35,7 @@ class Entry:
     name: str
     metrics: Metrics
     images: dict[str, str] = field(default_factory=dict)  # role -> path relative to the report
+    note: str = ""  # how the pair was compared, when not as it is (a linear EXR against a PNG)
 
 
 @dataclass
@@ -56,7 +60,8 @@ class Summary:
             "reference": self.reference,
             "candidate": self.candidate,
             "thresholds": self.thresholds.model_dump(),
-            "images": [{"name": e.name, **e.metrics.as_dict(), "files": e.images} for e in self.entries],
+            "images": [{"name": e.name, **e.metrics.as_dict(), "files": e.images, "note": e.note}
+                       for e in self.entries],
             "failed": [e.name for e in self.failed],
         }
 
@@ -98,69 +103,176 @@ def diff_images(pairs: list[tuple[str, np.ndarray, np.ndarray]], thresholds: Thr
     summary = Summary(reference, candidate, thresholds, entries, report_dir)
     if report_dir is not None:
         images = {name: (ref, cand) for name, ref, cand in pairs}
-        write_report(summary, images, Path(report_dir))
+        write_report(summary, lambda name: views(*images[name], thresholds.fail), Path(report_dir))
     return summary
 
 
-def image_header(path: Path) -> tuple[int, int, int]:
-    """``(width, height, channels)`` from an image file's header, without decoding its pixels."""
+@dataclass(frozen=True)
+class ImageFile:
+    """An image file's header: its size, channels and whether its pixels are linear light
+    (floating point, as in an EXR) rather than sRGB-encoded (8- or 16-bit)."""
+
+    path: Path
+    width: int
+    height: int
+    channels: int
+    linear: bool
+
+    def band_rows(self) -> int:
+        """Rows per band: each band's float pixels within :data:`BAND_BYTES`."""
+        return max(1, BAND_BYTES // (self.width * max(self.channels, 3) * 4))
+
+
+BAND_BYTES = 64 * 2**20  # float pixels of one band of rows of one image
+
+
+def image_header(path: Path) -> ImageFile:
+    """The :class:`ImageFile` of ``path``, from its header, without decoding its pixels."""
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
         raise InputError(f"cannot read image: {oiio.geterror().strip() or 'unknown format'}", path)
     try:
         spec = inp.spec()
-        return spec.width, spec.height, spec.nchannels
+        linear = spec.format.basetype in (oiio.HALF, oiio.FLOAT, oiio.DOUBLE)
+        return ImageFile(Path(path), spec.width, spec.height, spec.nchannels, linear)
     finally:
         inp.close()
 
 
-def _comparable(ref_path: Path, cand_path: Path) -> None:
+def bands(f: ImageFile, srgb: bool, rows: int | None = None) -> Iterator[tuple[int, np.ndarray]]:
+    """``(y0, rows)`` of the file in bands of ``rows`` (default :meth:`ImageFile.band_rows`)
+    rows, float RGB ``(h, W, 3)``; a linear file's values encoded as sRGB with ``srgb``."""
+    inp = oiio.ImageInput.open(str(f.path))
+    if inp is None:
+        raise InputError(f"cannot read image: {oiio.geterror().strip() or 'unknown format'}", f.path)
+    try:
+        step = rows or f.band_rows()
+        for y0 in range(0, f.height, step):
+            rows = inp.read_scanlines(0, 0, y0, min(y0 + step, f.height), 0, 0, f.channels, oiio.FLOAT)
+            if rows is None or inp.has_error:
+                raise InputError(f"cannot read image: {inp.geterror().strip() or 'corrupt data'}", f.path)
+            rows = as_float(rows)
+            yield y0, (linear_to_srgb(rows) if srgb else rows)
+    finally:
+        inp.close()
+
+
+def _comparable(ref_path: Path, cand_path: Path) -> tuple[ImageFile, ImageFile, str]:
     """Refuse a pair before decoding it: an image over the pixel budget (a 1 MB PNG can hold
-    20000x20000 pixels, 10 GB decoded), other sizes, or grey against colour (alpha is ignored)."""
-    (rw, rh, rc), (cw, ch, cc) = image_header(ref_path), image_header(cand_path)
-    for path, w, h in ((ref_path, rw, rh), (cand_path, cw, ch)):
-        if max(w, h) > limits.IMAGE_SIDE or w * h > limits.IMAGE_PIXELS:
-            raise InputError(f"the image is {w}x{h}; expected at most {limits.IMAGE_SIDE} pixels either way and "
-                             f"{limits.IMAGE_PIXELS} in all", path)
-    if (rw, rh) != (cw, ch):
-        raise InputError(f"size mismatch: reference {rw}x{rh}, candidate {cw}x{ch}", cand_path)
-    if min(rc, 3) != min(cc, 3):
-        raise InputError(f"channel mismatch: reference has {rc} channel(s), candidate {cc} "
+    20000x20000 pixels, 10 GB decoded), other sizes, or grey against colour (alpha is ignored).
+    Returns both headers and how the pair is compared when one is linear and the other not."""
+    ref, cand = image_header(ref_path), image_header(cand_path)
+    for f in (ref, cand):
+        if max(f.width, f.height) > limits.IMAGE_SIDE or f.width * f.height > limits.IMAGE_PIXELS:
+            raise InputError(f"the image is {f.width}x{f.height}; expected at most {limits.IMAGE_SIDE} pixels "
+                             f"either way and {limits.IMAGE_PIXELS} in all", f.path)
+    if (ref.width, ref.height) != (cand.width, cand.height):
+        raise InputError(f"size mismatch: reference {ref.width}x{ref.height}, candidate {cand.width}x{cand.height}",
+                         cand_path)
+    if min(ref.channels, 3) != min(cand.channels, 3):
+        raise InputError(f"channel mismatch: reference has {ref.channels} channel(s), candidate {cand.channels} "
                          "(grey against colour); expected the same kind of image", cand_path)
+    note = ""
+    if ref.linear != cand.linear:
+        which = "reference" if ref.linear else "candidate"
+        note = (f"the {which} holds linear light (floating point) and the other sRGB levels: the {which} was "
+                "encoded as sRGB to compare them as displayed")
+    return ref, cand, note
+
+
+def compare_files(ref: ImageFile, cand: ImageFile, thresholds: Thresholds) -> Metrics:
+    """Metrics of two image files, read band by band (see :func:`_comparable`)."""
+    mixed = ref.linear != cand.linear
+    sums = Sums()
+    for (y0, a), (_, b) in zip(bands(ref, mixed and ref.linear), bands(cand, mixed and cand.linear), strict=True):
+        sums.add(a, b, y0, thresholds.fail)
+    return sums.metrics(thresholds)
 
 
 def diff_paths(reference: Path, candidate: Path, thresholds: Thresholds, report_dir: Path | None = None) -> Summary:
-    """Compare two images or two folders of frames (see :func:`pair_images`)."""
-    pairs = pair_images(reference, candidate)
-    for _, ref_path, cand_path in pairs:
-        _comparable(ref_path, cand_path)
-    pairs = [(name, read_image(r), read_image(c)) for name, r, c in pairs]
-    return diff_images(pairs, thresholds, str(reference), str(candidate), report_dir)
+    """Compare two images or two folders of frames (see :func:`pair_images`), a band of rows at a
+    time; the report's pictures of a failing pair are made in a second pass."""
+    pairs = [(name, *_comparable(r, c)) for name, r, c in pair_images(reference, candidate)]
+    entries = [Entry(name, compare_files(ref, cand, thresholds), note=note) for name, ref, cand, note in pairs]
+    summary = Summary(str(reference), str(candidate), thresholds, entries, report_dir)
+    if report_dir is not None:
+        files = {name: (ref, cand) for name, ref, cand, _ in pairs}
+        write_report(summary, lambda name: _views_of_files(*files[name], thresholds.fail), Path(report_dir))
+    return summary
 
 
-def _thumb(img: np.ndarray) -> np.ndarray:
+def _views_of_files(ref: ImageFile, cand: ImageFile, fail: float) -> dict[str, np.ndarray]:
+    """The report's four pictures of a pair of files (:func:`views`): at most
+    :data:`THUMB_WIDTH` wide. A pair larger than one band is reduced band by band in blocks of
+    ``f`` x ``f`` pixels: the images by their mean, the difference and heat map by their
+    largest error, so that a difference of one pixel still shows."""
+    mixed = ref.linear != cand.linear
+    read = [bands(f, mixed and f.linear) for f in (ref, cand)]
+    if ref.height <= ref.band_rows():
+        (_, a), (_, b) = (next(r) for r in read)
+        return {k: _thumb(v) for k, v in views(a, b, fail).items()}
+    f = -(-ref.width // THUMB_WIDTH)
+    read = [bands(x, mixed and x.linear, rows=max(f, ref.band_rows() // f * f)) for x in (ref, cand)]
+    parts = [_reduced_views(a, b, fail, f) for (_, a), (_, b) in zip(*read, strict=True)]
+    return {k: np.concatenate([p[k] for p in parts], axis=0) for k in parts[0]}
+
+
+def _blocks(img: np.ndarray, f: int) -> np.ndarray:
+    """``(h, w, c)`` as ``(h/f, w/f, f*f, c)`` blocks, edges padded by repeating the last pixels."""
+    h, w, c = img.shape
+    pad = ((0, -h % f), (0, -w % f), (0, 0))
+    img = np.pad(img, pad, mode="edge") if any(p[1] for p in pad) else img
+    hh, ww = img.shape[0] // f, img.shape[1] // f
+    return img.reshape(hh, f, ww, f, c).transpose(0, 2, 1, 3, 4).reshape(hh, ww, f * f, c)
+
+
+def _reduced_views(ref: np.ndarray, cand: np.ndarray, fail: float, f: int) -> dict[str, np.ndarray]:
+    """:func:`views` of a band, each ``f`` times smaller (see :func:`_views_of_files`)."""
+    ref, cand = as_float(ref), as_float(cand)
+    bad = ~np.isfinite(ref).all(axis=-1) | ~np.isfinite(cand).all(axis=-1)
+    err = np.abs(cand - ref)
+    if bad.any():
+        ref, cand = (np.where(bad[..., None], MAGENTA, a) for a in (ref, cand))
+        err[bad] = 1.0
+    worst = _blocks(err, f).max(axis=2)
+    from matplotlib import colormaps  # as heat_map: only reports with pictures need it
+
+    heat = colormaps["inferno"](np.clip(worst.max(axis=-1) / (2.0 * fail), 0.0, 1.0))[..., :3].astype(np.float32)
+    return {"reference": _blocks(ref, f).mean(axis=2), "candidate": _blocks(cand, f).mean(axis=2),
+            "difference": np.clip(worst * (0.5 / fail), 0.0, 1.0).astype(np.float32), "heat": heat}
+
+
+def views(ref: np.ndarray, cand: np.ndarray, fail: float) -> dict[str, np.ndarray]:
+    """Reference, candidate, scaled difference and heat map of a pair (or of a band of rows of
+    it); pixels that are not finite numbers shown magenta in every view, not cast into noise."""
+    ref, cand = as_float(ref), as_float(cand)
+    bad = ~np.isfinite(ref).all(axis=-1) | ~np.isfinite(cand).all(axis=-1)
+    if bad.any():
+        ref, cand = (np.where(bad[..., None], MAGENTA, a) for a in (ref, cand))
+    return {"reference": ref, "candidate": cand, "difference": difference_image(ref, cand, fail),
+            "heat": heat_map(ref, cand, fail)}
+
+
+def _thumb(img: np.ndarray, width: int | None = None, height: int | None = None) -> np.ndarray:
+    """``img`` at most :data:`THUMB_WIDTH` wide; a band of rows of a ``width`` x ``height`` image
+    scaled as the whole image would be."""
     h, w = img.shape[:2]
-    if w <= THUMB_WIDTH:
+    width, height = width or w, height or h
+    if width <= THUMB_WIDTH:
         return img
-    return resize(img, THUMB_WIDTH, max(1, round(h * THUMB_WIDTH / w)))
+    return resize(img, THUMB_WIDTH, max(1, round(h * THUMB_WIDTH / width)))
 
 
-def write_report(summary: Summary, images: dict[str, tuple[np.ndarray, np.ndarray]], folder: Path) -> Path:
-    """``index.html`` + ``summary.json`` + ``images/`` for ``summary`` (images of failing entries)."""
+def write_report(summary: Summary, views_of, folder: Path) -> Path:
+    """``index.html`` + ``summary.json`` + ``images/`` for ``summary``: the pictures of each
+    failing entry, from ``views_of(name)`` (its :func:`views`), named after the whole file name
+    (``frame.png`` and ``frame.exr`` in one folder each get their own)."""
     folder.mkdir(parents=True, exist_ok=True)
     for e in summary.entries:
         if e.metrics.passed:
             continue
-        ref, cand = (as_float(x) for x in images[e.name])
-        bad = ~np.isfinite(ref).all(axis=-1) | ~np.isfinite(cand).all(axis=-1)
-        if bad.any():  # shown, not cast into noise: magenta in every view
-            ref, cand = (np.where(bad[..., None], MAGENTA, a) for a in (ref, cand))
-        stem = Path(e.name).stem
-        fail = summary.thresholds.fail
-        views = {"reference": ref, "candidate": cand, "difference": difference_image(ref, cand, fail),
-                 "heat": heat_map(ref, cand, fail)}
-        for role, img in views.items():
-            rel = f"images/{stem}.{role}.png"
+        for role, img in views_of(e.name).items():
+            rel = f"images/{e.name}.{role}.png"
             write_png(folder / rel, to_uint8(_thumb(img)))
             e.images[role] = rel
     atomic.write_text(folder / "summary.json", json.dumps(summary.as_dict(), indent=2, allow_nan=False) + "\n")
@@ -186,10 +298,11 @@ def _html(s: Summary) -> str:
     panels = []
     for e in s.failed:
         cells = "".join(
-            f"<figure><img src='{html.escape(e.images[r])}' alt='{r}'><figcaption>{r}</figcaption></figure>"
+            f"<figure><img src='{html.escape(quote(e.images[r]))}' alt='{r}'><figcaption>{r}</figcaption></figure>"
             for r in ("reference", "candidate", "difference", "heat") if r in e.images)
+        note = f"<p>{html.escape(e.note)}</p>" if e.note else ""
         panels.append(f"<section><h2>{html.escape(e.name)}</h2><p>{html.escape('; '.join(e.metrics.reasons))}</p>"
-                      f"<div class='row'>{cells}</div></section>")
+                      f"{note}<div class='row'>{cells}</div></section>")
     verdict = "all images match" if s.passed else f"{len(s.failed)} of {len(s.entries)} images differ"
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>Image diff: {html.escape(verdict)}</title>

@@ -19,6 +19,8 @@ def _thresholds(fail, failpercent, psnr):
 
 
 def _print(summary, limit: int = 20) -> None:
+    for note in dict.fromkeys(e.note for e in summary.entries if e.note):
+        click.echo(f"note: {note}")
     for e in summary.failed[:limit]:
         click.echo(f"FAIL {e.name}: " + "; ".join(e.metrics.reasons))
     if len(summary.failed) > limit:
