@@ -32,7 +32,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f"{PARTIAL_PREFIX}{path.stem}-", suffix=path.suffix, dir=path.parent)
     except OSError as exc:
-        raise _naming(exc, path) from None
+        raise naming_final(exc, path) from None
     os.close(fd)
     tmp_path = Path(tmp)
     try:
@@ -44,7 +44,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
         if isinstance(exc, OSError) and exc.filename in (None, str(tmp_path), tmp_path):  # a write names no file
-            raise _naming(exc, path) from None
+            raise naming_final(exc, path) from None
         raise
 
 
@@ -57,16 +57,17 @@ def _sync(path: Path) -> None:
         os.close(fd)
 
 
-def _naming(exc: OSError, path: Path) -> OSError:
+def naming_final(exc: OSError, path: Path) -> OSError:
     """``exc`` about ``path``, the name the user gave, instead of a temporary file or a folder on
-    the way to it (which the message then mentions)."""
+    the way to it (which the message then mentions). For writers that raise outside an
+    :func:`atomic_path` block (an encoder fed frame by frame)."""
     why = exc.strerror or str(exc)
     other = exc.filename
     if other is not None and str(other) != str(path) and not Path(other).name.startswith(PARTIAL_PREFIX):
         if isinstance(exc, FileExistsError) and not Path(other).is_dir():
             return NotADirectoryError(errno.ENOTDIR, f"{other} is a file, not a folder", str(path))
         why = f"{why} ({other})"
-    return type(exc)(exc.errno, why, str(path))
+    return OSError(exc.errno, why, str(path))  # OSError picks the subclass by errno
 
 
 NO_FOLLOW = getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)

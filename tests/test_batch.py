@@ -135,3 +135,61 @@ def test_a_stopped_batch_leaves_no_process_and_resumes(tmp_path, variant):
     index = json.loads((out / "index.json").read_text())
     assert [c["status"] for c in index["clips"]] == ["done", "done"]
     assert all(len(frames_of(out / n)) == 60 for n in ("a", "b"))
+
+
+def test_points_whose_names_coincide_get_names_of_their_own(tmp_path):
+    """``-30`` and ``30`` both read ``camera.azimuth-30``: refused before, now each is tagged."""
+    from pipeline.config.sweep import point_names
+
+    cfg = tiny(tmp_path, "s", extra="sweep:\n  camera.azimuth: [-30, 30, 45]\n")
+    names = [c.loaded.name for c in expand(cfg)]
+    assert len(set(names)) == 3 and names[2] == "camera.azimuth-45"
+    assert all(n.startswith("camera.azimuth-30-") for n in names[:2])
+    assert point_names([{"a": 1}, {"a": 2}]) == ["a-1", "a-2"]  # names that differ are kept as they were
+
+
+def test_a_zip_sweep_counts_its_points_as_zipped(tmp_path):
+    seeds, spps = list(range(100)), list(range(1, 101))
+    cfg = tiny(tmp_path, "s", extra=f"sweep_mode: zip\nsweep:\n  render.seed: {seeds}\n  render.spp: {spps}\n")
+    assert len(expand(cfg)) == 100  # not "10000 points"
+    big = tiny(tmp_path, "b", extra=f"sweep:\n  render.seed: {list(range(40))}\n  render.spp: {list(range(1, 41))}\n")
+    with pytest.raises(InputError, match=r"1600 points \(product\): expected at most 1000"):
+        expand(big)
+
+
+def test_a_sweep_reads_its_file_once_and_its_take_once(tmp_path, monkeypatch):
+    """Each point re-read and re-parsed the whole config (601 reads for 200 points, 32 s) and
+    planned poses and plates; now the file is read once and the take is read once."""
+    from pipeline.config import load
+    from pipeline.jobs import inputs
+    from pipeline.jobs.plan import check_config
+
+    reads, parses = [], []
+    real_read, real_parse = load.read_yaml, inputs.read_amc
+    monkeypatch.setattr(load, "read_yaml", lambda p: reads.append(p) or real_read(p))
+    monkeypatch.setattr(inputs, "read_amc", lambda *a, **k: parses.append(a) or real_parse(*a, **k))
+    inputs._read_amc.cache_clear()
+    cfg = tiny(tmp_path, "s", extra=f"sweep:\n  render.seed: {list(range(200))}\n")
+    clips = expand(cfg)
+    assert len(clips) == 200 and len(reads) == 1
+    for c in clips:
+        check_config(c.loaded)
+    assert len(parses) == 1
+
+
+def test_validate_names_the_point_and_the_sweeps_line_for_an_error_found_against_the_motion(tmp_path, capsys):
+    cfg = tiny(tmp_path, "s", extra="sweep:\n  warp.keys: [['110:80'], ['500:80']]\n")
+    assert main(["validate", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    line = cfg.read_text().splitlines().index("  warp.keys: [['110:80'], ['500:80']]") + 1
+    assert f"s.yaml:{line}:" in err and "sweep point warp.keys-500-80" in err
+
+
+def test_validate_takes_patterns_and_reports_every_bad_config(tmp_path, capsys):
+    tiny(tmp_path, "a")
+    tiny(tmp_path, "b", key="900:10")
+    tiny(tmp_path, "c", key="950:10")
+    assert main(["validate", str(tmp_path / "*.yaml")]) == 2
+    out, err = capsys.readouterr()
+    assert "ok: " in out and "a.yaml" in out
+    assert "b.yaml" in err and "c.yaml" in err and "2 of 3 configs have errors" in err

@@ -171,3 +171,62 @@ def test_text_from_cached_glyphs_is_what_openimageio_draws(font):
     # anything else is drawn by OpenImageIO itself
     mask, dx, dy = text_mask.__wrapped__("café → 2", 16, font)
     assert mask.max() > 0.9
+
+
+def test_latex_and_markdown_tables_escape_every_special_character():
+    """BVH bone names hold ``>`` (``RightHand>End``); a user's foot label may hold anything."""
+    from pipeline.outputs.tables import latex_text, markdown_text
+
+    rows = [{"bone": "RightHand>End", "foot": "l|r ^{x}~ 50% & #1 $ \\ <a>"}]
+    tex = latex_text(rows, ["bone", "foot"])
+    body = tex.splitlines()[4]
+    assert body == (r"RightHand\textgreater{}End & l\textbar{}r \textasciicircum{}\{x\}\textasciitilde{} 50\% \& \#1 "
+                    r"\$ \textbackslash{} \textless{}a\textgreater{} \\")
+    md = markdown_text(rows, ["bone", "foot"])
+    assert md.splitlines()[2] == r"| RightHand>End | l\|r ^{x}~ 50% & #1 $ \\ <a> |"
+    assert md.splitlines()[2].replace(r"\|", "").count("|") == 3  # three cell borders: two cells
+
+
+def test_a_full_disk_during_the_video_names_the_video(tmp_path):
+    """It named ``.partial-clip-XXXX.mp4``, a file the user never asked for."""
+    import errno
+
+    from pipeline.outputs.video import Mp4Writer
+
+    mp4 = Mp4Writer(tmp_path / "clip.mp4", 30)
+    mp4.add(np.zeros((16, 16, 3), np.uint8))
+
+    def full(packet):
+        raise OSError(errno.ENOSPC, "No space left on device", str(mp4._tmp))
+
+    container = mp4._container
+    mp4._container = type("Full", (), {"mux": staticmethod(full), "close": container.close})()
+    with pytest.raises(OSError) as err:
+        for _ in range(40):
+            mp4.add(np.zeros((16, 16, 3), np.uint8))
+        mp4.close()
+    assert err.value.errno == errno.ENOSPC and err.value.filename == str(tmp_path / "clip.mp4")
+    mp4.abort()
+    assert [p.name for p in tmp_path.iterdir()] == []  # the temporary file went too
+
+
+def test_a_joint_that_never_moves_plots_without_a_warning(recwarn):
+    """matplotlib warned of identical y limits for a flat speed curve."""
+    import warnings
+
+    from pipeline.kinematics.fk import forward_kinematics
+    from pipeline.mocap.amc import read_amc
+    from pipeline.mocap.asf import read_asf
+    from pipeline.mocap import demo_paths
+    from pipeline.outputs.figures import joint_speed_figure
+    from pipeline.timewarp.timemap import identity
+
+    asf, amc = demo_paths()
+    motion = read_amc(amc, read_asf(asf))
+    still = type(motion)(motion.skeleton, np.repeat(motion.channels[:1], 10, axis=0), np.arange(10), motion.fps,
+                         motion.source)
+    poses = forward_kinematics(still)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fig = joint_speed_figure(poses, poses, "rwrist", identity(10, motion.fps))
+    assert fig is not None

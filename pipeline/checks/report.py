@@ -22,6 +22,7 @@ from pipeline.checks.compare import Metrics, Sums, Thresholds, as_float, compare
 from pipeline.colors import linear_to_srgb
 from pipeline.errors import InputError
 from pipeline.outputs.images import write_png
+from pipeline.outputs.integrity import is_whole
 from pipeline.raster.compose import resize
 from pipeline.raster.srgb import to_uint8
 
@@ -127,7 +128,12 @@ BAND_BYTES = 64 * 2**20  # float pixels of one band of rows of one image
 
 
 def image_header(path: Path) -> ImageFile:
-    """The :class:`ImageFile` of ``path``, from its header, without decoding its pixels."""
+    """The :class:`ImageFile` of ``path``, from its header, without decoding its pixels. A PNG
+    is checked whole first (its chunks' CRCs), so that a torn one is refused in one line, not
+    after libpng's own messages."""
+    if Path(path).suffix.lower() == ".png" and not is_whole(path):
+        raise InputError("the PNG file is damaged or cut short (a chunk is missing or fails its CRC): "
+                         "expected a whole PNG", path)
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
         raise InputError(f"cannot read image: {oiio.geterror().strip() or 'unknown format'}", path)

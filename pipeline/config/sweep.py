@@ -102,5 +102,6 @@ def _point(base: LoadedConfig, template: dict, values: dict[str, object], name: 
         sets = [*base.sets, *(f"{k}={json.dumps(v)}" for k, v in values.items()), "sweep={}", f"name={name}"]
         return validate_doc(doc, base.path, doc.data, sets, base.data_root)
     except InputError as exc:
+        swept = next((k for k in values if (exc.key or "").startswith(k.split("[")[0])), None)
         raise InputError(f"sweep point {name}: {exc.message.removesuffix(' (from --set)')}", exc.path or base.path,
-                         exc.line or sweep_line, exc.key) from None
+                         exc.line or sweep_line, f"sweep.{swept}" if swept else exc.key) from None

@@ -43,6 +43,12 @@ class Mp4Writer:
         self.frames = 0
 
     def add(self, img: NDArray[np.uint8]) -> None:
+        try:
+            self._add(img)
+        except OSError as exc:  # a full disk: named as the video, not its temporary file
+            raise atomic.naming_final(exc, self.path) from None
+
+    def _add(self, img: NDArray[np.uint8]) -> None:
         if self._stream is None:
             h, w = img.shape[:2]
             if w % 2 or h % 2:
@@ -61,9 +67,13 @@ class Mp4Writer:
         if self._stream is None:
             self.abort()
             raise ValueError("no frames to encode")
-        for packet in self._stream.encode():
-            self._container.mux(packet)
-        self._container.close()
+        try:
+            for packet in self._stream.encode():
+                self._container.mux(packet)
+            self._container.close()
+        except OSError as exc:
+            self.abort()
+            raise atomic.naming_final(exc, self.path) from None
         self._ctx.__exit__(None, None, None)
         return self.path
 
