@@ -73,7 +73,7 @@ def test_thresholds_decide(tmp_path):
     ("size", "frame_00000.png: size mismatch: reference 80x60, candidate 40x30"),
     ("missing", "missing in the candidate: frame_00002.png"),
     ("extra", "not in the reference: frame_00009.png"),
-    ("corrupt", "cannot read image"),
+    ("corrupt", "the PNG file is damaged or cut short"),
     ("nothing", "reference not found"),
 ])
 def test_bad_input_exits_2_with_a_clear_message(folders, tmp_path, capsys, case, message):
