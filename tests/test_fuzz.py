@@ -208,3 +208,28 @@ def test_a_mutated_plate_strip_is_used_only_if_it_is_the_stored_one(tmp_path_fac
         assert not (folder / "s.plate").exists()
     else:
         assert np.array_equal(got[0], decode(good)[0]) and np.isfinite(got[0]).all()
+
+
+_MANIFEST = ('{"config_hash": "abc", "frames": {"count": 3, "video_fps": 30.0, "files": [{"path": '
+             '"frames/frame_00000.png"}, {"path": "frames/frame_00001.png"}]}, "config": {"warp": {"keys": '
+             '[[110, 80]], "curve": "smooth", "align_to": null}}, "name": "demo"}').encode()
+
+
+@settings(max_examples=600, derandomize=True, database=None, deadline=timedelta(seconds=5),
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_a_mutated_foreign_manifest_is_listed_or_called_unreadable(tmp_path_factory, data):
+    """Whatever another folder's manifest holds, the index lists the run or calls it unreadable
+    with a reason; it never raises, and every link it makes stays inside the root."""
+    from pipeline.outputs import pages
+
+    root = tmp_path_factory.mktemp("root")
+    (root / "run" / "frames").mkdir(parents=True)
+    (root / "run" / "frames" / "frame_00001.png").write_bytes(b"x")
+    (root / "run" / "manifest.json").write_bytes(data.draw(mutated(_MANIFEST)))
+    rows = pages.scan_runs(root)
+    assert [r.name for r in rows] == ["run"] and rows[0].status in ("done", "unreadable")
+    assert rows[0].status == "done" or rows[0].error.startswith("manifest.json: ")
+    page = pages.index_html(rows)
+    for link in re.findall(r'(?:src|href)="([^"]+)"', page):
+        assert not link.startswith(("/", "..")) and ":" not in link and "/../" not in link, link

@@ -47,7 +47,7 @@ def cluster():
     before = _listening()
     temp = tempfile.mkdtemp(prefix="ray-", dir="/tmp")  # short: Ray's socket paths must fit in 107 bytes
     os.environ["RAY_TMPDIR"] = temp
-    ray.init(num_cpus=2, include_dashboard=False, _temp_dir=temp, log_to_driver=False)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)  # RAY_TMPDIR: its session folder
     try:
         yield {"new_ports": _listening() - before}
     finally:
@@ -164,3 +164,62 @@ def test_the_local_backend_never_imports_ray(tmp_path):
             "assert code == 0, code\nassert 'ray' not in sys.modules, 'ray was imported'\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
+
+
+def _with_tmpdir(folder: str) -> list[int]:
+    from pipeline.jobs.ray_reaper import cluster_pids
+
+    return cluster_pids(folder)
+
+
+def test_a_killed_driver_leaves_no_task_writing_and_no_cluster_behind(tmp_path, variant):
+    """``kill -9`` of ``mocap render --backend ray`` during a 3-clip batch: 73 frames were on
+    disk at the kill and 105 later, written by a worker whose driver was gone, and the cluster
+    lived a minute more. Now the run's reaper ends the cluster and removes its session folder,
+    every task checks the run's lock before it writes, and a rerun completes the batch."""
+    configs = []
+    for name, key in (("a", "110:80"), ("b", "100:90"), ("c", "120:70")):
+        p = tmp_path / f"{name}.yaml"
+        p.write_text(CLIP.format(name=name, key=key, frames=60))
+        configs.append(str(p))
+    out = tmp_path / "out"
+    env = {k: v for k, v in os.environ.items() if k != "RAY_TMPDIR"}  # the module's cluster is not this one's
+    cmd = [sys.executable, "-m", "pipeline", "render", *configs, "--out-dir", str(out), "--backend", "ray",
+           "--segment-frames", "6", "--no-progress"]
+    driver = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)
+    deadline = time.monotonic() + 180
+    while len(list(out.glob("*/frames/*.png"))) < 12 and time.monotonic() < deadline and driver.poll() is None:
+        time.sleep(0.05)
+    folders = [str(p) for p in Path("/tmp").glob(f"mocap-ray-{driver.pid}-*")]
+    assert driver.poll() is None and len(folders) == 1, "the batch ended before it could be killed"
+    os.kill(driver.pid, signal.SIGKILL)
+    driver.wait()
+    time.sleep(1.0)  # a frame being renamed into place as the driver died may land
+    at_kill = len(list(out.glob("*/frames/*.png")))
+    deadline = time.monotonic() + 30
+    while (_with_tmpdir(folders[0]) or Path(folders[0]).exists()) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not _with_tmpdir(folders[0]), "processes of the killed run's cluster are still there"
+    assert not Path(folders[0]).exists(), "its session folder is still there"
+    time.sleep(3.0)
+    assert len(list(out.glob("*/frames/*.png"))) == at_kill < 180  # nothing wrote after the driver died
+    again = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert len(list(out.glob("*/frames/*.png"))) == 180
+    assert not list(Path("/tmp").glob(f"mocap-ray-{driver.pid}-*"))
+
+
+def test_a_task_whose_run_no_longer_holds_the_lock_writes_nothing(tmp_path):
+    """What stops a task of a dead driver on another machine, where no reaper reaches: the
+    lock's holder and token, checked before each write."""
+    from pipeline.jobs.lock import DriverGone, run_lock
+
+    with run_lock(tmp_path) as fence:
+        fence.check()  # held by this run
+    with pytest.raises(DriverGone, match="nobody holds"):
+        fence.check()
+    with run_lock(tmp_path) as newer:
+        with pytest.raises(DriverGone, match="another run holds"):
+            fence.check()
+        newer.check()

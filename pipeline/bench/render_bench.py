@@ -405,7 +405,8 @@ def bench_ray(variant: str, clips: int = 2, frames: int = 72) -> Result:
         sweep.write_text(text.replace("resolution: [320, 96], spp: 2", "resolution: [640, 180], spp: 4"))
         batch = expand(sweep)
         t0 = time.perf_counter()
-        ray.init(num_cpus=os.cpu_count(), include_dashboard=False, _temp_dir=str(out / "ray"), log_to_driver=False)
+        os.environ["RAY_TMPDIR"] = str(out / "ray")  # Ray's public setting for its session folder
+        ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False)
         start = time.perf_counter() - t0
         times = {}
         for backend in ("local", "ray", "local", "ray"):

@@ -166,14 +166,14 @@ def _prepare_all(planned, choice: VariantChoice | None, force: bool, locks: cont
     for outcome, (plan, _) in planned:
         atomic.inside(outcome.out_dir.parent, outcome.out_dir)
         try:
-            locks.enter_context(run_lock(outcome.out_dir))
+            fence = locks.enter_context(run_lock(outcome.out_dir))
         except OSError as exc:  # another run has it (FolderInUse), or the lock is a link or no file
             outcome.error = os_error_line(exc)
             log.error("%s: %s", outcome.name, exc)
             continue
         for note in plan.motion_notes:
             (log.warning if " guessed: " in note else log.info)("%s: %s", outcome.name, note)
-        prep = prepare(plan, choice, outcome.out_dir, force)
+        prep = prepare(plan, choice, outcome.out_dir, force, fence)
         outcome.frames = {"total": len(prep.order), "rendered": len(prep.todo), "reused": len(prep.done)}
         active.append(_Active(outcome, prep, len(prep.tasks)))
     return active

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from pipeline import atomic
 from pipeline.config.load import config_hash
+from pipeline.jobs.lock import Fence
 from pipeline.jobs.plan import Plan
 from pipeline.jobs.sink import GIF_MEMORY_WARNING, gif_frames_bytes
 from pipeline.jobs.workers import ONION, FrameFiles, carries_key
@@ -42,6 +43,7 @@ class Prepared:
     onion_key: str
     render_onion: bool  # the onion-skin still is wanted and not reusable
     plate: str | None = None  # the plates' checksum a reused frame must carry (None: full frames)
+    fence: Fence | None = None  # the run's lock: what a process writing for it checks first (a Ray task)
 
     def reusable(self, j: int) -> bool:
         """Frame ``j``'s files are on disk with this run's keys (a retried Ray segment asks)."""
@@ -84,12 +86,13 @@ def onion_key(plan: Plan, frame_key_: str) -> str:
                         "range": [int(plan.frames[0]), int(plan.frames[-1])]})
 
 
-def done_frames(plan: Plan, files: FrameFiles, key: str, plate: str | None = None) -> set[int]:
-    """Frames whose files exist and carry ``key`` (and ``plate``; complete by construction:
-    writes are atomic)."""
+def done_frames(plan: Plan, files: FrameFiles, key: str, plate: str | None = None,
+                among: set[int] | None = None) -> set[int]:
+    """Frames (of ``among``, default all) whose files exist and carry ``key`` (and ``plate``;
+    complete by construction: writes are atomic)."""
     if plate == UNPROVEN:
         return set()
-    return {j for j in map(int, plan.frames) if files.done(j, key, plate)}
+    return {j for j in (among if among is not None else map(int, plan.frames)) if files.done(j, key, plate)}
 
 
 UNPROVEN = "unproven"  # frames on a plate the store cannot show: rendered again, never reused
@@ -106,23 +109,27 @@ def plate_to_match(plan: Plan, choice: VariantChoice) -> str | None:
     return stored_checksum(job, PlateStore.default(), choice.variant, choice.llvm_path) or UNPROVEN
 
 
-def prepare(plan: Plan, choice: VariantChoice, out_dir: Path, force: bool) -> Prepared:
+def prepare(plan: Plan, choice: VariantChoice, out_dir: Path, force: bool, fence: Fence | None = None) -> Prepared:
     """Clear what an earlier run left unfinished in ``out_dir`` and find what is still to do
-    (everything with ``force``). The caller holds the folder's lock."""
+    (everything with ``force``). The caller holds the folder's lock (its ``fence``)."""
     files = FrameFiles(out_dir / "frames", plan.config.outputs.frames.exr)
     files.folder.mkdir(parents=True, exist_ok=True)
     if atomic.remove_partials(*run_folders(out_dir)):
         log.info("removed unfinished files of an interrupted run")
     key = frame_key(plan, choice.variant)
     forget_other_run(plan, out_dir)
-    plate = plate_to_match(plan, choice)
-    done = frozenset() if force else frozenset(done_frames(plan, files, key, plate))
+    done, plate = frozenset(), None
+    if not force and (keyed := done_frames(plan, files, key)):  # the store is read only for frames to reuse
+        plate = plate_to_match(plan, choice)
+        done = frozenset(keyed if plate is None else done_frames(plan, files, key, plate, among=keyed))
+    elif plan.job.plate is not None and plan.job.plate.used:
+        plate = UNPROVEN  # nothing to reuse now; a retried Ray segment reuses nothing either
     o_key = onion_key(plan, key)
     onion = plan.config.outputs.onion_skin.enabled
     if onion and not force and carries_key(out_dir / "figures" / "onion_skin.png", o_key):
         onion = False  # the same still as last time
     warn_gif_memory(plan)
-    return Prepared(plan, choice, out_dir, files, key, [int(j) for j in plan.frames], done, o_key, onion, plate)
+    return Prepared(plan, choice, out_dir, files, key, [int(j) for j in plan.frames], done, o_key, onion, plate, fence)
 
 
 def forget_other_run(plan: Plan, out_dir: Path) -> None:

@@ -25,6 +25,9 @@ from __future__ import annotations
 
 import math
 import os
+import subprocess
+import sys
+import tempfile
 import time
 from collections import OrderedDict
 from concurrent.futures import as_completed
@@ -47,18 +50,24 @@ SEGMENTS_PER_SLOT = 4  # so that the last segments even out across the task slot
 _process: dict = {}  # this Ray worker process: its variant, thread count and scenes
 
 
-def connect(address: str | None, temp_dir: str | None = None) -> None:
+def connect(address: str | None) -> None:
     """Join the cluster at ``address`` (``auto``, or ``HOST:PORT``), or start one on this machine
     bound to the loopback interface only (with ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0`` set before
-    Ray was imported, which the batch does); a driver that already called ``ray.init`` keeps its
-    own."""
+    Ray was imported, which the batch does), its session files in a folder of this run's own that
+    :mod:`~pipeline.jobs.ray_reaper` removes, with every process of the cluster, once this
+    process has ended, however it ends. A driver that already called ``ray.init`` keeps its own."""
     if ray.is_initialized():
         return
     if address is not None:
         ray.init(address=address, log_to_driver=False)
         return
-    ray.init(num_cpus=os.cpu_count(), include_dashboard=False, _node_ip_address="127.0.0.1", _temp_dir=temp_dir,
-             log_to_driver=False)
+    # short, under /tmp: Ray's socket paths must fit in 107 bytes
+    folder = tempfile.mkdtemp(prefix=f"mocap-ray-{os.getpid()}-", dir="/tmp" if os.path.isdir("/tmp") else None)
+    reaper = subprocess.Popen([sys.executable, "-m", "pipeline.jobs.ray_reaper", folder], stdin=subprocess.PIPE,
+                              env={k: v for k, v in os.environ.items() if k != "RAY_TMPDIR"}, start_new_session=True)
+    _process["reaper"] = reaper  # its pipe stays open as long as this process lives
+    os.environ["RAY_TMPDIR"] = folder  # Ray's public setting for its temp folder; every cluster process inherits it
+    ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False)
 
 
 CPUS_PER_TASK = 1
@@ -105,9 +114,12 @@ def render_segment(prep: Prepared, frames: list[int]) -> dict:
     t0 = time.perf_counter()
     _set_up(prep.choice)
     rendered, built = [], False
-    writer = FrameWriter(prep.files, prep.key, sink=None)  # a frame is written while the next renders
+    guard = prep.fence.check if prep.fence is not None else None  # a task of a driver that died writes nothing
+    writer = FrameWriter(prep.files, prep.key, sink=None, guard=guard)  # a frame is written while the next renders
     try:
         for j in frames:
+            if guard is not None:
+                guard()
             if prep.reusable(j):
                 continue
             renderer, new = _scene(prep)
@@ -130,6 +142,8 @@ def render_onion(prep: Prepared) -> dict:
     _set_up(prep.choice)
     o = prep.plan.config.outputs.onion_skin
     still = onion_skin(prep.plan.job, o.poses, tuple(o.resolution), o.spp, camera_spec(prep.plan.loaded), o.fade)
+    if prep.fence is not None:
+        prep.fence.check()
     write_png(prep.onion_path, still.image, {RENDER_KEY_ATTR: prep.onion_key})
     return {"frames": [], "rendered": [], "built": False, "pid": os.getpid(), "seconds": 0.0}
 
@@ -139,6 +153,8 @@ def encode_clip(prep: Prepared, *done: dict) -> dict:
     """After the clip's segments (``done``): its video, GIF, contact sheet, figures, warp files
     and manifest, from the frames in the output root."""
     t0 = time.perf_counter()
+    if prep.fence is not None:
+        prep.fence.check()
     # every segment is in, retries too: what a killed task was writing is litter now
     atomic.remove_partials(*run_folders(prep.out_dir))
     sink = FrameSink(prep.plan, prep.out_dir)

@@ -111,10 +111,10 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
     choice = choose_variant_of(loaded)
     out_dir = Path(out_root) / plan.name
     atomic.inside(out_root, out_dir)
-    with run_lock(out_dir):
+    with run_lock(out_dir) as fence:
         for note in plan.motion_notes:  # a guess is worth a line the user sees
             (log.warning if " guessed: " in note else log.info)("%s: %s", plan.name, note)
-        prep = prepare(plan, choice, out_dir, force)
+        prep = prepare(plan, choice, out_dir, force, fence)
         n_workers = default_workers() if n_workers is None else n_workers
         log.info("%s: %d frames, %d already rendered, %d to render with %d worker(s), %s", plan.name, len(prep.order),
                  len(prep.done), len(prep.todo), n_workers, choice.variant)

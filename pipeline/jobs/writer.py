@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import queue
 import threading
+from collections.abc import Callable
 
 import numpy as np
 
@@ -20,10 +21,12 @@ from pipeline.outputs.images import read_image, write_exr, write_png
 
 class FrameWriter:
     """Writes frames of render key ``key`` into ``files`` and feeds ``sink``. Without a sink only
-    :meth:`save` is for use (the benchmarks time frames with it)."""
+    :meth:`save` is for use (the benchmarks time frames with it). ``guard`` is called before each
+    write and stops the writer by raising (a Ray task's :meth:`~pipeline.jobs.lock.Fence.check`)."""
 
-    def __init__(self, files: FrameFiles, key: str, sink: FrameSink | None, depth: int = 8) -> None:
-        self.files, self.key, self.sink = files, key, sink
+    def __init__(self, files: FrameFiles, key: str, sink: FrameSink | None, depth: int = 8,
+                 guard: Callable[[], None] | None = None) -> None:
+        self.files, self.key, self.sink, self.guard = files, key, sink, guard
         self.queue: queue.Queue = queue.Queue(maxsize=depth)
         self.error: BaseException | None = None
         self.stopping = False  # abort(): write what is queued, feed nothing more
@@ -43,6 +46,8 @@ class FrameWriter:
                 self.error = exc
 
     def _write(self, j: int, image: np.ndarray, linear: np.ndarray | None, plate: str | None) -> None:
+        if self.guard is not None:
+            self.guard()
         meta = {RENDER_KEY_ATTR: self.key} | ({PLATE_ATTR: plate} if plate is not None else {})
         if self.files.exr and linear is not None:
             write_exr(self.files.exr_path(j), linear, meta)
