@@ -42,6 +42,6 @@ def mocap_dir() -> Path:
 def variant():
     """Mitsuba's variant for this test session: llvm_ad_rgb when a libLLVM >= 16 works, else
     scalar_rgb (set once; the variant is global to the process)."""
-    from pipeline.render.variant import select_variant
+    from pipeline.rendering.variant import select_variant
 
     return select_variant("auto")

@@ -323,7 +323,7 @@ def test_every_layout_and_camera_plans_from_a_bvh_config(camera, layout):
 
 def test_a_z_up_bvh_stands_upright_on_screen():
     """cxk.bvh is Z-up: turned Y-up for the renderer, its head projects above its feet."""
-    from pipeline.render.camera import project
+    from pipeline.rendering.camera import project
 
     plan = _plan("motion.bvh=data:bvh/video2bvh/cxk.bvh", "camera.preset=front")
     assert plan.up == "z" and "up guessed: z" in " ".join(plan.motion_notes)

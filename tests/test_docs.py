@@ -71,7 +71,7 @@ def test_the_readme_is_a_short_guide_with_pictures():
 
 def test_listed_commands_exist():
     listed = set(re.findall(r"^\| `mocap ([a-z-]+)", README, flags=re.M))
-    assert listed == set(cli.commands)
+    assert listed == set(cli.list_commands(None))
 
 
 @pytest.mark.parametrize("cfg", sorted((ROOT / "configs").glob("*.yaml")), ids=lambda p: p.stem)
@@ -83,17 +83,21 @@ def test_shipped_configs_validate(cfg, request, capsys):
     assert load_config(cfg).config.name == cfg.stem
 
 
-def test_python_api_example_runs(tmp_path, monkeypatch):
-    """The README's Python API block, run as written (in a scratch folder), with the shapes it claims."""
+@pytest.mark.render
+def test_python_api_example_runs(tmp_path, monkeypatch, variant):
+    """The README's Python API block, run as written (in a scratch folder holding a small
+    ``my_walk.yaml``), with the shapes it claims."""
     section = README[README.index("## Python API"):README.index("## Documentation")]
     code = section[section.index("```python\n") + 10: section.index("```", section.index("```python\n") + 10)]
     monkeypatch.chdir(tmp_path)
+    (tmp_path / "my_walk.yaml").write_text("render: {resolution: [64, 32], spp: 1}\nframes: {stop: 2}\n"
+                                            "outputs: {gif: false, onion_skin: false}\n")
     ns: dict = {}
     exec(compile(code, "README.md (Python API)", "exec"), ns)
-    m, j = ns["timemap"].n_output, ns["skel"].n_bones
+    j = ns["skel"].n_bones
     assert ns["poses"].orientation.shape == (ns["motion"].n_frames, j, 4)
-    assert ns["vertices"].shape == (m, ns["rig"].n_vertices, 3) and ns["vertices"].dtype.name == "float32"
-    assert (tmp_path / "warped.amc").is_file()
+    assert ns["warped"].n_frames == ns["timemap"].n_output
+    assert ns["result"].frames_total == 2 and ns["result"].manifest.is_file()
     import numpy as np
 
     rest = ns["mp"].forward_kinematics(ns["mp"].Motion.rest(ns["skel"]))

@@ -185,7 +185,7 @@ def test_a_mutated_bvh_is_read_or_refused_with_its_line(data):
 
 
 def _a_strip() -> bytes:
-    from pipeline.render.plate_store import encode
+    from pipeline.rendering.plate_store import encode
 
     rng = np.random.default_rng(7)
     return encode(rng.random((5, 7, 3)).astype(np.float32))
@@ -197,7 +197,7 @@ def _a_strip() -> bytes:
 def test_a_mutated_plate_strip_is_used_only_if_it_is_the_stored_one(tmp_path_factory, data):
     """Whatever a plate file holds, the store gives back either exactly the pixels that were
     saved or nothing (and then has removed the file); it never raises or blocks."""
-    from pipeline.render.plate_store import PlateStore, decode
+    from pipeline.rendering.plate_store import PlateStore, decode
 
     good = _a_strip()
     text = data.draw(mutated(good))

@@ -99,7 +99,7 @@ ANOTHER_CPU = """
 import ctypes, json, sys
 from pathlib import Path
 import numpy as np
-from pipeline.render.variant import select_variant
+from pipeline.rendering.variant import select_variant
 select_variant("llvm_ad_rgb")
 import drjit as dr
 dr.eval(dr.llvm.Float(1.0) + 1)  # the LLVM backend is up

@@ -1,4 +1,4 @@
-"""Background plates and crop windows (pipeline.render.plate): the same pictures, fewer rays.
+"""Background plates and crop windows (pipeline.rendering.plate): the same pictures, fewer rays.
 
 Quality is measured against 1024-spp full frames, in 8-bit sRGB, at small sizes so the suite
 stays quick; a composited frame must be at least as close to that reference as today's full
@@ -15,7 +15,7 @@ import pytest
 from pipeline.config.load import load_config
 from pipeline.jobs.plan import make_plan
 from pipeline.raster.srgb import linear_to_srgb8
-from pipeline.render import plate as pl
+from pipeline.rendering import plate as pl
 
 pytestmark = pytest.mark.render
 SMALL = ["render.resolution=[640,180]", "render.spp=8", "view.layout=side_by_side"]
@@ -28,7 +28,7 @@ def plan_of(*sets: str, config=None):
 def renders(plan, spp: int | None = None, plates: bool = True):
     """A frame renderer of ``plan``'s job: at ``spp`` (the windows stay the plan's), with or
     without plates."""
-    from pipeline.render.views import FrameRenderer
+    from pipeline.rendering.views import FrameRenderer
 
     job = plan.job
     if spp is not None:
@@ -118,7 +118,7 @@ def test_the_plate_alone_measures_50_db_against_1024_spp_on_every_shipped_look(v
         fr = renders(plan)
         plate = linear_to_srgb8(fr.plate(0).image).astype(float)
         ref_job = dataclasses.replace(plan.job, plate=dataclasses.replace(plan.job.plate, spp=1024))
-        from pipeline.render.views import FrameRenderer
+        from pipeline.rendering.views import FrameRenderer
 
         ref = linear_to_srgb8(FrameRenderer(ref_job, denoise=False).plate(0).image).astype(float)
         assert psnr(plate, ref) >= 50.0, look
@@ -170,7 +170,7 @@ def test_a_low_sun_grows_the_window_over_the_long_shadow():
     """A sun to the side of the view: at 20 degrees the shadow is nearly three times as long as
     the figure is tall, and every joint's shadow that falls in the panel falls in its frame's
     window; at 8 degrees the shadow crosses most of the panel, which is then rendered whole."""
-    from pipeline.render.camera import project
+    from pipeline.rendering.camera import project
 
     side = "scene.overrides.environment.sun.azimuth=125"  # across the view: the shadow runs sideways
     high = plan_of(side, "scene.overrides.environment.sun.elevation=60")
@@ -200,7 +200,7 @@ def test_a_figure_walking_across_the_panel_has_its_window_follow_it(mocap_dir):
     assert xs.max() - xs.min() > windows.largest[0] // 2  # it moves more than half its width
     cam, fig = plan.job.cameras[0], plan.job.scenes[0][0]
     w, h = plan.job.settings.width, plan.job.settings.height
-    from pipeline.render.camera import project
+    from pipeline.rendering.camera import project
 
     for j in range(0, plan.n_output, 7):  # every joint of every frame inside its window
         x0, y0, ww, hh = windows.at(j)
@@ -216,7 +216,7 @@ def test_the_manifest_says_whether_plates_were_used_and_why(tmp_path, preset, us
     import json
 
     from pipeline.cli import main
-    from pipeline.render import views
+    from pipeline.rendering import views
 
     monkeypatch.setenv("MOCAP_CACHE_DIR", str(tmp_path / "cache"))
     args = ["render", "--set", "render.resolution=[320,120]", "--set", "render.spp=1", "--set", "frames.stop=2",
@@ -254,8 +254,8 @@ def test_warps_of_one_take_share_their_framing_and_their_plate():
 
 
 def test_a_stored_plate_is_the_rendered_one_to_the_bit(tmp_path, variant, monkeypatch):
-    from pipeline.render import views
-    from pipeline.render.plate_store import PlateStore
+    from pipeline.rendering import views
+    from pipeline.rendering.plate_store import PlateStore
 
     store, plan = PlateStore(tmp_path), plan_of("render.spp=2")
     first = views.FrameRenderer(plan.job, denoise=False, plates=store)
@@ -286,9 +286,9 @@ def test_workers_share_a_plates_strips_and_a_dead_ones_strip_is_rendered_by_anot
     import threading
     import time
 
-    from pipeline.render import views
-    from pipeline.render.plate_source import plate_key
-    from pipeline.render.plate_store import PlateStore, digest
+    from pipeline.rendering import views
+    from pipeline.rendering.plate_source import plate_key
+    from pipeline.rendering.plate_store import PlateStore, digest
 
     store, plan = PlateStore(tmp_path), plan_of("render.spp=1")
     expected = views.FrameRenderer(plan.job, denoise=False).plate(0).image

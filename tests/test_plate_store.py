@@ -1,4 +1,4 @@
-"""The on-disk store of background plates (pipeline.render.plate_store): exact round trips, a
+"""The on-disk store of background plates (pipeline.rendering.plate_store): exact round trips, a
 size budget that drops the least recently used, and files it cannot trust removed, not used."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from pipeline.render.plate_store import MAGIC, PlateStore, checksum, decode, encode
+from pipeline.rendering.plate_store import MAGIC, PlateStore, checksum, decode, encode
 
 
 def plate(value: float, h: int = 4, w: int = 6) -> np.ndarray:

@@ -12,8 +12,8 @@ from pipeline.config.load import load_config
 from pipeline.jobs.plan import make_plan
 from pipeline.colors import linear_to_srgb
 from pipeline.outputs.images import read_image
-from pipeline.render.camera import project
-from pipeline.render.settings import effective_spp
+from pipeline.rendering.camera import project
+from pipeline.rendering.settings import effective_spp
 
 pytestmark = pytest.mark.render
 
@@ -27,7 +27,7 @@ def plan_of(*sets):
 @pytest.fixture(scope="module")
 def renderer_of(variant):
     """The frame renderer of a plan's render job."""
-    from pipeline.render.views import FrameRenderer
+    from pipeline.rendering.views import FrameRenderer
 
     return lambda plan, **kwargs: FrameRenderer(plan.job, **kwargs)
 
@@ -86,7 +86,7 @@ def test_open_capsule_ends_render_as_closed_ones(renderer_of):
     assert (np.abs(a - b).max(axis=-1) > 1e-6).sum() > 20  # the open rims would show through (57 px)
 
     from pipeline.jobs.plan import camera_spec
-    from pipeline.render.onion import onion_skin
+    from pipeline.rendering.onion import onion_skin
 
     def onion(p):
         return onion_skin(p.job, 3, (256, 96), 4, camera_spec(p.loaded), "transparent").image
@@ -146,8 +146,8 @@ def test_overlay_shows_both_colours_in_one_scene(renderer_of):
 def test_a_recoloured_scene_renders_as_one_built_in_that_colour(renderer_of):
     """The onion skin reuses one scene for both motions: set_colors must equal a fresh build."""
     from pipeline.geometry.capsules import rig_mesh
-    from pipeline.render.renderer import SceneRenderer
-    from pipeline.render.scene import MeshSpec
+    from pipeline.rendering.renderer import SceneRenderer
+    from pipeline.rendering.scene import MeshSpec
 
     plan = plan_of()
     cam, poses = plan.cameras[0], plan.scenes[0][0].poses
@@ -212,7 +212,7 @@ def test_llvm_probe_is_kept_on_disk_per_library(tmp_path, monkeypatch):
     """A probe runs once per library file: the answer is read back, and a changed file probes again."""
     import subprocess
 
-    from pipeline.render import variant as v
+    from pipeline.rendering import variant as v
 
     monkeypatch.setenv("MOCAP_CACHE_DIR", str(tmp_path / "cache"))
     lib = tmp_path / "libLLVM.so.99"
@@ -254,7 +254,7 @@ def test_the_denoiser_clears_see_through_speckle(renderer_of):
 def test_the_onion_skin_follows_the_denoise_setting(variant):
     pytest.importorskip("mitsuba_oidn")
     from pipeline.jobs.plan import camera_spec
-    from pipeline.render.onion import onion_skin
+    from pipeline.rendering.onion import onion_skin
 
     sets = ["outputs.onion_skin.fade=transparent"]
     plain, denoised = (plan_of(*sets, f"render.denoise={d}") for d in ("false", "true"))

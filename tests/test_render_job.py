@@ -160,7 +160,7 @@ import numpy as np
 from pipeline.config.load import load_config
 from pipeline.jobs import pool, workers
 from pipeline.jobs.plan import make_plan
-from pipeline.render.variant import choose_variant
+from pipeline.rendering.variant import choose_variant
 
 plan = make_plan(load_config(sys.argv[1]))
 pool.deaf_to_stop_signals()  # as a worker of the pool is

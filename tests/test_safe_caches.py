@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from pipeline.cli import main
-from pipeline.render import plate as pl
-from pipeline.render.plate_store import encode
+from pipeline.rendering import plate as pl
+from pipeline.rendering.plate_store import encode
 
 PLATED = ["render", "--set", "render.resolution=[320,120]", "--set", "render.spp=1", "--set", "frames.stop=3",
           "--set", "camera.preset=three_quarter", "--set", "outputs.gif=false", "--set", "outputs.onion_skin=false",

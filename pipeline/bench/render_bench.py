@@ -66,7 +66,7 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
     ``workers`` processes in steady state on twice the frames, with plates (when the camera
     allows them) against full frames, the plates' one-off cost apart; ``target``: the demo's
     case, also timed at equal quality (:func:`bench_equal_quality`, judged by :data:`TARGET_FPS`)."""
-    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
+    from pipeline.rendering.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
 
     plan, full_plan = _plan(sets), _plan([*sets, "render.plate=off"])
     frames = np.linspace(0, plan.n_output - 1, n_frames).astype(int)
@@ -125,7 +125,7 @@ def bench_equal_quality(label: str, sets: list[str], choice, n_frames: int = 24,
     job's steady state at that count. A plate's clean background lifts a frame's PSNR, so it
     needs fewer samples than a full frame for the same quality: the rendering comparison at
     equal error, which the issue's target (frames/s at >= 40 dB) asks for."""
-    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
+    from pipeline.rendering.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
 
     base = _plan(sets)
     picks = base.n_output * np.array([1, 2]) // 3
@@ -160,7 +160,7 @@ def bench_equal_quality(label: str, sets: list[str], choice, n_frames: int = 24,
 
 def _references(plan, frames, spp: int) -> list[np.ndarray]:
     """Full frames of ``plan`` at ``spp`` (side by side, linear), one per frame of ``frames``."""
-    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
+    from pipeline.rendering.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
 
     job = dataclasses.replace(plan.job, plate=None, settings=dataclasses.replace(plan.job.settings, spp=spp))
     fr = FrameRenderer(job, denoise=False)
@@ -185,7 +185,7 @@ def _writer(folder: Path):
 
 
 def _timed_frames(render, frames: np.ndarray, folder: Path) -> tuple[float, float]:
-    """Wall seconds to make ``render(j)`` (a :class:`~pipeline.render.views.Frame`) of every
+    """Wall seconds to make ``render(j)`` (a :class:`~pipeline.rendering.views.Frame`) of every
     frame with its PNG written by the job's writer, and the seconds inside mi.render."""
     writer, inside = _writer(folder), 0.0
     t0 = time.perf_counter()
@@ -218,7 +218,7 @@ def _compile_kernels(plan) -> None:
     """Render, in this process, a frame of each window size ``plan``'s clip uses: Dr.Jit compiles
     a kernel per film size, once per machine (its disk cache keeps them for every later process),
     so a steady state that met a new size would time a one-off compile."""
-    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
+    from pipeline.rendering.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
 
     if plan.job.plate is None or not plan.job.plate.used:
         return  # full frames: one size, compiled by each worker's first frame
@@ -232,7 +232,7 @@ def _compile_kernels(plan) -> None:
 
 def bench_memory(n_frames: int = 1000, baseline_frames: int = 100) -> Result:
     """Resident memory growth over many frames: update in place vs load_dict per frame."""
-    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
+    from pipeline.rendering.views import FrameRenderer  # loads Mitsuba: after the case has chosen the variant
 
     plan = _plan(["render.resolution=[160,90]", "render.spp=1"])
     fr = FrameRenderer(plan.job)

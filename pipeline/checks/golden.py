@@ -24,19 +24,15 @@ import numpy as np
 from pipeline import atomic
 from pipeline.machine import differences, pixel_identity
 from pipeline.checks.report import Summary, diff_images
+from pipeline.checks.update import UPDATE_ENV, update_requested
 from pipeline.config.load import LoadedConfig, load_config, where
 from pipeline.errors import InputError
 from pipeline.outputs.images import read_image, write_png
 from pipeline.jobs.plan import make_plan
-from pipeline.render.variant import select_variant
+from pipeline.rendering.variant import select_variant
 from pipeline.machine import package_versions
 
-UPDATE_ENV = "MOCAP_UPDATE_GOLDENS"
 META = "golden.json"
-
-
-def update_requested(flag: bool = False) -> bool:
-    return flag or os.environ.get(UPDATE_ENV, "").lower() in ("1", "true", "yes")
 
 
 @dataclass
@@ -64,7 +60,7 @@ def check_settings(loaded: LoadedConfig) -> LoadedConfig:
 
 def render_check(loaded: LoadedConfig) -> tuple[str, dict[str, np.ndarray], dict]:
     """``(name, {file name: (H, W, 3) uint8}, metadata)`` of the config's check frames."""
-    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the variant is set
+    from pipeline.rendering.views import FrameRenderer  # loads Mitsuba: after the variant is set
 
     checked = check_settings(loaded)
     plan = make_plan(checked)

@@ -19,8 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.checks.golden import update_requested
-import numpy as np
+from pipeline.checks.update import update_requested  # nothing else loads until a test uses ``golden``
 
 
 def pytest_addoption(parser) -> None:
@@ -40,7 +39,9 @@ class GoldenChecker:
         """Compare an ``(H, W, 3)`` image (uint8 or float in [0, 1]) or an image file with
         ``<golden_dir>/<name>.png``."""
 
-        from pipeline.checks.report import diff_images  # a plugin loads in every pytest session of the venv: its imports wait for use
+        import numpy as np  # a plugin loads in every pytest session of the venv: its imports wait for use
+
+        from pipeline.checks.report import diff_images
         from pipeline.config.models import Thresholds
         from pipeline.outputs.images import read_image, write_png
         from pipeline.raster.srgb import to_uint8

@@ -10,35 +10,68 @@ by SIGTERM (handled like Ctrl-C: one line, unfinished files removed, workers gon
 from __future__ import annotations
 
 import contextlib
-import enum
+import importlib
 import logging
 import os
 import signal
 import sys
+import tempfile
 import threading
+import traceback
 
 import click
 
 from pipeline import __version__
+from pipeline.cli.status import ExitStatus
 from pipeline.errors import InputError, Terminated, os_error_line, stop_signal
-import tempfile
-import traceback
 
 
-class ExitStatus(enum.IntEnum):
-    OK = 0
-    CHECK_FAILED = 1  # diff / check found a difference over the thresholds
-    BAD_INPUT = 2  # malformed file, bad config, impossible warp, usage error
-    RUN_FAILED = 3  # a render could not go on (a worker died, a file could not be written); its frames so far are kept
-    INTERNAL_ERROR = 4  # a bug: the traceback is saved, not shown
-    INTERRUPTED = 130  # Ctrl-C (128 + SIGINT)
-    TERMINATED = 143  # SIGTERM (128 + it), handled as Ctrl-C is
-    OUTPUT_CLOSED = 141  # the pipe reading the output closed (``| head``): 128 + SIGPIPE, as a shell reports it
+# Every command: where it lives and its one-line help, so that ``mocap --help`` imports none of
+# them (tests/test_cli_start.py checks each line against the command's own docstring).
+COMMANDS = {
+    "export": ("pipeline.cli.mocap_commands", "export", "World position of every joint, every frame."),
+    "warp": ("pipeline.cli.mocap_commands", "warp",
+             "Retime a motion and write it as AMC or BVH (each joint's own channel order kept)."),
+    "align": ("pipeline.cli.mocap_commands", "align",
+              "Find by dynamic time warping when each REFERENCE frame happens in MOTION."),
+    "convert": ("pipeline.cli.mocap_commands", "convert",
+                "Write a motion as BVH: an ASF/AMC pair converted (one joint per bone, in the ASF's length unit), "
+                "or a BVH written again in this tool's layout."),
+    "render": ("pipeline.cli.render_commands", "render",
+               "Render CONFIG (default: configs/demo.yaml, the built-in demo) to outputs/<name>/."),
+    "render-frame": ("pipeline.cli.render_commands", "render_frame",
+                     "Render one output frame of CONFIG (default: the built-in demo) to an image, for a quick look."),
+    "validate": ("pipeline.cli.render_commands", "validate",
+                 "Check CONFIG without rendering: keys, types, files, warp and frame range (of every point of its "
+                 "sweep, if it has one)."),
+    "schema": ("pipeline.cli.render_commands", "schema",
+               "Print the JSON Schema of run configs (point your editor's YAML support at it)."),
+    "diff": ("pipeline.cli.check_commands", "diff", "Compare two images, or two folders of frames matched by name."),
+    "check": ("pipeline.cli.check_commands", "check",
+              "Render CONFIG's check frames and compare them with its goldens (exit 1 when they differ)."),
+    "bench": ("pipeline.cli.bench_command", "bench",
+              "Measure speed against baselines in the same run; print ratios and targets."),
+}
 
 
 class _Commands(click.Group):
-    """The ``mocap`` group. A command whose output pipe closes (``mocap ... | head``) ends with
-    :attr:`ExitStatus.OUTPUT_CLOSED`, where click would exit 1 ("differences found" here)."""
+    """The ``mocap`` group: each command imported when it runs (or its own ``--help`` is asked
+    for), never for the group's help. A command whose output pipe closes (``mocap ... | head``)
+    ends with :attr:`ExitStatus.OUTPUT_CLOSED`, where click would exit 1 ("differences found" here)."""
+
+    def list_commands(self, ctx) -> list[str]:
+        return sorted(COMMANDS)
+
+    def get_command(self, ctx, name: str):
+        if name not in COMMANDS:
+            return None
+        module, attr, _ = COMMANDS[name]
+        return getattr(importlib.import_module(module), attr)
+
+    def format_commands(self, ctx, formatter) -> None:
+        rows = [(name, COMMANDS[name][2]) for name in self.list_commands(ctx)]
+        with formatter.section("Commands"):
+            formatter.write_dl(rows)
 
     def invoke(self, ctx: click.Context):
         try:
@@ -55,25 +88,6 @@ def cli(verbose: int, quiet: bool) -> None:
     """Motion capture (ASF/AMC) to rendered original-vs-warped comparison clips."""
     level = logging.ERROR if quiet else (logging.WARNING, logging.INFO, logging.DEBUG)[min(verbose, 2)]
     logging.basicConfig(level=level, format="%(levelname)s: %(message)s", stream=sys.stderr, force=True)
-
-
-def _register() -> None:
-    from pipeline.cli import bench_command, check_commands, mocap_commands, render_commands  # each imports its stage when run, so --help and validate start fast
-
-    cli.add_command(mocap_commands.export)
-    cli.add_command(mocap_commands.warp)
-    cli.add_command(mocap_commands.align)
-    cli.add_command(mocap_commands.convert)
-    cli.add_command(render_commands.render)
-    cli.add_command(render_commands.render_frame)
-    cli.add_command(render_commands.validate)
-    cli.add_command(render_commands.schema)
-    cli.add_command(check_commands.diff)
-    cli.add_command(check_commands.check)
-    cli.add_command(bench_command.bench)
-
-
-_register()
 
 
 def run() -> None:

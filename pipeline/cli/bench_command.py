@@ -94,7 +94,7 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
             results.append(mocap_bench.bench_export_memory(asf, amc))
         if {"render", "memory", "e2e", "workers", "batch", "ray"} & set(cases):
             from pipeline.bench import render_bench  # a stage's imports wait until its command runs (fast --help)
-            from pipeline.render.variant import select_variant
+            from pipeline.rendering.variant import select_variant
 
             choice = select_variant(variant)
             click.echo(f"variant: {choice.variant} ({choice.reason})")

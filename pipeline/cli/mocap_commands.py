@@ -7,41 +7,61 @@ import typing
 from pathlib import Path
 
 import click
-from pydantic import ValidationError
 
-from pipeline import atomic
-from pipeline.config.paths import data_root
-from pipeline.config.base import validation_error
-from pipeline.config.warp_model import WarpConfig, to_spec
-from pipeline.jobs.inputs import warp_from_file
 from pipeline.errors import InputError
-from pipeline.mocap.amc import read_amc
-from pipeline.mocap.amc_writer import write_amc
-from pipeline.mocap.asf import read_asf
-from pipeline.mocap.bvh import UNITS_M, read_bvh
-from pipeline.kinematics.fk import forward_kinematics
-from pipeline.kinematics.up import UP_AXES, guess_up
-from pipeline.mocap.motion import DEFAULT_FPS, Motion
-from pipeline.outputs.bvh import write_bvh
-from pipeline.outputs.joints import UNITS, joint_layout, write_joints
-from pipeline.timewarp.dtw import align as dtw_align
-from pipeline.timewarp.resample import resample
-from pipeline.timewarp.spec import WarpSpec, warp_motion
-from pipeline.timewarp.timemap import TimeMap
+from pipeline.mocap.bvh import UNITS_M
+from pipeline.mocap.motion import DEFAULT_FPS
+from pipeline.outputs.joints import UNITS
 
+if typing.TYPE_CHECKING:
+    from pipeline.mocap.motion import Motion
+    from pipeline.timewarp.spec import WarpSpec
+    from pipeline.timewarp.timemap import TimeMap
+
+# Beyond the readers' constants above (numpy), the stages load when a command runs, not for
+# --help: each function imports what it uses.
 _file = click.Path(path_type=Path, dir_okay=False)
 _positive = click.FloatRange(min=0, min_open=True)
 
 
-def _about(key: str) -> str:
-    """The help of a warp flag: the config key's own description and default (one schema)."""
-    info = WarpConfig.model_fields[key]
-    default = "" if info.default is None else f" [default: {info.default}]"
-    return f"{info.description}{default} (warp.{key} in a config)"
+def _warp_field(key: str):
+    from pipeline.config.warp_model import WarpConfig  # pydantic: only when a warp flag's help is shown
+
+    return WarpConfig.model_fields[key]
 
 
-def _choices(key: str) -> click.Choice:
-    return click.Choice(typing.get_args(WarpConfig.model_fields[key].annotation))
+class _WarpFlag(click.Option):
+    """A flag of one key of the config's warp section: its help (the key's own description and
+    default) read from the warp model when shown (one schema, and no pydantic for a command's run)."""
+
+    def __init__(self, *decls, key: str, **attrs) -> None:
+        self.key = key
+        super().__init__(*decls, **attrs)
+
+    @property
+    def help(self) -> str:
+        info = _warp_field(self.key)
+        default = "" if info.default is None else f" [default: {info.default}]"
+        return f"{info.description}{default} (warp.{self.key} in a config)"
+
+    @help.setter
+    def help(self, _value) -> None:  # click sets it in __init__; the property is the help
+        pass
+
+
+class _WarpChoice(click.Choice):
+    """The values a warp key allows, from the warp model (read when needed)."""
+
+    def __init__(self, key: str) -> None:
+        self.key, self.case_sensitive = key, True
+
+    @property
+    def choices(self) -> tuple:
+        return typing.get_args(_warp_field(self.key).annotation)
+
+    @choices.setter
+    def choices(self, _value) -> None:
+        pass
 
 
 # Each flag sets one key of the config's warp section and is validated by its model; unset flags
@@ -49,12 +69,12 @@ def _choices(key: str) -> click.Choice:
 _WARP_OPTIONS = (
     click.option("--warp", "keys", multiple=True, metavar="OLD:NEW",
                  help="Show input frame OLD at output frame NEW (0-based rows); repeatable (warp.keys in a config)."),
-    click.option("--frames", type=int, help=_about("frames")),
-    click.option("--curve", type=_choices("curve"), help=_about("curve")),
-    click.option("--speed", type=float, help=_about("speed")),
-    click.option("--fps-out", type=float, help=_about("fps")),
+    click.option("--frames", type=int, cls=_WarpFlag, key="frames"),
+    click.option("--curve", type=_WarpChoice("curve"), cls=_WarpFlag, key="curve"),
+    click.option("--speed", type=float, cls=_WarpFlag, key="speed"),
+    click.option("--fps-out", type=float, cls=_WarpFlag, key="fps"),
     click.option("--no-pin-ends", is_flag=True, default=None, help="Do not pin first->first and last->last (warp.pin_ends: false)."),
-    click.option("--interpolation", type=_choices("interpolation"), help=_about("interpolation")),
+    click.option("--interpolation", type=_WarpChoice("interpolation"), cls=_WarpFlag, key="interpolation"),
     click.option("--spec", type=_file, help="A YAML warp spec (a 'warp:' section or its contents) instead of the flags."),
     click.option("--data-root", type=click.Path(path_type=Path, file_okay=False),
                  help="Where 'data:' paths in a spec point (default: $MOCAP_DATA)."),
@@ -101,6 +121,10 @@ def _unit(text: str) -> str | float:
 
 def _load_motion(files: tuple[Path, ...], fps: float | None, bvh_units: str = "auto") -> Motion:
     """A motion from ``MOTION.bvh`` or ``SKELETON.asf MOTION.amc``."""
+    from pipeline.mocap.amc import read_amc
+    from pipeline.mocap.asf import read_asf
+    from pipeline.mocap.bvh import read_bvh
+
     if len(files) == 1 and files[0].suffix.lower() == ".bvh":
         return read_bvh(files[0], _unit(bvh_units), fps)
     if len(files) == 2:
@@ -116,11 +140,17 @@ def _named(files: tuple[Path, ...], names: tuple[str, ...] = ("SKELETON", "MOTIO
 
 def _up_axis(motion: Motion) -> int:
     """The motion's up axis for DTW: Y for ASF/AMC, guessed for BVH."""
+    from pipeline.kinematics.fk import forward_kinematics
+    from pipeline.kinematics.up import UP_AXES, guess_up
+
     return 1 if motion.skeleton.bvh is None else UP_AXES[guess_up(forward_kinematics(motion))[0]]
 
 
 def _write_motion(motion: Motion, path: Path, comment: str) -> None:
     """AMC (for an ASF/AMC motion) or BVH, by the suffix."""
+    from pipeline.mocap.amc_writer import write_amc
+    from pipeline.outputs.bvh import write_bvh
+
     if path.suffix.lower() == ".bvh":
         write_bvh(motion, path)
     elif motion.skeleton.bvh is not None:
@@ -133,15 +163,27 @@ _FLAG_OF = {"keys": "--warp", "frames": "--frames", "curve": "--curve", "speed":
             "pin_ends": "--no-pin-ends", "interpolation": "--interpolation"}
 
 
-def _spec(motion: Motion, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec, data_root_dir) -> WarpSpec:
-    """The warp the flags (or ``--spec``) describe, validated by the config's warp model."""
+def _spec(motion: Motion, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec,
+          data_root_dir) -> WarpSpec | None:
+    """The warp the flags (or ``--spec``) describe, validated by the config's warp model; None
+    when neither is given (then nothing of the warp stage or the config models loads)."""
     given = {"keys": list(keys) or None, "frames": frames, "curve": curve, "speed": speed, "fps": fps_out,
              "pin_ends": False if no_pin_ends else None, "interpolation": interpolation}
     given = {k: v for k, v in given.items() if v is not None}
     if spec is not None:
         if given:
             raise click.UsageError("give either --spec or warp flags, not both")
+        from pipeline.config.paths import data_root
+        from pipeline.jobs.inputs import warp_from_file
+
         return warp_from_file(spec, motion, data_root(data_root_dir), _up_axis(motion))
+    if not given:
+        return None
+    from pydantic import ValidationError
+
+    from pipeline.config.base import validation_error
+    from pipeline.config.warp_model import WarpConfig, to_spec
+
     try:
         cfg = WarpConfig.model_validate(given)
     except ValidationError as exc:
@@ -153,6 +195,8 @@ def _spec(motion: Motion, keys, frames, curve, speed, fps_out, no_pin_ends, inte
 
 def write_timemap(tm: TimeMap, path: Path) -> Path:
     """Write a time map as ``.csv`` (one row per output frame) or ``.json``, atomically."""
+    from pipeline import atomic
+
     suffix = path.suffix.lower()
     if suffix == ".csv":
         atomic.write_text(path, tm.to_csv())
@@ -185,12 +229,16 @@ def export(files, output, units, fps, bvh_units, keys, frames, curve, speed, fps
     JOINT's origin, named as in the file. With warp options the warped motion is exported
     instead (same layout).
     """
+    from pipeline.outputs.joints import joint_layout, write_joints
+
     check_outputs({**_named(files), "--spec": spec},
                   {"--output": (output, (".npz", ".csv"))})
     mot = _load_motion(files, fps, bvh_units)
     warp = _spec(mot, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec, data_root)
     note = ""
-    if not warp.is_identity:
+    if warp is not None and not warp.is_identity:
+        from pipeline.timewarp.spec import warp_motion
+
         mot, tm = warp_motion(mot, warp)
         note = f", warped: {_describe(tm)}"
     path = write_joints(mot, output, units)
@@ -214,11 +262,14 @@ def warp(files, output, map_path, fps, bvh_units, align_to, align_skeleton, keys
     Keys move poses in time: --warp 160:150 shows input frame 160 at output frame 150, with the
     first and last frames pinned. A warped AMC loads with SKELETON in any Acclaim reader.
     """
+    from pipeline.config.warp_model import warp_spec
+    from pipeline.timewarp.spec import warp_motion
+
     check_outputs({**_named(files), "--align-to": align_to,
                    "--align-skeleton": align_skeleton, "--spec": spec},
                   {"--output": (output, (".amc", ".bvh")), "--map": (map_path, (".csv", ".json"))})
     mot = _load_motion(files, fps, bvh_units)
-    ws = _spec(mot, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec, data_root)
+    ws = _spec(mot, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec, data_root) or warp_spec()
     if align_to is not None:
         if ws.keys or ws.frames is not None:
             raise click.UsageError("give either --align-to or keys/--frames, not both")
@@ -240,6 +291,9 @@ def warp(files, output, map_path, fps, bvh_units, align_to, align_skeleton, keys
 def convert(files, output, fps, bvh_units):
     """Write a motion as BVH: an ASF/AMC pair converted (one joint per bone, in the ASF's length
     unit), or a BVH written again in this tool's layout. FK of the result equals FK of the input."""
+    from pipeline.outputs.bvh import write_bvh
+    from pipeline.outputs.joints import joint_layout
+
     check_outputs(_named(files), {"--output": (output, (".bvh",))})
     mot = _load_motion(files, fps, bvh_units)
     write_bvh(mot, output)
@@ -266,6 +320,9 @@ def align(files, reference_skeleton, output, amc_out, bvh_out, fps, bvh_units, b
     The time map has one row per reference frame; resampling MOTION with it (--amc, --bvh) plays
     it in step with REFERENCE.
     """
+    from pipeline.timewarp.dtw import align as dtw_align
+    from pipeline.timewarp.resample import resample
+
     w = {}
     for item in weights:
         name, _, value = item.partition("=")

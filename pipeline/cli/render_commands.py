@@ -12,8 +12,7 @@ from pathlib import Path
 
 import click
 
-from pipeline.config.load import load_config
-from pipeline.config.sweep import ClipError, expand
+from pipeline.cli.status import ExitStatus
 from pipeline.errors import InputError
 import io
 import json
@@ -58,6 +57,8 @@ def config_files(patterns: tuple[str, ...]) -> list[Path | None]:
 
 
 def load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys):
+    from pipeline.config.load import load_config  # pydantic and the YAML reader wait until a command runs
+
     return load_config(config, cli_sets(sets, skeleton_file, motion_file, warp_keys), data_root)
 
 
@@ -88,7 +89,7 @@ def render_frame(config, sets, data_root, skeleton_file, motion_file, warp_keys,
     """Render one output frame of CONFIG (default: the built-in demo) to an image, for a quick look."""
     from pipeline.jobs.plan import make_plan  # a stage's imports wait until its command runs (fast --help)
     from pipeline.outputs.images import write_exr, write_png
-    from pipeline.render.variant import select_variant
+    from pipeline.rendering.variant import select_variant
 
     loaded = load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys)
     plan = make_plan(loaded)
@@ -98,7 +99,7 @@ def render_frame(config, sets, data_root, skeleton_file, motion_file, warp_keys,
     if frame_index >= plan.n_output:
         raise InputError(f"--frame {frame_index} is past the last output frame ({plan.n_output - 1})")
     choice = select_variant(loaded.config.render.variant)
-    from pipeline.render.views import FrameRenderer  # loads Mitsuba: after the variant is set
+    from pipeline.rendering.views import FrameRenderer  # loads Mitsuba: after the variant is set
 
     t0 = time.perf_counter()
     frame = FrameRenderer(plan.job).frame(frame_index, labels=not no_labels)
@@ -142,6 +143,8 @@ def render(configs, sets, data_root, skeleton_file, motion_file, warp_keys, out_
     Several configs (or quoted patterns: 'configs/course/*.yaml'), or a config with a sweep:,
     render as one batch with one pool of workers, and outputs/index.json lists every clip.
     """
+    from pipeline.config.sweep import ClipError  # a stage's imports wait until its command runs (fast --help)
+
     clips = _clips(config_files(configs), sets, data_root, skeleton_file, motion_file, warp_keys, fail_fast)
     if dry_run:
         for clip in clips:
@@ -158,6 +161,8 @@ def render(configs, sets, data_root, skeleton_file, motion_file, warp_keys, out_
 def _clips(files, sets, data_root, skeleton_file, motion_file, warp_keys, fail_fast: bool) -> list:
     """Every clip the command names, each config expanded by its sweep; with several configs a
     bad one is a failed clip of the batch (with one, or with --fail-fast, its error)."""
+    from pipeline.config.sweep import ClipError, expand
+
     extra = cli_sets(sets, skeleton_file, motion_file, warp_keys)
     clips = []
     for f in files:
@@ -206,7 +211,6 @@ def _render_batch(clips, out_dir: Path, workers, threads, force: bool, no_progre
 @contextlib.contextmanager
 def _stopped_runs():
     """A stopped or failed run's last words, and its exit status."""
-    from pipeline.cli.app import ExitStatus  # app imports this module: a cycle at import time
     from pipeline.jobs import render_job  # a stage's imports wait until its command runs (fast --help)
 
     try:
@@ -297,6 +301,8 @@ def validate(configs, sets, data_root, skeleton_file, motion_file, warp_keys):
 
 
 def _validate_one(config, sets, data_root, check_config) -> None:
+    from pipeline.config.sweep import expand
+
     for clip in expand(config, sets, data_root):
         loaded = clip.loaded
         try:

@@ -6,6 +6,7 @@ with ``--set`` are reported as coming from the command line.
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 from dataclasses import dataclass
@@ -39,7 +40,7 @@ class LoadedConfig:
     @property
     def name(self) -> str:
         """The run's name: ``name:``, else made from the config file's name (both checked)."""
-        return self.config.name or from_stem(self.path.stem)
+        return self.config.name or (from_stem(self.path.stem) if self.path is not None else "run")
 
     def resolved(self) -> dict:
         """Every value, defaults included, as plain JSON data (what the hash covers)."""
@@ -103,10 +104,23 @@ def load_config(path: str | Path | None = None, sets: list[str] | tuple[str, ...
     return validate_doc(doc, path, apply_sets(doc.data, list(sets), doc), sets, root)
 
 
-def validate_doc(doc: YamlDoc, path: Path, data: dict, sets: list[str] | tuple[str, ...] = (),
-                 root: str | Path | None = None) -> LoadedConfig:
-    """``data`` (``doc``'s, overridden) validated as the config at ``path``."""
-    base = path.resolve().parent
+def config_from_data(data: dict, sets: list[str] | tuple[str, ...] = (), root: str | Path | None = None,
+                     base: str | Path | None = None) -> LoadedConfig:
+    """A config given as data (the dict a YAML file would hold) instead of a file, overridden by
+    ``sets`` and validated; relative paths in it are relative to ``base`` (default: the current
+    folder). Without a ``name`` it renders as ``run``."""
+    if not isinstance(data, dict):
+        raise InputError(f"expected a config as a mapping of sections (motion, warp, view, ...), got {type(data).__name__}")
+    doc = YamlDoc(copy.deepcopy(data), None, {})
+    apply_sets(doc.data, list(sets), doc)
+    return validate_doc(doc, None, doc.data, tuple(sets), root, Path(base) if base is not None else Path.cwd())
+
+
+def validate_doc(doc: YamlDoc, path: Path | None, data: dict, sets: list[str] | tuple[str, ...] = (),
+                 root: str | Path | None = None, base: Path | None = None) -> LoadedConfig:
+    """``data`` (``doc``'s, overridden) validated as the config at ``path`` (None: given as data,
+    its relative paths under ``base``)."""
+    base = path.resolve().parent if path is not None else (base or Path.cwd()).resolve()
     try:
         config = Config.model_validate(data)
     except ValidationError as exc:

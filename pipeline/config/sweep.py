@@ -81,7 +81,11 @@ def expand(path: str | Path | None, sets: list[str] | tuple[str, ...] = (), root
     """The clips of a config: itself, or one per point of its sweep (each validated here, so a
     bad point stops the batch before anything renders). The file is read once; each point is
     the config's data with its values set, said to come from the sweep's lines."""
-    base = load_config(path, sets, root)
+    return expand_config(load_config(path, sets, root))
+
+
+def expand_config(base: LoadedConfig) -> list[Clip]:
+    """The clips of a loaded config (see :func:`expand`)."""
     sweep = base.config.sweep
     if not sweep:
         return [Clip(base)]

@@ -37,7 +37,7 @@ from pipeline.jobs.sink import FrameSink
 from pipeline.jobs.workers import RenderPool, WorkerDied
 from pipeline.jobs.writer import FrameWriter
 from pipeline.outputs import pages
-from pipeline.render.variant import VariantChoice
+from pipeline.rendering.variant import VariantChoice
 
 log = logging.getLogger(__name__)
 INDEX = "index.json"

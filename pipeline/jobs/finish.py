@@ -22,8 +22,8 @@ from pipeline.outputs.bvh import write_bvh
 from pipeline.outputs import pages
 from pipeline.outputs.manifest import file_entry, write_manifest
 from pipeline.outputs.tables import csv_text, write_tables
-from pipeline.render.plate import PLATE_STRIPS
-from pipeline.render.variant import VariantChoice
+from pipeline.rendering.plate import PLATE_STRIPS
+from pipeline.rendering.variant import VariantChoice
 from pipeline.timewarp.resample import resample
 from pipeline.timewarp.spec import build_timemap, retime
 from pipeline.timewarp.timemap import TimeMap
@@ -123,7 +123,7 @@ def after_frames_with_plots(plan: Plan, out_dir: Path, sink, onion: Path | None)
 
 def _plate_entry(plan: Plan, result) -> dict | None:
     """The plan's plate decision, with how many plate strips this run rendered (of
-    :data:`~pipeline.render.plate.PLATE_STRIPS` a plate; the others were read from the store)
+    :data:`~pipeline.rendering.plate.PLATE_STRIPS` a plate; the others were read from the store)
     and what the plates took, rendered or read (on Ray, the tasks' counts are not gathered)."""
     if plan.job.plate is None:
         return None

@@ -32,14 +32,14 @@ from pipeline.kinematics.fk import Poses, forward_kinematics
 from pipeline.mocap.motion import Motion
 from pipeline.mocap.skeleton import Skeleton
 from pipeline.machine import package_versions
-from pipeline.render.camera import CameraPath, CameraSpec, camera_paths
-from pipeline.render.job import Figure, RenderJob
-from pipeline.render.plate import plan_plates
-from pipeline.render.denoise import NO_DENOISER, denoiser_installed
-from pipeline.render.settings import RenderSettings
-from pipeline.render.variant import VariantChoice, choose_variant
+from pipeline.rendering.camera import CameraPath, CameraSpec, camera_paths
+from pipeline.rendering.job import Figure, RenderJob
+from pipeline.rendering.plate import plan_plates
+from pipeline.rendering.denoise import NO_DENOISER, denoiser_installed
+from pipeline.rendering.settings import RenderSettings
+from pipeline.rendering.variant import VariantChoice, choose_variant
 from pipeline.config.scene_template import SceneTemplate, camera_presets, load_template
-from pipeline.render import look
+from pipeline.rendering import look
 from pipeline.timewarp.resample import resample
 from pipeline.timewarp.spec import WarpSpec, warp_motion
 from pipeline.timewarp.timemap import TimeMap, from_keys, identity

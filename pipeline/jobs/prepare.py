@@ -22,9 +22,9 @@ from pipeline.jobs.sink import GIF_MEMORY_WARNING, gif_frames_bytes
 from pipeline.jobs.workers import ONION, FrameFiles, carries_key
 from pipeline.outputs.manifest import MANIFEST, read_summary
 from pipeline.outputs.pages import REPORT
-from pipeline.render.plate_source import stored_checksum
-from pipeline.render.plate_store import PlateStore
-from pipeline.render.variant import VariantChoice
+from pipeline.rendering.plate_source import stored_checksum
+from pipeline.rendering.plate_store import PlateStore
+from pipeline.rendering.variant import VariantChoice
 
 log = logging.getLogger(__name__)
 

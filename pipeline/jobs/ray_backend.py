@@ -43,7 +43,7 @@ from pipeline.jobs.sink import FrameSink
 from pipeline.jobs.workers import RENDER_KEY_ATTR, SCENES_PER_WORKER, plate_source
 from pipeline.jobs.writer import FrameWriter
 from pipeline.outputs.images import read_image, write_png
-from pipeline.render.variant import VariantChoice, apply_variant
+from pipeline.rendering.variant import VariantChoice, apply_variant
 
 SEGMENT_MIN = 48  # frames: a segment pays for a task's scheduling and, at worst, a scene build
 SEGMENTS_PER_SLOT = 4  # so that the last segments even out across the task slots
@@ -96,7 +96,7 @@ def _set_up(choice: VariantChoice) -> None:
 
 def _scene(prep: Prepared):
     """The clip's frame renderer in this process (built on first use), and whether it was built now."""
-    from pipeline.render.views import FrameRenderer  # Mitsuba loads in the task, after the variant
+    from pipeline.rendering.views import FrameRenderer  # Mitsuba loads in the task, after the variant
 
     scenes: OrderedDict = _process["scenes"]
     if prep.key in scenes:
@@ -137,7 +137,7 @@ def render_segment(prep: Prepared, frames: list[int]) -> dict:
 def render_onion(prep: Prepared) -> dict:
     """The clip's onion-skin still, written with its key."""
     from pipeline.jobs.plan import camera_spec
-    from pipeline.render.onion import onion_skin  # Mitsuba loads in the task, after the variant
+    from pipeline.rendering.onion import onion_skin  # Mitsuba loads in the task, after the variant
 
     _set_up(prep.choice)
     o = prep.plan.config.outputs.onion_skin

@@ -35,6 +35,7 @@ from pipeline.jobs.sink import FrameSink
 from pipeline.jobs.workers import RenderPool, WorkerDied
 from pipeline.jobs.writer import FrameWriter
 from pipeline.outputs import pages
+from pipeline.outputs.manifest import MANIFEST
 
 
 log = logging.getLogger(__name__)
@@ -52,6 +53,11 @@ class RunResult:
     variant: str = ""
     worker_start: str = "none"  # how worker processes started: fork, spawn, or none (this process rendered)
     strips_rendered: int | None = None  # plate strips this run rendered (others: read from the store); None: not counted (Ray)
+
+    @property
+    def manifest(self) -> Path:
+        """The run's ``manifest.json`` (written last: a run with one is finished)."""
+        return self.out_dir / MANIFEST
 
 
 class Interrupted(Exception):

@@ -17,7 +17,7 @@ import numpy as np
 from pipeline.jobs.plan import Plan
 from pipeline.outputs.images import write_png
 from pipeline.outputs.sheets import contact_sheet
-from pipeline.render.job import subject_box
+from pipeline.rendering.job import subject_box
 
 log = logging.getLogger(__name__)
 GIF_MEMORY_WARNING = 1 << 30  # bytes of GIF frames held until the end that earn a warning

@@ -18,7 +18,7 @@ import sys
 
 from pipeline import atomic
 from pipeline.machine import pixel_identity
-from pipeline.render.variant import VariantChoice, cache_dir
+from pipeline.rendering.variant import VariantChoice, cache_dir
 from pipeline.machine import package_versions
 
 log = logging.getLogger(__name__)
@@ -29,8 +29,8 @@ CALIBRATE = """
 import json, sys, time
 from pipeline.config.load import load_config
 from pipeline.jobs.plan import make_plan
-from pipeline.render.variant import VariantChoice, apply_variant
-from pipeline.render.views import FrameRenderer
+from pipeline.rendering.variant import VariantChoice, apply_variant
+from pipeline.rendering.views import FrameRenderer
 apply_variant(VariantChoice(**json.loads(sys.argv[1])))
 plan = make_plan(load_config(None, ["render.resolution=[320,96]", "render.spp=8", "frames.stop=2", "render.plate=off"]))
 renderer = FrameRenderer(plan.job, denoise=False)

@@ -24,9 +24,9 @@ from pipeline.clock import Spent, now
 from pipeline.jobs.pool import WorkerDied, WorkerPool, start_method
 from pipeline.outputs.images import read_attributes
 from pipeline.outputs.integrity import is_whole
-from pipeline.render.plate_source import PlateSource
-from pipeline.render.plate_store import PlateStore, where_made
-from pipeline.render.variant import VariantChoice, apply_variant
+from pipeline.rendering.plate_source import PlateSource
+from pipeline.rendering.plate_store import PlateStore, where_made
+from pipeline.rendering.variant import VariantChoice, apply_variant
 from pipeline.jobs.plan import camera_spec
 
 __all__ = ["ONION", "PLATE_ATTR", "RENDER_KEY_ATTR", "FrameFiles", "RenderPool", "Rendered", "WorkerDied", "carries_key", "init",
@@ -119,7 +119,7 @@ def work(task) -> Rendered:
     clip, j = task if isinstance(task, tuple) else (0, task)
     plan = _worker["plans"][clip]
     if j == ONION:
-        from pipeline.render.onion import onion_skin  # Mitsuba loads in the worker, never in the forking parent
+        from pipeline.rendering.onion import onion_skin  # Mitsuba loads in the worker, never in the forking parent
 
         o = plan.config.outputs.onion_skin
         still = onion_skin(plan.job, o.poses, tuple(o.resolution), o.spp, camera_spec(plan.loaded), o.fade)
@@ -134,7 +134,7 @@ def work(task) -> Rendered:
 def _renderer(clip: int):
     """The clip's frame renderer, built on first use, and what building it took; the scenes of
     the :data:`SCENES_PER_WORKER` clips used last stay built."""
-    from pipeline.render.views import FrameRenderer  # Mitsuba loads in the worker, never in the forking parent
+    from pipeline.rendering.views import FrameRenderer  # Mitsuba loads in the worker, never in the forking parent
 
     cache: OrderedDict = _worker["renderers"]
     if clip in cache:

@@ -12,9 +12,9 @@ import mitsuba as mi
 import numpy as np
 from numpy.typing import NDArray
 
-from pipeline.render.lights import emitters
-from pipeline.render.settings import SAMPLERS, RenderSettings
-from pipeline.render.look import Ground, Look, Material
+from pipeline.rendering.lights import emitters
+from pipeline.rendering.settings import SAMPLERS, RenderSettings
+from pipeline.rendering.look import Ground, Look, Material
 
 RGB = tuple[float, float, float]
 PARAM_POSITIONS = "{mesh}.vertex_positions"

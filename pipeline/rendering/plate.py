@@ -23,9 +23,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.filters import box_mean
-from pipeline.render.camera import CameraPath, project
-from pipeline.render.lights import LUMA, sun_directions
-from pipeline.render.look import Look
+from pipeline.rendering.camera import CameraPath, project
+from pipeline.rendering.lights import LUMA, sun_directions
+from pipeline.rendering.look import Look
 
 PLATE_SPP = 256  # chosen so the plate alone is >= 50 dB against 1024 spp on every shipped look (tests/test_plate.py)
 PLATE_SEED = 1 << 20  # the plate's own seed, apart from any frame's (strip i takes PLATE_SEED + i)
@@ -225,7 +225,7 @@ def static(cam: CameraPath) -> bool:
 
 
 def plan_plates(job, mode: str = "auto") -> PlatePlan:
-    """Whether ``job`` (a :class:`~pipeline.render.job.RenderJob`) renders with plates, and its
+    """Whether ``job`` (a :class:`~pipeline.rendering.job.RenderJob`) renders with plates, and its
     windows: ``mode`` ``off`` never; ``auto`` when every scene's camera stays put and its window
     leaves most of the panel to the plate."""
     if mode == "off":

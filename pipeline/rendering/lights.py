@@ -15,8 +15,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from pipeline.render.camera import view_direction
-from pipeline.render.look import Environment
+from pipeline.rendering.camera import view_direction
+from pipeline.rendering.look import Environment
 
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 

@@ -16,13 +16,13 @@ from pipeline.geometry.capsules import mesh_bounds, rig_mesh
 from pipeline.raster.compose import hstack
 from pipeline.raster.srgb import linear_to_srgb8
 from pipeline.raster.text import label_panel
-from pipeline.render.camera import CameraSpec, camera_paths
-from pipeline.render.denoise import denoise
-from pipeline.render.job import RenderJob
-from pipeline.render.renderer import SceneRenderer
-from pipeline.render.scene import MeshSpec
-from pipeline.render.settings import RenderSettings
-from pipeline.render.views import Frame
+from pipeline.rendering.camera import CameraSpec, camera_paths
+from pipeline.rendering.denoise import denoise
+from pipeline.rendering.job import RenderJob
+from pipeline.rendering.renderer import SceneRenderer
+from pipeline.rendering.scene import MeshSpec
+from pipeline.rendering.settings import RenderSettings
+from pipeline.rendering.views import Frame
 from pipeline.kinematics.fk import Poses
 
 

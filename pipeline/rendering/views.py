@@ -1,11 +1,11 @@
-"""Output frames of a :class:`~pipeline.render.job.RenderJob`: panels rendered, labelled and joined.
+"""Output frames of a :class:`~pipeline.rendering.job.RenderJob`: panels rendered, labelled and joined.
 
 - ``side_by_side``: two scenes (one skeleton each) rendered with the same camera relative to
   their motion, joined left (original) to right (warped), each titled and with a frame counter;
 - ``overlay``: both skeletons in one scene, in two colours, the original see-through;
 - ``single``: one skeleton.
 
-Each scene is built once (:class:`~pipeline.render.renderer.SceneRenderer`); a frame updates its
+Each scene is built once (:class:`~pipeline.rendering.renderer.SceneRenderer`); a frame updates its
 meshes and camera and renders with seed ``job.seed + j``, so frame ``j`` always renders the
 same.
 """
@@ -24,20 +24,20 @@ from pipeline.geometry.capsules import rig_mesh
 from pipeline.raster.compose import hstack
 from pipeline.raster.srgb import linear_to_srgb8
 from pipeline.raster.text import FONT_BOLD, draw_text, label_metrics, label_panel, text_size
-from pipeline.render.denoise import denoise
-from pipeline.render.job import Figure, RenderJob
-from pipeline.render.renderer import SceneRenderer
-from pipeline.render.plate import PLATE_SEED, matte
-from pipeline.render.plate_source import Plate, PlateSource, frame_plate_checksum, plate_key
-from pipeline.render.plate_store import PlateStore, where_made
-from pipeline.render.scene import MeshSpec
+from pipeline.rendering.denoise import denoise
+from pipeline.rendering.job import Figure, RenderJob
+from pipeline.rendering.renderer import SceneRenderer
+from pipeline.rendering.plate import PLATE_SEED, matte
+from pipeline.rendering.plate_source import Plate, PlateSource, frame_plate_checksum, plate_key
+from pipeline.rendering.plate_store import PlateStore, where_made
+from pipeline.rendering.scene import MeshSpec
 
 
 def paste(plate: NDArray[np.float32], slope: NDArray[np.float32], window: NDArray[np.float32],
           at: tuple[int, int, int, int]) -> NDArray[np.float32]:
     """``plate`` ``(H, W, 3)`` with ``window`` ``(h, w, 3)`` blended in at ``(x0, y0, w, h)``
-    where it differs from the plate by more than its noise (:func:`~pipeline.render.plate.matte`;
-    ``slope``: the plate's :func:`~pipeline.render.plate.level_slope`)."""
+    where it differs from the plate by more than its noise (:func:`~pipeline.rendering.plate.matte`;
+    ``slope``: the plate's :func:`~pipeline.rendering.plate.level_slope`)."""
     x0, y0, w, h = at
     out = plate.copy()
     under = plate[y0:y0 + h, x0:x0 + w]
@@ -102,7 +102,7 @@ class FrameRenderer:
     def render_panels(self, j: int, seed: int) -> tuple[list[NDArray[np.float32]], Spent, Spent]:
         """Linear ``(H, w, 3)`` of each scene at output frame ``j``, what the render calls took
         and what the scene updates took. With plates, only the frame's window is rendered and
-        pasted into its scene's plate (:mod:`pipeline.render.plate`)."""
+        pasted into its scene's plate (:mod:`pipeline.rendering.plate`)."""
         out, rendering, updating, plates = [], Spent(), Spent(), []
         windows = self.job.plate.windows if self.job.plate is not None and self.job.plate.used else None
         for k, (renderer, scene, cam) in enumerate(zip(self.scenes, self.job.scenes, self.job.cameras)):
@@ -127,7 +127,7 @@ class FrameRenderer:
 
     def plate(self, k: int) -> Plate:
         """Scene ``k``'s plate: the scene without its figures at the plate's spp, from the
-        source (:class:`~pipeline.render.plate_source.PlateSource`), rendered on first need."""
+        source (:class:`~pipeline.rendering.plate_source.PlateSource`), rendered on first need."""
         return self.plates.plate(self._plate_keys[k], self.job.settings.height, self.job.settings.width,
                                  self._render_strip, k)
 

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.clock import Spent, timed
-from pipeline.render.scene import (
+from pipeline.rendering.scene import (
     PARAM_CROP_OFFSET,
     PARAM_CROP_SIZE,
     PARAM_NORMALS,
@@ -27,8 +27,8 @@ from pipeline.render.scene import (
     scene_dict,
     sensor_transform,
 )
-from pipeline.render.settings import RenderSettings, effective_spp
-from pipeline.render.look import Look
+from pipeline.rendering.settings import RenderSettings, effective_spp
+from pipeline.rendering.look import Look
 
 
 class SceneRenderer:

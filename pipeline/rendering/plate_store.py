@@ -1,6 +1,6 @@
 """Background plates kept on disk, so that a plate is rendered once per machine, not per process.
 
-A plate (:mod:`pipeline.render.plate`) takes a few seconds, and every render worker of every run
+A plate (:mod:`pipeline.rendering.plate`) takes a few seconds, and every render worker of every run
 would otherwise render its own: both workers of a clip, each clip of a sweep over warps of one
 take (they share their framing), a resumed run, the next run after a change to the warp. The
 store keeps plates under a digest of what decides their pixels: the scene's look, film, camera
@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 
 from pipeline import atomic
 from pipeline.machine import package_versions, pixel_identity
-from pipeline.render.variant import cache_dir
+from pipeline.rendering.variant import cache_dir
 
 try:
     import fcntl
@@ -111,7 +111,7 @@ def decode(data: bytes) -> tuple[NDArray[np.float32], str]:
 @dataclass(frozen=True)
 class PlateStore:
     """Plates in ``folder`` (default: ``plates/`` in the cache folder, see
-    :func:`~pipeline.render.variant.cache_dir`)."""
+    :func:`~pipeline.rendering.variant.cache_dir`)."""
 
     folder: Path
     budget: int = BUDGET_BYTES

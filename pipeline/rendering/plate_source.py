@@ -3,7 +3,7 @@ a render, strip by strip; and the checksum a frame composited on it records.
 
 A plate is decided by :func:`plate_key` (look, film at the plate's spp, camera, floor, meshes,
 how plates are made) and, for its last bits, by where it is rendered
-(:func:`~pipeline.render.plate_store.where_made`). Scenes seen from one camera (side by side),
+(:func:`~pipeline.rendering.plate_store.where_made`). Scenes seen from one camera (side by side),
 the next clips a process renders and, with a store, every process on this machine (the other
 workers, a sweep over warps of one take, a resumed run) share one. Frames record
 :attr:`Plate.checksum`, so a resumed run reuses a frame only while the plate it was made on is
@@ -22,9 +22,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.clock import Spent, now
-from pipeline.render.job import RenderJob
-from pipeline.render.plate import PLATE_SEED, PLATE_STRIPS, level_slope, plate_strips
-from pipeline.render.plate_store import PlateStore, checksum, digest, where_made
+from pipeline.rendering.job import RenderJob
+from pipeline.rendering.plate import PLATE_SEED, PLATE_STRIPS, level_slope, plate_strips
+from pipeline.rendering.plate_store import PlateStore, checksum, digest, where_made
 
 PLATE_VERSION = 3  # (2: rendered in strips; 3: checksummed files) raise when what a plate is changes
 KEPT_PLATES = 4  # per process: a few cameras' worth (each 640x360 plate is 2.8 MB)
@@ -34,7 +34,7 @@ RenderStrip = Callable[[int, tuple[int, int], int], NDArray[np.float32]]  # (sce
 @dataclass(frozen=True)
 class Plate:
     """A scene's plate: ``image`` ``(H, W, 3)`` linear, its
-    :func:`~pipeline.render.plate.level_slope` ``(H, W)``, and ``checksum``, which covers every
+    :func:`~pipeline.rendering.plate.level_slope` ``(H, W)``, and ``checksum``, which covers every
     strip's pixels."""
 
     image: NDArray[np.float32]
@@ -52,7 +52,7 @@ def plate_key(job: RenderJob, k: int) -> tuple:
 
 
 def plate_checksum(strip_sums: list[str]) -> str:
-    """A plate's checksum from its strips' (:func:`~pipeline.render.plate_store.checksum`)."""
+    """A plate's checksum from its strips' (:func:`~pipeline.rendering.plate_store.checksum`)."""
     return hashlib.sha256(",".join(strip_sums).encode()).hexdigest()[:32]
 
 

@@ -14,10 +14,10 @@ from numpy.typing import NDArray
 
 from pipeline.geometry.capsules import CapsuleRig
 from pipeline.kinematics.fk import Poses
-from pipeline.render.camera import CameraPath, project
-from pipeline.render.plate import PlatePlan
-from pipeline.render.settings import RenderSettings
-from pipeline.render.look import Look
+from pipeline.rendering.camera import CameraPath, project
+from pipeline.rendering.plate import PlatePlan
+from pipeline.rendering.settings import RenderSettings
+from pipeline.rendering.look import Look
 
 RGB = tuple[float, float, float]
 
@@ -56,7 +56,7 @@ class RenderJob:
     seed: int
     denoise: bool
     counter: bool  # draw a frame counter
-    plate: PlatePlan | None = None  # plates and windows, or full frames (pipeline.render.plate)
+    plate: PlatePlan | None = None  # plates and windows, or full frames (pipeline.rendering.plate)
 
 
 def subject_box(job: RenderJob, frames, margin: float = 0.12) -> tuple[int, int, int, int]:
