@@ -1,1 +1,2 @@
-"""Example run configs, installed as ``pipeline.configs`` (see :mod:`pipeline.resources`); ``demo.yaml`` is the default."""
+"""Example run configs, installed as ``pipeline.configs`` (see :mod:`pipeline.resources`);
+``demo.yaml`` is the default."""

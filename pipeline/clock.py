@@ -8,11 +8,11 @@ receives these from its workers and must not load it.
 
 from __future__ import annotations
 
+import resource
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TypeVar
-import resource
 
 T = TypeVar("T")
 

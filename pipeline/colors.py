@@ -37,11 +37,14 @@ def parse_color(value) -> RGB:
         if not m:
             raise ValueError(_EXPECTED)
         h = m.group(1)
-        srgb = np.array([int(h[i: i + 2], 16) for i in (0, 2, 4)], dtype=np.float64) / 255.0
+        srgb = np.array([int(h[i : i + 2], 16) for i in (0, 2, 4)], dtype=np.float64) / 255.0
         return tuple(float(c) for c in srgb_to_linear(srgb))
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         value = (value,) * 3
-    if (isinstance(value, (list, tuple)) and len(value) == 3
-            and all(isinstance(c, (int, float)) and not isinstance(c, bool) and 0 <= c <= 1 for c in value)):
+    if (
+        isinstance(value, (list, tuple))
+        and len(value) == 3
+        and all(isinstance(c, (int, float)) and not isinstance(c, bool) and 0 <= c <= 1 for c in value)
+    ):
         return tuple(float(c) for c in value)
     raise ValueError(_EXPECTED)

@@ -38,7 +38,7 @@ def running_percentile(values: NDArray[np.floating], percent: float, size: int) 
     windows = sliding_window_view(_mirror(x, r), size)
     out = np.empty(len(x))
     for a in range(0, len(x), CHUNK):
-        out[a:a + CHUNK] = np.partition(windows[a:a + CHUNK], rank, axis=1)[:, rank]
+        out[a : a + CHUNK] = np.partition(windows[a : a + CHUNK], rank, axis=1)[:, rank]
     return out
 
 

@@ -19,5 +19,7 @@ IMAGE_SIDE = 16_384  # pixels, either way, of a rendered or compared image
 IMAGE_PIXELS = 1 << 26  # pixels of one image (67 M: 8K UHD is 33 M)
 SAMPLES = (1 << 32) - 1  # pixels x spp of one render call: Dr.Jit indexes its wavefront with 32 bits
 SEED = (1 << 31) - FRAMES  # a base seed (frame j renders with seed + j, a 32-bit integer in Mitsuba)
-JOINTS = 10_000  # joints of one skeleton, a BVH's or an ASF's bones (a full body with fingers and face has a few hundred)
+JOINTS = (
+    10_000  # joints of one skeleton, a BVH's or an ASF's bones (a full body with fingers and face has a few hundred)
+)
 MOTION_VALUE = 1e6  # the magnitude of any value in a motion file (degrees, or length units: 1e6 inches is 25 km)

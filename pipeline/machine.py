@@ -16,8 +16,23 @@ import re
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-PACKAGES = ("mocap-pipeline", "mitsuba", "drjit", "numpy", "scipy", "OpenImageIO", "av", "Pillow", "matplotlib",
-            "pydantic", "ruamel.yaml", "click", "rich", "mitsuba-oidn", "isal")
+PACKAGES = (
+    "mocap-pipeline",
+    "mitsuba",
+    "drjit",
+    "numpy",
+    "scipy",
+    "OpenImageIO",
+    "av",
+    "Pillow",
+    "matplotlib",
+    "pydantic",
+    "ruamel.yaml",
+    "click",
+    "rich",
+    "mitsuba-oidn",
+    "isal",
+)
 
 # the instruction-set extensions LLVM's code generation chooses from
 _ISA = re.compile(r"^(sse\d?\w*|ssse3|avx\w*|fma\w*|f16c|bmi\d|amx\w*|neon|sve\w*|asimd\w*)$")
@@ -57,9 +72,15 @@ def pixel_identity(variant: str, llvm_version: int | None, versions: dict[str, s
     """Everything that decides exact pixels for renders with ``variant`` (``versions``: the
     installed packages, :func:`pipeline.outputs.manifest.package_versions`)."""
     model, isa = cpu()
-    return {"cpu": model, "isa": isa, "machine": platform.machine(), "variant": variant,
-            "libllvm": llvm_version if variant.startswith("llvm") else None,
-            "mitsuba": versions.get("mitsuba"), "drjit": versions.get("drjit")}
+    return {
+        "cpu": model,
+        "isa": isa,
+        "machine": platform.machine(),
+        "variant": variant,
+        "libllvm": llvm_version if variant.startswith("llvm") else None,
+        "mitsuba": versions.get("mitsuba"),
+        "drjit": versions.get("drjit"),
+    }
 
 
 def differences(made: dict | None, here: dict) -> list[str]:
@@ -68,14 +89,29 @@ def differences(made: dict | None, here: dict) -> list[str]:
     if not made:
         return ["the goldens do not say where they were made"]
     out = []
-    for key, what in (("variant", "variant"), ("mitsuba", "Mitsuba"), ("drjit", "Dr.Jit"), ("libllvm", "libLLVM"),
-                      ("machine", "architecture"), ("cpu", "CPU")):
+    for key, what in (
+        ("variant", "variant"),
+        ("mitsuba", "Mitsuba"),
+        ("drjit", "Dr.Jit"),
+        ("libllvm", "libLLVM"),
+        ("machine", "architecture"),
+        ("cpu", "CPU"),
+    ):
         if made.get(key) != here.get(key):
             out.append(f"{what} {made.get(key)} there, {here.get(key)} here")
     if made.get("isa") != here.get("isa"):
         only_there = sorted(set(made.get("isa") or []) - set(here.get("isa")))
         only_here = sorted(set(here.get("isa")) - set(made.get("isa") or []))
-        out.append("instruction sets differ (" + "; ".join(
-            part for part in (only_there and "only there: " + " ".join(only_there),
-                              only_here and "only here: " + " ".join(only_here)) if part) + ")")
+        out.append(
+            "instruction sets differ ("
+            + "; ".join(
+                part
+                for part in (
+                    only_there and "only there: " + " ".join(only_there),
+                    only_here and "only here: " + " ".join(only_here),
+                )
+                if part
+            )
+            + ")"
+        )
     return out

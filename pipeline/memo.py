@@ -35,8 +35,11 @@ def per_file(reader: Callable[..., T]) -> Callable[..., T]:
     @functools.wraps(reader)
     def read(path, *args, **kwargs):
         try:
-            key = (identity(path), tuple(identity(a) if isinstance(a, Path) else a for a in args),
-                   tuple(sorted(kwargs.items())))
+            key = (
+                identity(path),
+                tuple(identity(a) if isinstance(a, Path) else a for a in args),
+                tuple(sorted(kwargs.items())),
+            )
             hash(key)
         except (OSError, TypeError):
             return reader(path, *args, **kwargs)

@@ -150,17 +150,45 @@ def matrix_to_quat(m: ArrayLike) -> NDArray[np.float64]:
     q = np.empty(m.shape[:-2] + (4,))
     # x largest
     s = np.sqrt(np.maximum(cand[..., 0], 1e-300)) * 2
-    qx = np.stack([0.25 * s, (m[..., 0, 1] + m[..., 1, 0]) / s, (m[..., 0, 2] + m[..., 2, 0]) / s,
-                   (m[..., 2, 1] - m[..., 1, 2]) / s], -1)
+    qx = np.stack(
+        [
+            0.25 * s,
+            (m[..., 0, 1] + m[..., 1, 0]) / s,
+            (m[..., 0, 2] + m[..., 2, 0]) / s,
+            (m[..., 2, 1] - m[..., 1, 2]) / s,
+        ],
+        -1,
+    )
     s = np.sqrt(np.maximum(cand[..., 1], 1e-300)) * 2
-    qy = np.stack([(m[..., 0, 1] + m[..., 1, 0]) / s, 0.25 * s, (m[..., 1, 2] + m[..., 2, 1]) / s,
-                   (m[..., 0, 2] - m[..., 2, 0]) / s], -1)
+    qy = np.stack(
+        [
+            (m[..., 0, 1] + m[..., 1, 0]) / s,
+            0.25 * s,
+            (m[..., 1, 2] + m[..., 2, 1]) / s,
+            (m[..., 0, 2] - m[..., 2, 0]) / s,
+        ],
+        -1,
+    )
     s = np.sqrt(np.maximum(cand[..., 2], 1e-300)) * 2
-    qz = np.stack([(m[..., 0, 2] + m[..., 2, 0]) / s, (m[..., 1, 2] + m[..., 2, 1]) / s, 0.25 * s,
-                   (m[..., 1, 0] - m[..., 0, 1]) / s], -1)
+    qz = np.stack(
+        [
+            (m[..., 0, 2] + m[..., 2, 0]) / s,
+            (m[..., 1, 2] + m[..., 2, 1]) / s,
+            0.25 * s,
+            (m[..., 1, 0] - m[..., 0, 1]) / s,
+        ],
+        -1,
+    )
     s = np.sqrt(np.maximum(cand[..., 3], 1e-300)) * 2
-    qw = np.stack([(m[..., 2, 1] - m[..., 1, 2]) / s, (m[..., 0, 2] - m[..., 2, 0]) / s,
-                   (m[..., 1, 0] - m[..., 0, 1]) / s, 0.25 * s], -1)
+    qw = np.stack(
+        [
+            (m[..., 2, 1] - m[..., 1, 2]) / s,
+            (m[..., 0, 2] - m[..., 2, 0]) / s,
+            (m[..., 1, 0] - m[..., 0, 1]) / s,
+            0.25 * s,
+        ],
+        -1,
+    )
     q = np.choose(k[..., None], [qx, qy, qz, qw])
     q = np.where(q[..., 3:4] < 0, -q, q)
     return quat_normalize(q)
@@ -269,7 +297,9 @@ def _tait_bryan(q, i: int, j: int, k: int, middle: bool = True):
     return a, b, c
 
 
-def quat_to_euler_components(q: NDArray[np.float64], seq: str, reference: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+def quat_to_euler_components(
+    q: NDArray[np.float64], seq: str, reference: NDArray[np.float64] | None = None
+) -> NDArray[np.float64]:
     """:func:`quat_to_euler` on component-major data: ``q`` (4, ...) -> angles (len(seq), ...)."""
     seq = _check_seq(seq)
     q = np.asarray(q, dtype=np.float64)

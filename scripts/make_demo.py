@@ -86,8 +86,14 @@ def asf_text() -> str:
     ]
     for i, (name, _, d, length_m, dof) in enumerate(BONES, start=1):
         d = np.asarray(d) / np.linalg.norm(d)
-        out += ["  begin", f"    id {i}", f"    name {name}", "    direction " + " ".join(f"{v:.6g}" for v in d),
-                f"    length {length_m / UNIT_M:.6g}", "    axis 0 0 0 XYZ"]
+        out += [
+            "  begin",
+            f"    id {i}",
+            f"    name {name}",
+            "    direction " + " ".join(f"{v:.6g}" for v in d),
+            f"    length {length_m / UNIT_M:.6g}",
+            "    axis 0 0 0 XYZ",
+        ]
         if dof:
             toks = dof.split()
             out.append(f"    dof {dof}")
@@ -105,23 +111,75 @@ def asf_text() -> str:
 
 # Key poses: time (s) -> {channel: degrees (or metres for root t*)}. Unlisted channels are 0.
 GUARD = {
-    "root.ty": 0.93, "root.rx": 4.0, "root.ry": -15.0,
-    "lfemur.rx": -28.0, "ltibia.rx": 32.0, "lfoot.rx": -6.0,
-    "rfemur.rx": -6.0, "rfemur.rz": -6.0, "rtibia.rx": 26.0, "rfoot.rx": -12.0, "rtoes.rx": 28.0, "ltoes.rx": 8.0,
-    "lowerback.rx": 6.0, "upperback.rx": 4.0, "thorax.ry": -4.0, "lowerneck.rx": -6.0, "head.rx": -6.0,
-    "lhumerus.rx": -38.0, "lhumerus.rz": 18.0, "lradius.rx": -118.0,
-    "rhumerus.rx": -30.0, "rhumerus.rz": -16.0, "rradius.rx": -125.0,
-    "lhand.rx": -10.0, "rhand.rx": -10.0,
+    "root.ty": 0.93,
+    "root.rx": 4.0,
+    "root.ry": -15.0,
+    "lfemur.rx": -28.0,
+    "ltibia.rx": 32.0,
+    "lfoot.rx": -6.0,
+    "rfemur.rx": -6.0,
+    "rfemur.rz": -6.0,
+    "rtibia.rx": 26.0,
+    "rfoot.rx": -12.0,
+    "rtoes.rx": 28.0,
+    "ltoes.rx": 8.0,
+    "lowerback.rx": 6.0,
+    "upperback.rx": 4.0,
+    "thorax.ry": -4.0,
+    "lowerneck.rx": -6.0,
+    "head.rx": -6.0,
+    "lhumerus.rx": -38.0,
+    "lhumerus.rz": 18.0,
+    "lradius.rx": -118.0,
+    "rhumerus.rx": -30.0,
+    "rhumerus.rz": -16.0,
+    "rradius.rx": -125.0,
+    "lhand.rx": -10.0,
+    "rhand.rx": -10.0,
 }
-WIND = {**GUARD, "root.ry": -24.0, "thorax.ry": -14.0, "rhumerus.rx": -22.0, "rradius.rx": -130.0, "root.ty": 0.915,
-        "rtibia.rx": 34.0, "rfemur.rx": -12.0}
-PUNCH = {**GUARD, "root.tz": 0.12, "root.ty": 0.91, "root.ry": 12.0, "thorax.ry": 18.0, "upperback.ry": 8.0,
-         "rhumerus.rx": -84.0, "rhumerus.rz": 6.0, "rhumerus.ry": -10.0, "rradius.rx": -4.0, "rwrist.ry": 0.0,
-         "rhand.rx": 0.0, "lhumerus.rx": -44.0, "lradius.rx": -124.0,
-         "lfemur.rx": -36.0, "ltibia.rx": 38.0, "rfemur.rx": 8.0, "rtibia.rx": 14.0, "rfoot.rx": -26.0, "rtoes.rx": 36.0}
+WIND = {
+    **GUARD,
+    "root.ry": -24.0,
+    "thorax.ry": -14.0,
+    "rhumerus.rx": -22.0,
+    "rradius.rx": -130.0,
+    "root.ty": 0.915,
+    "rtibia.rx": 34.0,
+    "rfemur.rx": -12.0,
+}
+PUNCH = {
+    **GUARD,
+    "root.tz": 0.12,
+    "root.ty": 0.91,
+    "root.ry": 12.0,
+    "thorax.ry": 18.0,
+    "upperback.ry": 8.0,
+    "rhumerus.rx": -84.0,
+    "rhumerus.rz": 6.0,
+    "rhumerus.ry": -10.0,
+    "rradius.rx": -4.0,
+    "rwrist.ry": 0.0,
+    "rhand.rx": 0.0,
+    "lhumerus.rx": -44.0,
+    "lradius.rx": -124.0,
+    "lfemur.rx": -36.0,
+    "ltibia.rx": 38.0,
+    "rfemur.rx": 8.0,
+    "rtibia.rx": 14.0,
+    "rfoot.rx": -26.0,
+    "rtoes.rx": 36.0,
+}
 RECOIL = {**GUARD, "root.tz": 0.09, "root.ry": -8.0, "rhumerus.rx": -40.0, "rradius.rx": -110.0}
-KEYS = [(0.0, GUARD), (0.45, GUARD), (0.80, WIND), (1.00, PUNCH), (1.18, PUNCH), (1.55, RECOIL),
-        (2.05, {**GUARD, "root.tz": 0.06}), (2.5, {**GUARD, "root.tz": 0.06})]
+KEYS = [
+    (0.0, GUARD),
+    (0.45, GUARD),
+    (0.80, WIND),
+    (1.00, PUNCH),
+    (1.18, PUNCH),
+    (1.55, RECOIL),
+    (2.05, {**GUARD, "root.tz": 0.06}),
+    (2.5, {**GUARD, "root.tz": 0.06}),
+]
 
 
 def _ease(u: np.ndarray) -> np.ndarray:
@@ -153,8 +211,11 @@ def main() -> int:
     args = ap.parse_args()
     asf = asf_text()
     skeleton = parse_asf(asf, "demo.asf")
-    amc = format_amc(demo_motion(skeleton), comment="Built-in demo motion of the mocap pipeline: a right punch, 120 Hz.\n"
-                     "Authored for this project (scripts/make_demo.py).")
+    amc = format_amc(
+        demo_motion(skeleton),
+        comment="Built-in demo motion of the mocap pipeline: a right punch, 120 Hz.\n"
+        "Authored for this project (scripts/make_demo.py).",
+    )
     files = {OUT / "demo.asf": asf, OUT / "demo.amc": amc}
     if args.check:
         stale = [p for p, text in files.items() if not p.exists() or p.read_text() != text]

@@ -22,7 +22,7 @@ def synced(text: str) -> str:
     i, j = text.find(START), text.find(END)
     if i < 0 or j < i:
         raise SystemExit(f"{REFERENCE}: the config-reference markers are missing")
-    return text[:i] + markdown_reference().rstrip("\n") + text[j + len(END):]
+    return text[:i] + markdown_reference().rstrip("\n") + text[j + len(END) :]
 
 
 def main() -> int:

@@ -18,8 +18,16 @@ def bone(name, direction="0 1 0", length="1", axis="0 0 0 XYZ", dof=None, limits
     return "\n".join(lines)
 
 
-def asf(bones, hierarchy, units="  mass 1.0\n  length 1.0\n  angle deg", root_order="TX TY TZ RX RY RZ",
-        root_axis="XYZ", position="0 0 0", orientation="0 0 0", header=":version 1.10\n:name test"):
+def asf(
+    bones,
+    hierarchy,
+    units="  mass 1.0\n  length 1.0\n  angle deg",
+    root_order="TX TY TZ RX RY RZ",
+    root_axis="XYZ",
+    position="0 0 0",
+    orientation="0 0 0",
+    header=":version 1.10\n:name test",
+):
     """An ASF with the given bone blocks and hierarchy lines ("parent child ...")."""
     body = [
         header,

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from asf_text import amc, asf, bone, chain_asf
+
 from pipeline.bench.baselines import parse_amc_per_line
 from pipeline.errors import InputError
 from pipeline.mocap.amc import parse_amc, read_amc
@@ -44,9 +44,11 @@ def test_radians_header_and_asf_angle_default():
 
 
 def test_bone_lines_in_any_order_comments_blank_lines_crlf_and_own_frame_numbers():
-    text = ("# made by hand\n:FULLY-SPECIFIED\n# another\n:DEGREES\n\n"
-            "99\nb 4 5\n# a comment between bones\nroot 1 2 3 10 20 30\n\na 1 2 3   # trailing comment\n"
-            "100\na 7 8 9\nroot 0 0 0 0 0 0\nb 0 0\n").replace("\n", "\r\n")
+    text = (
+        "# made by hand\n:FULLY-SPECIFIED\n# another\n:DEGREES\n\n"
+        "99\nb 4 5\n# a comment between bones\nroot 1 2 3 10 20 30\n\na 1 2 3   # trailing comment\n"
+        "100\na 7 8 9\nroot 0 0 0 0 0 0\nb 0 0\n"
+    ).replace("\n", "\r\n")
     m = parse_amc(text, SKEL)
     np.testing.assert_array_equal(m.frame_ids, [99, 100])
     np.testing.assert_allclose(m.bone_channels("a"), np.deg2rad([[1, 2, 3], [7, 8, 9]]))
@@ -124,8 +126,14 @@ def test_force_all_joints_be_3dof_widens_rotating_bones():
         (amc([frame(1, a="1 0x10 3")]), r":5: expected a finite number, got '0x10'"),
         (amc([frame(2), frame(2)]), r":7: duplicate frame number 2 after 2"),
         (amc([frame(3), frame(2)]), r":7: decreasing frame number 2 after 3"),
-        (amc([frame(1), (2, ["root 0 0 0 0 0 0", "a 1 2 3", "a 1 2 3", "b 0 0"])]), r":10: bone 'a' appears twice in frame 2"),
-        (":FULLY-SPECIFIED\n:DEGREES\nroot 0 0 0 0 0 0\n1\n", r":3: expected a frame number before the first bone line"),
+        (
+            amc([frame(1), (2, ["root 0 0 0 0 0 0", "a 1 2 3", "a 1 2 3", "b 0 0"])]),
+            r":10: bone 'a' appears twice in frame 2",
+        ),
+        (
+            ":FULLY-SPECIFIED\n:DEGREES\nroot 0 0 0 0 0 0\n1\n",
+            r":3: expected a frame number before the first bone line",
+        ),
         (amc([frame(1)]) + "2 3\n", r":7: expected a frame number alone on its line"),
         (amc([frame(1)]) + "2.5\n", r":7: expected an integer frame number, got 2.5"),
         (amc([frame(1)]) + ":DEGREES\n", r":7: unexpected keyword among the frames"),
@@ -148,9 +156,11 @@ def test_bulk_reader_matches_per_line_reader_on_irregular_files():
     rng = np.random.default_rng(3)
     frames = []
     for n in range(1, 40):
-        lines = [f"root {' '.join(f'{v:.4f}' for v in rng.normal(size=6))}",
-                 f"a {' '.join(f'{v:.4f}' for v in rng.normal(size=3) * 50)}",
-                 f"b {' '.join(f'{v:.4f}' for v in rng.normal(size=2) * 50)}"]
+        lines = [
+            f"root {' '.join(f'{v:.4f}' for v in rng.normal(size=6))}",
+            f"a {' '.join(f'{v:.4f}' for v in rng.normal(size=3) * 50)}",
+            f"b {' '.join(f'{v:.4f}' for v in rng.normal(size=2) * 50)}",
+        ]
         rng.shuffle(lines)
         if n % 7 == 0:
             lines.pop()

@@ -60,18 +60,45 @@ def test_feet_are_found_by_name_in_bvh_skeletons(mocap_dir):
 
 def test_a_render_writes_the_analysis_tables(tmp_path, variant):
     cfg = tmp_path / "a.yaml"
-    cfg.write_text("name: a\nwarp: {keys: ['110:80'], fps: 30}\nrender: {resolution: [48, 32], spp: 1}\n"
-                   "frames: {stop: 2}\noutputs: {gif: false, onion_skin: false, video: false}\n")
+    cfg.write_text(
+        "name: a\nwarp: {keys: ['110:80'], fps: 30}\nrender: {resolution: [48, 32], spp: 1}\n"
+        "frames: {stop: 2}\noutputs: {gif: false, onion_skin: false, video: false}\n"
+    )
     assert main(["render", str(cfg), "--out-dir", str(tmp_path / "out"), "--workers", "1", "--no-progress"]) == 0
     folder = tmp_path / "out" / "a" / "analysis"
-    assert sorted(p.name for p in folder.iterdir()) == ["contacts.csv", "keys.csv", "keys.md", "keys.tex",
-                                                         "summary.csv", "summary.md", "summary.tex"]
+    assert sorted(p.name for p in folder.iterdir()) == [
+        "contacts.csv",
+        "keys.csv",
+        "keys.md",
+        "keys.tex",
+        "summary.csv",
+        "summary.md",
+        "summary.tex",
+    ]
     tex = (folder / "summary.tex").read_text()
-    assert tex.startswith("\\begin{tabular}{ll") and "mean\\_contact\\_s" in tex and tex.rstrip().endswith("\\end{tabular}")
+    assert (
+        tex.startswith("\\begin{tabular}{ll")
+        and "mean\\_contact\\_s" in tex
+        and tex.rstrip().endswith("\\end{tabular}")
+    )
     rows = (folder / "summary.csv").read_text().splitlines()
     assert rows[0].startswith("motion,foot,contacts") and {r.split(",")[0] for r in rows[1:]} == {"original", "warped"}
-    assert main(["render", str(cfg), "--out-dir", str(tmp_path / "off"), "--workers", "1", "--no-progress",
-                 "--set", "outputs.analysis=false"]) == 0
+    assert (
+        main(
+            [
+                "render",
+                str(cfg),
+                "--out-dir",
+                str(tmp_path / "off"),
+                "--workers",
+                "1",
+                "--no-progress",
+                "--set",
+                "outputs.analysis=false",
+            ]
+        )
+        == 0
+    )
     assert not (tmp_path / "off" / "a" / "analysis").exists()
 
 
@@ -95,8 +122,10 @@ def test_a_linear_warp_shows_larger_angular_spikes_than_a_smooth_one():
 
 def test_the_run_draws_a_gait_timeline_and_a_key_table(tmp_path, variant):
     cfg = tmp_path / "g.yaml"
-    cfg.write_text("name: g\nwarp: {keys: ['110:80'], fps: 30}\nrender: {resolution: [48, 32], spp: 1}\n"
-                   "frames: {stop: 2}\noutputs: {gif: false, onion_skin: false, video: false, figure_formats: [png, svg]}\n")
+    cfg.write_text(
+        "name: g\nwarp: {keys: ['110:80'], fps: 30}\nrender: {resolution: [48, 32], spp: 1}\n"
+        "frames: {stop: 2}\noutputs: {gif: false, onion_skin: false, video: false, figure_formats: [png, svg]}\n"
+    )
     assert main(["render", str(cfg), "--out-dir", str(tmp_path / "out"), "--workers", "1", "--no-progress"]) == 0
     run = tmp_path / "out" / "g"
     assert (run / "figures/gait.png").stat().st_size > 0 and (run / "figures/gait.svg").stat().st_size > 0
@@ -126,9 +155,11 @@ def test_feet_named_in_the_config_replace_the_ones_found_by_name(tmp_path, varia
     """``outputs.analysis.feet`` picks the bones and labels the rows: here only the toes, and a
     foot label of the user's own; a foot that never lands still has its row of zeros."""
     cfg = tmp_path / "f.yaml"
-    cfg.write_text("name: f\nrender: {resolution: [48, 32], spp: 1}\nframes: {stop: 1}\n"
-                   "outputs: {gif: false, onion_skin: false, video: false, contact_sheet: false,\n"
-                   "          analysis: {feet: {toe_l: [ltoes], toe_r: [rtoes], head: [head]}}}\n")
+    cfg.write_text(
+        "name: f\nrender: {resolution: [48, 32], spp: 1}\nframes: {stop: 1}\n"
+        "outputs: {gif: false, onion_skin: false, video: false, contact_sheet: false,\n"
+        "          analysis: {feet: {toe_l: [ltoes], toe_r: [rtoes], head: [head]}}}\n"
+    )
     assert main(["render", str(cfg), "--out-dir", str(tmp_path / "out"), "--workers", "1", "--no-progress"]) == 0
     rows = (tmp_path / "out/f/analysis/summary.csv").read_text().splitlines()
     feet_listed = [r.split(",")[1] for r in rows[1:]]

@@ -12,10 +12,12 @@ import pipeline as mp
 
 
 def test_importing_the_package_loads_nothing_until_a_name_is_used():
-    code = ("import sys, pipeline\n"
-            "assert not [m for m in ('numpy', 'pydantic', 'mitsuba') if m in sys.modules], sys.modules.keys()\n"
-            "pipeline.forward_kinematics\n"
-            "assert 'numpy' in sys.modules and 'mitsuba' not in sys.modules\n")
+    code = (
+        "import sys, pipeline\n"
+        "assert not [m for m in ('numpy', 'pydantic', 'mitsuba') if m in sys.modules], sys.modules.keys()\n"
+        "pipeline.forward_kinematics\n"
+        "assert 'numpy' in sys.modules and 'mitsuba' not in sys.modules\n"
+    )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
 
@@ -58,8 +60,11 @@ def test_a_warp_spec_has_a_public_constructor_validated_as_a_config_is():
 
 @pytest.mark.render
 def test_render_takes_a_file_or_a_dict_and_returns_what_it_made(tmp_path, variant):
-    small = {"render": {"resolution": [64, 32], "spp": 1}, "frames": {"stop": 2},
-             "outputs": {"gif": False, "onion_skin": False, "contact_sheet": False}}
+    small = {
+        "render": {"resolution": [64, 32], "spp": 1},
+        "frames": {"stop": 2},
+        "outputs": {"gif": False, "onion_skin": False, "contact_sheet": False},
+    }
     result = mp.render({"name": "from_dict", **small}, out_dir=tmp_path, workers=1)
     assert isinstance(result, mp.RunResult) and result.out_dir == tmp_path / "from_dict"
     assert result.frames_rendered == 2 and result.manifest.is_file() and result.outputs
@@ -72,8 +77,10 @@ def test_render_takes_a_file_or_a_dict_and_returns_what_it_made(tmp_path, varian
     with pytest.raises(mp.InputError, match="render.spp"):
         mp.render({"render": {"spp": 0}}, out_dir=tmp_path)
     sweep = tmp_path / "sweep.yaml"
-    sweep.write_text("name: s\nrender: {resolution: [64, 32], spp: 1}\nframes: {stop: 1}\n"
-                     "outputs: {gif: false, onion_skin: false}\nsweep: {render.seed: [1, 2]}\n")
+    sweep.write_text(
+        "name: s\nrender: {resolution: [64, 32], spp: 1}\nframes: {stop: 1}\n"
+        "outputs: {gif: false, onion_skin: false}\nsweep: {render.seed: [1, 2]}\n"
+    )
     with pytest.raises(mp.InputError, match="render_batch"):
         mp.render(sweep, out_dir=tmp_path)
     batch = mp.render_batch([sweep], out_dir=tmp_path / "b", workers=1)

@@ -6,8 +6,8 @@ import logging
 
 import numpy as np
 import pytest
-
 from asf_text import asf, bone, chain_asf
+
 from pipeline.errors import InputError
 from pipeline.mocap.asf import parse_asf, read_asf
 
@@ -88,7 +88,10 @@ def test_non_unit_direction_is_normalised(caplog):
         (asf([bone("a", bid=1), bone("b", bid=1)], ["root a b"]), r"duplicate bone id 1 for 'b'"),
         (asf([bone("a")], ["root a", "root x"]), r"unknown bone 'x' in :hierarchy"),
         (asf([bone("a"), bone("b")], ["root a"]), r"bone 'b' is not reachable from the root"),
-        (asf([bone("a"), bone("b"), bone("c")], ["root a", "b c", "c b"]), r"cycle in :hierarchy: (b -> c -> b|c -> b -> c)"),
+        (
+            asf([bone("a"), bone("b"), bone("c")], ["root a", "b c", "c b"]),
+            r"cycle in :hierarchy: (b -> c -> b|c -> b -> c)",
+        ),
         (asf([bone("a"), bone("b")], ["root a b", "a b"]), r"bone 'b' has two parents"),
         (asf([bone("a")], ["root a", "a a"]), r"listed as its own child"),
         (asf([bone("a", dof="rx rq")], ["root a"]), r"expected dof tokens .* got 'rq'"),

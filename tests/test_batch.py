@@ -53,8 +53,23 @@ def test_a_batch_renders_what_separate_runs_render_and_lists_every_clip(tmp_path
     # the same frames as one config at a time
     for name, cfg, sets in (("a", a, []), ("s/camera.preset-side", sweep, ["--set", "camera.preset=side"])):
         alone = tmp_path / "alone" / name
-        assert main(["render", str(cfg), "--out-dir", str(alone.parent), "--set", f"name={alone.name}", *sets,
-                     "--set", "sweep={}", *RUN]) == 0
+        assert (
+            main(
+                [
+                    "render",
+                    str(cfg),
+                    "--out-dir",
+                    str(alone.parent),
+                    "--set",
+                    f"name={alone.name}",
+                    *sets,
+                    "--set",
+                    "sweep={}",
+                    *RUN,
+                ]
+            )
+            == 0
+        )
         assert frames_of(out / name) == frames_of(alone)
     capsys.readouterr()
     # again: every clip reused, nothing rendered
@@ -87,17 +102,24 @@ def test_a_bad_config_fails_its_clip_not_the_batch(tmp_path, variant, capsys):
 def test_sweep_points_are_named_from_their_values_and_validated_first(tmp_path):
     sweep = {"warp.keys": [["160:150"], ["175:135"]], "camera.preset": ["front", "side"]}
     assert [point_name(p) for p in points(sweep, "product")] == [
-        "warp.keys-160-150_camera.preset-front", "warp.keys-160-150_camera.preset-side",
-        "warp.keys-175-135_camera.preset-front", "warp.keys-175-135_camera.preset-side"]
+        "warp.keys-160-150_camera.preset-front",
+        "warp.keys-160-150_camera.preset-side",
+        "warp.keys-175-135_camera.preset-front",
+        "warp.keys-175-135_camera.preset-side",
+    ]
     assert [point_name(p) for p in points(sweep, "zip")] == [
-        "warp.keys-160-150_camera.preset-front", "warp.keys-175-135_camera.preset-side"]
+        "warp.keys-160-150_camera.preset-front",
+        "warp.keys-175-135_camera.preset-side",
+    ]
     assert len(point_name({"warp.keys": [f"{i}:{i}" for i in range(100)]})) <= 100
     cfg = tiny(tmp_path, "s", extra="sweep:\n  render.spp: [1, 2]\n  warp.curve: [linear, wobbly]\n")
     with pytest.raises(InputError, match=r"sweep point render.spp-1_warp.curve-wobbly: ") as err:
         expand(cfg)
     line = cfg.read_text().splitlines().index("  warp.curve: [linear, wobbly]") + 1
     assert err.value.line == line and err.value.key == "sweep.warp.curve"  # the sweep's line, not the point's
-    cfg.write_text(TINY.format(name="z", key="110:80") + "sweep_mode: zip\nsweep:\n  render.spp: [1, 2]\n  frames.stop: [3]\n")
+    cfg.write_text(
+        TINY.format(name="z", key="110:80") + "sweep_mode: zip\nsweep:\n  render.spp: [1, 2]\n  frames.stop: [3]\n"
+    )
     with pytest.raises(InputError, match="sweep_mode zip: expected lists of one length"):
         expand(cfg)
     cfg.write_text(TINY.format(name="n", key="110:80") + "sweep:\n  name: [a, b]\n")

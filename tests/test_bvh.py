@@ -137,11 +137,30 @@ def test_the_cmu_conversion_agrees_with_the_asf_amc_of_the_same_take(mocap_dir):
     ours = forward_kinematics(bvh).start[1:]
     asf = forward_kinematics(amc)
     joint = dict(zip(bvh.skeleton.bvh.joint_names, bvh.skeleton.bvh.joint_bones))
-    same = {"Hips": "root", "LeftUpLeg": "lfemur", "LeftLeg": "ltibia", "LeftFoot": "lfoot", "LeftToeBase": "ltoes",
-            "RightUpLeg": "rfemur", "RightLeg": "rtibia", "RightFoot": "rfoot", "RightToeBase": "rtoes",
-            "Spine": "upperback", "Spine1": "thorax", "Neck": "thorax"}
-    above = {"Neck1": "upperneck", "Head": "head", "LeftArm": "lhumerus", "LeftForeArm": "lradius",
-             "LeftHand": "lwrist", "RightArm": "rhumerus", "RightForeArm": "rradius", "RightHand": "rwrist"}
+    same = {
+        "Hips": "root",
+        "LeftUpLeg": "lfemur",
+        "LeftLeg": "ltibia",
+        "LeftFoot": "lfoot",
+        "LeftToeBase": "ltoes",
+        "RightUpLeg": "rfemur",
+        "RightLeg": "rtibia",
+        "RightFoot": "rfoot",
+        "RightToeBase": "rtoes",
+        "Spine": "upperback",
+        "Spine1": "thorax",
+        "Neck": "thorax",
+    }
+    above = {
+        "Neck1": "upperneck",
+        "Head": "head",
+        "LeftArm": "lhumerus",
+        "LeftForeArm": "lradius",
+        "LeftHand": "lwrist",
+        "RightArm": "rhumerus",
+        "RightForeArm": "rradius",
+        "RightHand": "rwrist",
+    }
     thorax = skel.index["thorax"]
     dropped = asf.end[:, thorax] - asf.start[:, thorax]
     unit = skel.unit_m
@@ -152,13 +171,19 @@ def test_the_cmu_conversion_agrees_with_the_asf_amc_of_the_same_take(mocap_dir):
 
 
 BAD = [
-    ("a line too short", lambda t: t.replace(t.splitlines()[-1], " ".join(t.splitlines()[-1].split()[:-1])),
-     "frame line 2 is too short: expected 57 numbers"),
+    (
+        "a line too short",
+        lambda t: t.replace(t.splitlines()[-1], " ".join(t.splitlines()[-1].split()[:-1])),
+        "frame line 2 is too short: expected 57 numbers",
+    ),
     ("a line too long", lambda t: t.rstrip() + " 1.0\n", "frame line 2 is too long"),
     ("a frame missing", lambda t: t.replace("Frames:    2", "Frames: 3"), "'Frames: 3' but the file has 2 frame lines"),
     ("a frame too many", lambda t: t.replace("Frames:    2", "Frames: 1"), "more frame lines than 'Frames: 1' says"),
-    ("an unknown channel", lambda t: t.replace("Zrotation Xrotation Yrotation", "Zrotation Xrotation Wrotation", 1),
-     "unknown channel 'Wrotation'"),
+    (
+        "an unknown channel",
+        lambda t: t.replace("Zrotation Xrotation Yrotation", "Zrotation Xrotation Wrotation", 1),
+        "unknown channel 'Wrotation'",
+    ),
     ("a missing brace", lambda t: t.replace("ROOT Hips\n{", "ROOT Hips\n", 1), "expected '{', got 'OFFSET'"),
     ("NaN", lambda t: t.replace(t.splitlines()[-1].split()[3], "nan", 1), "expected a finite channel value"),
     ("inf", lambda t: t.replace(t.splitlines()[-1].split()[3], "inf", 1), "expected a finite channel value"),
@@ -167,8 +192,11 @@ BAD = [
     ("no motion", lambda t: t[: t.index("MOTION")], "no MOTION line"),
     ("a bad frame time", lambda t: t.replace("Frame Time: 0.033333", "Frame Time: fast"), "expected a Frame Time"),
     ("too many channels", lambda t: t.replace("CHANNELS 6", "CHANNELS 7", 1), "expected a channel count from 0 to 6"),
-    ("a cut-off hierarchy", lambda t: t[: t.index("End Site")] + "MOTION\nFrames: 1\nFrame Time: 0.1\n0\n",
-     "the hierarchy ends early"),
+    (
+        "a cut-off hierarchy",
+        lambda t: t[: t.index("End Site")] + "MOTION\nFrames: 1\nFrame Time: 0.1\n0\n",
+        "the hierarchy ends early",
+    ),
 ]
 
 
@@ -206,15 +234,21 @@ def test_bvh_to_bvh_is_exact_to_the_printed_precision(mocap_dir, tmp_path, name)
     assert b.fps == a.fps
 
 
-MOTIONS = [("cmu_01/01.asf", "cmu_01/01_01.amc"), ("cmu_09/09.asf", "cmu_09/09_12.amc"),
-           ("hdm05/HDM_dg.asf", "hdm05/HDM_dg_06-03_03_120.amc"), ("jmocap/Run.asf", "jmocap/RUN.AMC"),
-           ("jmocap/walk.asf", "jmocap/walk.amc"), ("jmocap/14.asf", "jmocap/14.amc"),
-           ("nycu_ca2022_hw2/skeleton.asf", "nycu_ca2022_hw2/punch_kick.amc"),
-           ("nycu_ca2024_lab2/skeleton.asf", "nycu_ca2024_lab2/acrobatics.amc"),
-           ("nycu_ca2024_lab3/walker.ASF", "nycu_ca2024_lab3/walk_fwd_circle.AMC"),
-           ("mgr_motiondata/badania.asf", "mgr_motiondata/badania.amc"), ("rmocap/backflip.asf", "rmocap/backflip.amc"),
-           ("usc_csci520_starter/131-dance.asf", "usc_csci520_output/131_04-dance-bq-N20.amc"),
-           ("usc_csci520_starter/135-martialArts.asf", "usc_csci520_starter/135_06-martialArts.amc")]
+MOTIONS = [
+    ("cmu_01/01.asf", "cmu_01/01_01.amc"),
+    ("cmu_09/09.asf", "cmu_09/09_12.amc"),
+    ("hdm05/HDM_dg.asf", "hdm05/HDM_dg_06-03_03_120.amc"),
+    ("jmocap/Run.asf", "jmocap/RUN.AMC"),
+    ("jmocap/walk.asf", "jmocap/walk.amc"),
+    ("jmocap/14.asf", "jmocap/14.amc"),
+    ("nycu_ca2022_hw2/skeleton.asf", "nycu_ca2022_hw2/punch_kick.amc"),
+    ("nycu_ca2024_lab2/skeleton.asf", "nycu_ca2024_lab2/acrobatics.amc"),
+    ("nycu_ca2024_lab3/walker.ASF", "nycu_ca2024_lab3/walk_fwd_circle.AMC"),
+    ("mgr_motiondata/badania.asf", "mgr_motiondata/badania.amc"),
+    ("rmocap/backflip.asf", "rmocap/backflip.amc"),
+    ("usc_csci520_starter/131-dance.asf", "usc_csci520_output/131_04-dance-bq-N20.amc"),
+    ("usc_csci520_starter/135-martialArts.asf", "usc_csci520_starter/135_06-martialArts.amc"),
+]
 
 
 @pytest.mark.parametrize("asf, amc", MOTIONS, ids=[m[1] for m in MOTIONS])
@@ -303,8 +337,13 @@ def _plan(*sets):
     from pipeline.config.load import load_config
     from pipeline.jobs.plan import make_plan
 
-    bvh = ["motion.asf=null", "motion.amc=null", "motion.fps=null", "outputs.joint_speed.joint=null",
-           "warp.keys=[]"]  # the demo config names its own motion, and its warp keys are for it
+    bvh = [
+        "motion.asf=null",
+        "motion.amc=null",
+        "motion.fps=null",
+        "outputs.joint_speed.joint=null",
+        "warp.keys=[]",
+    ]  # the demo config names its own motion, and its warp keys are for it
     return make_plan(load_config(None, [*bvh, "render.resolution=[160,64]", "render.spp=1", *sets]))
 
 
@@ -315,8 +354,9 @@ LAYOUTS = (("view.layout=side_by_side",), ("view.layout=overlay",), ("view.layou
 @pytest.mark.parametrize("camera", CAMERAS)
 @pytest.mark.parametrize("layout", LAYOUTS, ids=lambda s: s[0].split("=")[1])
 def test_every_layout_and_camera_plans_from_a_bvh_config(camera, layout):
-    plan = _plan("motion.bvh=data:bvh/bvh_python/test_mocapbank.bvh", "warp.keys=['200:150']",
-                 f"camera.preset={camera}", *layout)
+    plan = _plan(
+        "motion.bvh=data:bvh/bvh_python/test_mocapbank.bvh", "warp.keys=['200:150']", f"camera.preset={camera}", *layout
+    )
     assert plan.skeleton.bvh is not None and plan.up == "y"
     assert all(np.isfinite(c.origin).all() for c in plan.cameras)
 
@@ -352,9 +392,11 @@ def test_a_bvh_given_as_amc_alone_is_read_as_bvh_and_mixing_is_refused(mocap_dir
 
 def test_a_bvh_config_renders_a_clip_with_its_warp_as_bvh(tmp_path, variant):
     cfg = tmp_path / "walk.yaml"
-    cfg.write_text("name: walk\nmotion: {bvh: data:bvh/pymo/AV_8Walk_Meredith_HVHA_Rep1.bvh}\n"
-                   "warp: {keys: ['500:400'], fps: 30}\nrender: {resolution: [96, 48], spp: 1}\n"
-                   "frames: {start: 100, stop: 104}\noutputs: {gif: false, onion_skin: false}\n")
+    cfg.write_text(
+        "name: walk\nmotion: {bvh: data:bvh/pymo/AV_8Walk_Meredith_HVHA_Rep1.bvh}\n"
+        "warp: {keys: ['500:400'], fps: 30}\nrender: {resolution: [96, 48], spp: 1}\n"
+        "frames: {start: 100, stop: 104}\noutputs: {gif: false, onion_skin: false}\n"
+    )
     assert main(["-q", "render", str(cfg), "--out-dir", str(tmp_path / "out"), "--workers", "1", "--no-progress"]) == 0
     run = tmp_path / "out" / "walk"
     assert len(list((run / "frames").glob("*.png"))) == 4 and (run / "walk.mp4").stat().st_size > 0
@@ -380,7 +422,13 @@ def test_align_on_a_bvh_pair_finds_the_warp_between_them(mocap_dir, tmp_path):
 
 def _chain_bvh(n_joints: int, frames: int = 2) -> bytes:
     """A chain of ``n_joints`` joints with three rotations each."""
-    head = ["HIERARCHY", "ROOT j0", "{", "OFFSET 0 0 0", "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"]
+    head = [
+        "HIERARCHY",
+        "ROOT j0",
+        "{",
+        "OFFSET 0 0 0",
+        "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+    ]
     for i in range(1, n_joints):
         head += [f"JOINT j{i}", "{", "OFFSET 0 1 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
     head += ["End Site", "{", "OFFSET 0 1 0", "}"] + ["}"] * n_joints

@@ -14,7 +14,7 @@ from pipeline.outputs.images import write_png
 
 def image(seed: int = 0, noise: float = 0.0, shape=(60, 80)) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    y, x = np.mgrid[0: shape[0], 0: shape[1]]
+    y, x = np.mgrid[0 : shape[0], 0 : shape[1]]
     base = np.stack([x / shape[1], y / shape[0], 0.5 + 0 * x], -1)
     return np.clip(base + noise * rng.standard_normal(base.shape), 0, 1).astype(np.float32)
 
@@ -37,7 +37,9 @@ def test_identical_folders_pass(folders, tmp_path, capsys):
     assert "3/3 images match" in capsys.readouterr().out
 
 
-def test_a_changed_frame_fails_with_diff_images_and_a_report_that_references_only_existing_files(folders, tmp_path, capsys):
+def test_a_changed_frame_fails_with_diff_images_and_a_report_that_references_only_existing_files(
+    folders, tmp_path, capsys
+):
     ref, cand = folders
     changed = image()
     changed[20:30, 30:50] = [1.0, 0.0, 0.0]  # a red bar
@@ -49,8 +51,11 @@ def test_a_changed_frame_fails_with_diff_images_and_a_report_that_references_onl
     page = (report / "index.html").read_text()
     refs = re.findall(r"""(?:src|href)=['"]([^'"]+)['"]""", page)
     assert refs and all((report / r).is_file() for r in refs)
-    assert {"images/frame_00001.png.reference.png", "images/frame_00001.png.difference.png",
-            "images/frame_00001.png.heat.png"} <= set(refs)
+    assert {
+        "images/frame_00001.png.reference.png",
+        "images/frame_00001.png.difference.png",
+        "images/frame_00001.png.heat.png",
+    } <= set(refs)
     summary = json.loads((report / "summary.json").read_text())
     assert summary["failed"] == ["frame_00001.png"]
     from pipeline.outputs.images import read_image
@@ -64,18 +69,41 @@ def test_thresholds_decide(tmp_path):
     write_png(a, image())
     write_png(b, image(noise=0.03, seed=1))
     assert main(["-q", "diff", str(a), str(b), "--report", str(tmp_path / "r1")]) == 1
-    assert main(["-q", "diff", str(a), str(b), "--psnr", "20", "--failpercent", "5", "--report", str(tmp_path / "r2")]) == 0
-    assert main(["-q", "diff", str(a), str(b), "--psnr", "20", "--fail", "0.01", "--failpercent", "5",
-                 "--report", str(tmp_path / "r3")]) == 1
+    assert (
+        main(["-q", "diff", str(a), str(b), "--psnr", "20", "--failpercent", "5", "--report", str(tmp_path / "r2")])
+        == 0
+    )
+    assert (
+        main(
+            [
+                "-q",
+                "diff",
+                str(a),
+                str(b),
+                "--psnr",
+                "20",
+                "--fail",
+                "0.01",
+                "--failpercent",
+                "5",
+                "--report",
+                str(tmp_path / "r3"),
+            ]
+        )
+        == 1
+    )
 
 
-@pytest.mark.parametrize("case, message", [
-    ("size", "frame_00000.png: size mismatch: reference 80x60, candidate 40x30"),
-    ("missing", "missing in the candidate: frame_00002.png"),
-    ("extra", "not in the reference: frame_00009.png"),
-    ("corrupt", "the PNG file is damaged or cut short"),
-    ("nothing", "reference not found"),
-])
+@pytest.mark.parametrize(
+    "case, message",
+    [
+        ("size", "frame_00000.png: size mismatch: reference 80x60, candidate 40x30"),
+        ("missing", "missing in the candidate: frame_00002.png"),
+        ("extra", "not in the reference: frame_00009.png"),
+        ("corrupt", "the PNG file is damaged or cut short"),
+        ("nothing", "reference not found"),
+    ],
+)
 def test_bad_input_exits_2_with_a_clear_message(folders, tmp_path, capsys, case, message):
     ref, cand = folders
     if case == "size":
@@ -107,15 +135,21 @@ def test_pytest_plugin_works_in_a_users_own_suite(tmp_path):
     import sys
 
     test = tmp_path / "test_user.py"
-    body = ("import numpy as np\n"
-            "def test_still(golden):\n"
-            "    img = np.zeros((32, 48, 3), np.uint8); img[:, :24] = {v}\n"
-            "    golden.check('still', img)\n")
+    body = (
+        "import numpy as np\n"
+        "def test_still(golden):\n"
+        "    img = np.zeros((32, 48, 3), np.uint8); img[:, :24] = {v}\n"
+        "    golden.check('still', img)\n"
+    )
     test.write_text(body.format(v=200))
 
     def pytest(*args):
-        return subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(test), *args],
-                              cwd=tmp_path, capture_output=True, text=True)
+        return subprocess.run(
+            [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(test), *args],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+        )
 
     assert pytest("--update-goldens").returncode == 0
     assert (tmp_path / "goldens" / "still.png").is_file()
@@ -206,9 +240,12 @@ def test_large_images_are_compared_a_band_at_a_time(tmp_path, monkeypatch):
     from pipeline.outputs.images import read_image
 
     assert read_image(tmp_path / "banded/images/b.png.heat.png").shape == (61, 90, 3)
-    assert np.array_equal(read_image(tmp_path / "banded/images/b.png.heat.png"),
-                          read_image(tmp_path / "whole/images/b.png.heat.png"))
-    assert compare(read_image(tmp_path / "a.png"), read_image(tmp_path / "b.png")).psnr == pytest.approx(m.psnr, rel=1e-9)
+    assert np.array_equal(
+        read_image(tmp_path / "banded/images/b.png.heat.png"), read_image(tmp_path / "whole/images/b.png.heat.png")
+    )
+    assert compare(read_image(tmp_path / "a.png"), read_image(tmp_path / "b.png")).psnr == pytest.approx(
+        m.psnr, rel=1e-9
+    )
 
 
 def test_a_one_pixel_difference_shows_in_the_pictures_of_a_large_pair(tmp_path, monkeypatch):
@@ -224,8 +261,9 @@ def test_a_one_pixel_difference_shows_in_the_pictures_of_a_large_pair(tmp_path, 
     write_png(tmp_path / "a.png", a)
     write_png(tmp_path / "b.png", b)
     monkeypatch.setattr(rep, "BAND_BYTES", 10 * 1000 * 3 * 4)
-    summary = rep.diff_paths(tmp_path / "a.png", tmp_path / "b.png", Thresholds(fail=0.1, failpercent=0.0, psnr=0),
-                             tmp_path / "r")
+    summary = rep.diff_paths(
+        tmp_path / "a.png", tmp_path / "b.png", Thresholds(fail=0.1, failpercent=0.0, psnr=0), tmp_path / "r"
+    )
     assert not summary.passed
     heat = read_image(tmp_path / "r/images/b.png.heat.png")
     assert heat.shape == (30, 334, 3)  # blocks of 3 x 3: at most 480 wide

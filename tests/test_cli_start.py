@@ -11,8 +11,19 @@ import pytest
 
 from pipeline.cli.app import COMMANDS, cli
 
-HEAVY = ("numpy", "pydantic", "ruamel.yaml", "matplotlib", "mitsuba", "drjit", "av", "OpenImageIO", "scipy", "PIL",
-         "rich")
+HEAVY = (
+    "numpy",
+    "pydantic",
+    "ruamel.yaml",
+    "matplotlib",
+    "mitsuba",
+    "drjit",
+    "av",
+    "OpenImageIO",
+    "scipy",
+    "PIL",
+    "rich",
+)
 
 
 def loaded_after(code: str) -> list[str]:
@@ -23,14 +34,20 @@ def loaded_after(code: str) -> list[str]:
 
 
 def test_the_programs_help_imports_no_command():
-    assert loaded_after("from pipeline.cli.app import cli\ntry:\n    cli.main(['--help'])\nexcept SystemExit:\n"
-                        "    pass") == []
+    assert (
+        loaded_after("from pipeline.cli.app import cli\ntry:\n    cli.main(['--help'])\nexcept SystemExit:\n    pass")
+        == []
+    )
 
 
 @pytest.mark.parametrize("name", ["render", "validate", "render-frame", "schema", "diff", "check"])
 def test_a_commands_help_imports_no_stage(name):
-    assert loaded_after(f"from pipeline.cli.app import cli\ntry:\n    cli.main([{name!r}, '--help'])\n"
-                        "except SystemExit:\n    pass") == []
+    assert (
+        loaded_after(
+            f"from pipeline.cli.app import cli\ntry:\n    cli.main([{name!r}, '--help'])\nexcept SystemExit:\n    pass"
+        )
+        == []
+    )
 
 
 def test_export_without_a_warp_loads_no_config_model(tmp_path):
@@ -38,8 +55,10 @@ def test_export_without_a_warp_loads_no_config_model(tmp_path):
     from pipeline.mocap import demo_paths
 
     asf, amc = demo_paths()
-    loaded = loaded_after(f"from pipeline.cli import main\nassert main(['-q', 'export', {str(asf)!r}, {str(amc)!r}, "
-                          f"'-o', {str(tmp_path / 'j.npz')!r}]) == 0")
+    loaded = loaded_after(
+        f"from pipeline.cli import main\nassert main(['-q', 'export', {str(asf)!r}, {str(amc)!r}, "
+        f"'-o', {str(tmp_path / 'j.npz')!r}]) == 0"
+    )
     assert "numpy" in loaded and "pydantic" not in loaded and "ruamel.yaml" not in loaded
 
 

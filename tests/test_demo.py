@@ -15,7 +15,9 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def test_demo_files_match_their_script():
-    r = subprocess.run([sys.executable, str(REPO / "scripts" / "make_demo.py"), "--check"], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, str(REPO / "scripts" / "make_demo.py"), "--check"], capture_output=True, text=True
+    )
     assert r.returncode == 0, r.stderr
 
 

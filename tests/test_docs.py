@@ -22,7 +22,7 @@ REFERENCE = DOCS["configs.md"]
 
 
 def test_config_reference_is_generated_from_the_models():
-    block = REFERENCE[REFERENCE.index(START): REFERENCE.index(END) + len(END)]
+    block = REFERENCE[REFERENCE.index(START) : REFERENCE.index(END) + len(END)]
     assert block + "\n" == markdown_reference(), "run: .venv/bin/python scripts/sync_docs.py"
 
 
@@ -32,7 +32,7 @@ def test_every_key_of_the_models_is_in_the_reference():
     def keys(model, prefix=""):
         for name, field in model.model_fields.items():
             yield prefix + name
-            for arg in (getattr(field.annotation, "__args__", None) or (field.annotation,)):
+            for arg in getattr(field.annotation, "__args__", None) or (field.annotation,):
                 if isinstance(arg, type) and hasattr(arg, "model_fields"):
                     yield from keys(arg, f"{prefix}{name}.")
 
@@ -87,11 +87,12 @@ def test_shipped_configs_validate(cfg, request, capsys):
 def test_python_api_example_runs(tmp_path, monkeypatch, variant):
     """The README's Python API block, run as written (in a scratch folder holding a small
     ``my_walk.yaml``), with the shapes it claims."""
-    section = README[README.index("## Python API"):README.index("## Documentation")]
-    code = section[section.index("```python\n") + 10: section.index("```", section.index("```python\n") + 10)]
+    section = README[README.index("## Python API") : README.index("## Documentation")]
+    code = section[section.index("```python\n") + 10 : section.index("```", section.index("```python\n") + 10)]
     monkeypatch.chdir(tmp_path)
-    (tmp_path / "my_walk.yaml").write_text("render: {resolution: [64, 32], spp: 1}\nframes: {stop: 2}\n"
-                                            "outputs: {gif: false, onion_skin: false}\n")
+    (tmp_path / "my_walk.yaml").write_text(
+        "render: {resolution: [64, 32], spp: 1}\nframes: {stop: 2}\noutputs: {gif: false, onion_skin: false}\n"
+    )
     ns: dict = {}
     exec(compile(code, "README.md (Python API)", "exec"), ns)
     j = ns["skel"].n_bones
@@ -105,17 +106,34 @@ def test_python_api_example_runs(tmp_path, monkeypatch, variant):
     assert np.all(np.abs(w_last) > 0.5)
 
 
-QUICK = ["--set", "frames.stop=2", "--set", "render.spp=1", "--set", "render.resolution=[64,32]",
-         "--set", "outputs.gif=false", "--set", "outputs.onion_skin=false", "--workers", "1", "--no-progress"]
+QUICK = [
+    "--set",
+    "frames.stop=2",
+    "--set",
+    "render.spp=1",
+    "--set",
+    "render.resolution=[64,32]",
+    "--set",
+    "outputs.gif=false",
+    "--set",
+    "outputs.onion_skin=false",
+    "--workers",
+    "1",
+    "--no-progress",
+]
 
 
 def test_every_mocap_command_in_the_readme_runs(tmp_path, monkeypatch, request, variant, capsys):
     """The README's shell blocks, run as written from a scratch folder: its example files are
     the real clips they stand for, and renders are cut to two tiny frames."""
     mocap_dir = request.getfixturevalue("mocap_dir")
-    files = {"02.asf": mocap_dir / "cmu_02/02.asf", "02_01.amc": mocap_dir / "cmu_02/02_01.amc",
-             "walk.bvh": mocap_dir / "bvh/pymo/AV_8Walk_Meredith_HVHA_Rep1.bvh", "../shared/mocap": mocap_dir,
-             "configs/bvh_walk.yaml": ROOT / "configs/bvh_walk.yaml"}
+    files = {
+        "02.asf": mocap_dir / "cmu_02/02.asf",
+        "02_01.amc": mocap_dir / "cmu_02/02_01.amc",
+        "walk.bvh": mocap_dir / "bvh/pymo/AV_8Walk_Meredith_HVHA_Rep1.bvh",
+        "../shared/mocap": mocap_dir,
+        "configs/bvh_walk.yaml": ROOT / "configs/bvh_walk.yaml",
+    }
     yaml_block = re.search(r"```yaml\n# my_walk\.yaml\n(.*?)```", README, flags=re.S).group(1)
     (tmp_path / "my_walk.yaml").write_text(yaml_block)
     monkeypatch.chdir(tmp_path)

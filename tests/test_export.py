@@ -6,8 +6,8 @@ import csv
 
 import numpy as np
 import pytest
-
 from asf_text import amc, chain_asf
+
 from pipeline.cli import main
 from pipeline.kinematics.fk import forward_kinematics
 from pipeline.mocap import demo_paths, load_demo
@@ -18,7 +18,9 @@ def chain_files(tmp_path):
     asf_path = tmp_path / "chain.asf"
     amc_path = tmp_path / "chain.amc"
     asf_path.write_text(chain_asf(units="  length 0.45\n  angle deg", position="1 0 0"))
-    amc_path.write_text(amc([(5, ["root 1 2 3 0 0 0", "a 0 0 90", "b 0 0"]), (6, ["root 0 0 0 0 0 0", "a 0 0 0", "b 0 0"])]))
+    amc_path.write_text(
+        amc([(5, ["root 1 2 3 0 0 0", "a 0 0 90", "b 0 0"]), (6, ["root 0 0 0 0 0 0", "a 0 0 0", "b 0 0"])])
+    )
     return asf_path, amc_path
 
 
@@ -62,11 +64,14 @@ def test_demo_export_matches_python_api(tmp_path):
     assert float(d["fps"]) == 60.0
 
 
-@pytest.mark.parametrize("extra, message", [
-    (["-o", "x.txt"], "expected a file ending in .npz or .csv"),
-    (["-o", "x.npz", "--units", "cm"], "Invalid value for '--units'"),
-    (["-o", "x.npz", "--fps", "0"], "Invalid value for '--fps'"),
-])
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["-o", "x.txt"], "expected a file ending in .npz or .csv"),
+        (["-o", "x.npz", "--units", "cm"], "Invalid value for '--units'"),
+        (["-o", "x.npz", "--fps", "0"], "Invalid value for '--fps'"),
+    ],
+)
 def test_bad_arguments_exit_2(chain_files, tmp_path, capsys, extra, message, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main(["export", *map(str, chain_files), *extra]) == 2
@@ -90,7 +95,10 @@ def test_python_m_pipeline_runs(tmp_path):
     import sys
 
     asf, amc_path = demo_paths()
-    r = subprocess.run([sys.executable, "-m", "pipeline", "export", str(asf), str(amc_path), "-o", str(tmp_path / "d.csv")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "pipeline", "export", str(asf), str(amc_path), "-o", str(tmp_path / "d.csv")],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "d.csv").read_text().count("\n") == 301

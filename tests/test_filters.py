@@ -19,8 +19,10 @@ def test_box_mean_is_scipys_uniform_filter_with_nearest_edges(shape, size):
 @pytest.mark.parametrize("percent", [0, 10, 50, 99.9, 100])
 def test_running_percentile_is_scipys_percentile_filter_with_mirrored_ends(n, size, percent):
     x = np.random.default_rng(n).normal(size=n)
-    x[n // 2:n // 2 + 3] = -5.0  # a glitch of a few samples
-    assert np.array_equal(running_percentile(x, percent, size), percentile_filter(x, percent, size=size, mode="reflect"))
+    x[n // 2 : n // 2 + 3] = -5.0  # a glitch of a few samples
+    assert np.array_equal(
+        running_percentile(x, percent, size), percentile_filter(x, percent, size=size, mode="reflect")
+    )
 
 
 def test_a_long_take_is_sorted_a_chunk_at_a_time():

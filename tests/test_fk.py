@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from asf_text import amc, asf, bone, chain_asf
+
 from pipeline.kinematics.fk import forward_kinematics
 from pipeline.mocap.amc import parse_amc
 from pipeline.mocap.asf import parse_asf
@@ -16,7 +16,9 @@ INCH = 0.0254  # `length 1.0`: one unit is one inch
 
 def one_bone(direction="0 0 1", axis="0 0 0 XYZ", dof="rx ry rz", root_order="TX TY TZ RX RY RZ", units=None, **kw):
     kwargs = {"units": units} if units else {}
-    return parse_asf(asf([bone("a", direction, "1", axis=axis, dof=dof)], ["root a"], root_order=root_order, **kwargs, **kw))
+    return parse_asf(
+        asf([bone("a", direction, "1", axis=axis, dof=dof)], ["root a"], root_order=root_order, **kwargs, **kw)
+    )
 
 
 def end_of(skel, lines, header=":DEGREES", bone_name="a"):
@@ -57,11 +59,15 @@ def test_dof_order_decides_value_mapping_and_composition():
     np.testing.assert_allclose(end_of(one_bone("0 1 0", dof="rx rz"), lines), [0, 0, 1], atol=1e-12)
     np.testing.assert_allclose(end_of(one_bone("0 1 0", dof="rz rx"), lines), [-1, 0, 0], atol=1e-12)
     # the first value goes to the first token: 'rz rx' with 90 0 is a pure z turn
-    np.testing.assert_allclose(end_of(one_bone("1 0 0", dof="rz rx"), ["root 0 0 0 0 0 0", "a 90 0"]), [0, 1, 0], atol=1e-12)
+    np.testing.assert_allclose(
+        end_of(one_bone("1 0 0", dof="rz rx"), ["root 0 0 0 0 0 0", "a 90 0"]), [0, 1, 0], atol=1e-12
+    )
 
 
 def test_absent_axes_are_identity():
-    np.testing.assert_allclose(end_of(one_bone("1 0 0", dof="ry"), ["root 0 0 0 0 0 0", "a 90"]), [0, 0, -1], atol=1e-12)
+    np.testing.assert_allclose(
+        end_of(one_bone("1 0 0", dof="ry"), ["root 0 0 0 0 0 0", "a 90"]), [0, 0, -1], atol=1e-12
+    )
 
 
 def test_root_order_maps_values_and_composes_in_token_order():
@@ -101,8 +107,22 @@ def test_degrees_and_radians_agree():
     skel = parse_asf(chain_asf())
     deg = parse_amc(amc([(1, ["root 1 2 3 10 20 30", "a 40 50 60", "b 70 80"])], header=":DEGREES"), skel)
     rad_vals = np.deg2rad([10, 20, 30, 40, 50, 60, 70, 80])
-    rad = parse_amc(amc([(1, ["root 1 2 3 " + " ".join(f"{v!r}" for v in rad_vals[:3].tolist()), "a " + " ".join(f"{v!r}" for v in rad_vals[3:6].tolist()),
-                              "b " + " ".join(f"{v!r}" for v in rad_vals[6:].tolist())])], header=":RADIANS"), skel)
+    rad = parse_amc(
+        amc(
+            [
+                (
+                    1,
+                    [
+                        "root 1 2 3 " + " ".join(f"{v!r}" for v in rad_vals[:3].tolist()),
+                        "a " + " ".join(f"{v!r}" for v in rad_vals[3:6].tolist()),
+                        "b " + " ".join(f"{v!r}" for v in rad_vals[6:].tolist()),
+                    ],
+                )
+            ],
+            header=":RADIANS",
+        ),
+        skel,
+    )
     np.testing.assert_allclose(forward_kinematics(deg).end, forward_kinematics(rad).end, atol=1e-14)
 
 

@@ -15,22 +15,58 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import mocap_data_dir
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from test_real_data import MOTIONS, SKELETONS
 
 from pipeline.errors import InputError
 from pipeline.kinematics.fk import forward_kinematics
 from pipeline.mocap.amc import parse_amc
 from pipeline.mocap.asf import parse_asf
-from conftest import mocap_data_dir
-from test_real_data import MOTIONS, SKELETONS
 
 ROOT = Path(__file__).resolve().parents[1]
-FUZZ = settings(max_examples=1000, derandomize=True, database=None, deadline=timedelta(seconds=5),
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
-ODD_TOKENS = [b"1e308", b"-1e309", b"nan", b"inf", b"-", b"+", b".", b"1e", b"0x10", b"1_0", b"\xff", b"\x00", b"\t",
-              b"\r", b"\r\n", b"root", b":root", b":bonedata", b"begin", b"end", b"dof", b"limits", b"(", b")",
-              b"9999999999999999999999", b"-0", b"1.5.5", b"", b" ", b"#", b"\xef\xbb\xbf", b"\xc3\xa9"]
+FUZZ = settings(
+    max_examples=1000,
+    derandomize=True,
+    database=None,
+    deadline=timedelta(seconds=5),
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+ODD_TOKENS = [
+    b"1e308",
+    b"-1e309",
+    b"nan",
+    b"inf",
+    b"-",
+    b"+",
+    b".",
+    b"1e",
+    b"0x10",
+    b"1_0",
+    b"\xff",
+    b"\x00",
+    b"\t",
+    b"\r",
+    b"\r\n",
+    b"root",
+    b":root",
+    b":bonedata",
+    b"begin",
+    b"end",
+    b"dof",
+    b"limits",
+    b"(",
+    b")",
+    b"9999999999999999999999",
+    b"-0",
+    b"1.5.5",
+    b"",
+    b" ",
+    b"#",
+    b"\xef\xbb\xbf",
+    b"\xc3\xa9",
+]
 
 
 @st.composite
@@ -43,16 +79,16 @@ def mutated(draw, data: bytes) -> bytes:
         at = draw(st.integers(0, len(data) - 1))
         size = draw(st.integers(1, 64))
         if kind == "cut":
-            data = data[:at] + data[at + size:]
+            data = data[:at] + data[at + size :]
         elif kind == "double":
-            data = data[:at] + data[at:at + size] + data[at:]
+            data = data[:at] + data[at : at + size] + data[at:]
         elif kind == "insert":
             data = data[:at] + draw(st.sampled_from(ODD_TOKENS) | st.binary(max_size=8)) + data[at:]
         elif kind == "token":
             tokens = list(re.finditer(rb"\S+", data))
             if tokens:
                 m = tokens[draw(st.integers(0, len(tokens) - 1))]
-                data = data[:m.start()] + draw(st.sampled_from(ODD_TOKENS)) + data[m.end():]
+                data = data[: m.start()] + draw(st.sampled_from(ODD_TOKENS)) + data[m.end() :]
         elif kind == "swap lines":
             lines = data.split(b"\n")
             i, j = draw(st.integers(0, len(lines) - 1)), draw(st.integers(0, len(lines) - 1))
@@ -70,7 +106,7 @@ def _head(data: bytes, lines: int) -> bytes:
         cut = data.find(b"\n", cut + 1)
         if cut < 0:
             return data
-    return data[:cut + 1]
+    return data[: cut + 1]
 
 
 def _refused_with_a_line(exc: InputError) -> None:
@@ -87,11 +123,16 @@ def _skeletons() -> dict[str, bytes]:
 def _motions() -> dict[str, tuple]:
     """AMC name -> its skeleton and the first 400 lines of the file (the readable pairs)."""
     root = mocap_data_dir()
-    return {amc: (parse_asf((root / asf).read_bytes(), asf), _head((root / amc).read_bytes(), 400))
-            for amc, asf, *_ in MOTIONS if SKELETONS.get(asf) is None}
+    return {
+        amc: (parse_asf((root / asf).read_bytes(), asf), _head((root / amc).read_bytes(), 400))
+        for amc, asf, *_ in MOTIONS
+        if SKELETONS.get(asf) is None
+    }
 
 
-needs_data = pytest.mark.skipif(mocap_data_dir() is None, reason="needs the real files (../shared/mocap or $MOCAP_DATA)")
+needs_data = pytest.mark.skipif(
+    mocap_data_dir() is None, reason="needs the real files (../shared/mocap or $MOCAP_DATA)"
+)
 
 
 @pytest.mark.realdata
@@ -191,8 +232,13 @@ def _a_strip() -> bytes:
     return encode(rng.random((5, 7, 3)).astype(np.float32))
 
 
-@settings(max_examples=600, derandomize=True, database=None, deadline=timedelta(seconds=5),
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=600,
+    derandomize=True,
+    database=None,
+    deadline=timedelta(seconds=5),
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
 @given(data=st.data())
 def test_a_mutated_plate_strip_is_used_only_if_it_is_the_stored_one(tmp_path_factory, data):
     """Whatever a plate file holds, the store gives back either exactly the pixels that were
@@ -210,13 +256,20 @@ def test_a_mutated_plate_strip_is_used_only_if_it_is_the_stored_one(tmp_path_fac
         assert np.array_equal(got[0], decode(good)[0]) and np.isfinite(got[0]).all()
 
 
-_MANIFEST = ('{"config_hash": "abc", "frames": {"count": 3, "video_fps": 30.0, "files": [{"path": '
-             '"frames/frame_00000.png"}, {"path": "frames/frame_00001.png"}]}, "config": {"warp": {"keys": '
-             '[[110, 80]], "curve": "smooth", "align_to": null}}, "name": "demo"}').encode()
+_MANIFEST = (
+    '{"config_hash": "abc", "frames": {"count": 3, "video_fps": 30.0, "files": [{"path": '
+    '"frames/frame_00000.png"}, {"path": "frames/frame_00001.png"}]}, "config": {"warp": {"keys": '
+    '[[110, 80]], "curve": "smooth", "align_to": null}}, "name": "demo"}'
+).encode()
 
 
-@settings(max_examples=600, derandomize=True, database=None, deadline=timedelta(seconds=5),
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=600,
+    derandomize=True,
+    database=None,
+    deadline=timedelta(seconds=5),
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
 @given(data=st.data())
 def test_a_mutated_foreign_manifest_is_listed_or_called_unreadable(tmp_path_factory, data):
     """Whatever another folder's manifest holds, the index lists the run or calls it unreadable

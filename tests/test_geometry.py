@@ -6,9 +6,9 @@ from collections import Counter
 
 import numpy as np
 import pytest
-
 from asf_text import amc, asf, bone
 from mesh_checks import assert_open_ends_buried
+
 from pipeline.geometry.capsules import build_rig, capsule_template, inradius, mesh_bounds, rig_mesh
 from pipeline.geometry.radii import bone_radii, standing_height
 from pipeline.kinematics.fk import forward_kinematics
@@ -136,12 +136,25 @@ def test_joints_are_covered_by_spheres_at_least_as_thick_as_their_bones():
 
 
 def test_bones_straight_up_and_down_have_valid_frames():
-    text = asf([bone("up", "0 1 0", "1", dof="rx ry rz"), bone("down", "0 -1 0", "1", dof="rx"),
-                bone("zero", "0 0 0", "0", dof="rx"), bone("tip", "0 0 1", "1")],
-               ["root up down", "down zero", "zero tip"])
+    text = asf(
+        [
+            bone("up", "0 1 0", "1", dof="rx ry rz"),
+            bone("down", "0 -1 0", "1", dof="rx"),
+            bone("zero", "0 0 0", "0", dof="rx"),
+            bone("tip", "0 0 1", "1"),
+        ],
+        ["root up down", "down zero", "zero tip"],
+    )
     skel = parse_asf(text)
-    m = parse_amc(amc([(1, ["root 0 0 0 0 0 0", "up 0 0 0", "down 0", "zero 0"]),
-                       (2, ["root 0 0 0 0 0 0", "up 180 0 0", "down 90", "zero 45"])]), skel)
+    m = parse_amc(
+        amc(
+            [
+                (1, ["root 0 0 0 0 0 0", "up 0 0 0", "down 0", "zero 0"]),
+                (2, ["root 0 0 0 0 0 0", "up 180 0 0", "down 90", "zero 45"]),
+            ]
+        ),
+        skel,
+    )
     poses = forward_kinematics(m)
     rig = build_rig(skel, np.full(skel.n_bones, 0.01))
     assert skel.index["zero"] not in rig.bones  # zero-length bones add no capsule

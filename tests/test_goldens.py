@@ -36,11 +36,14 @@ def test_renders_match_their_goldens(golden, variant, cfg, request):
     golden.check_config(cfg)
 
 
-@pytest.mark.parametrize("change, sets", [
-    ("capsule radius +10 %", ["view.radius_scale=1.1"]),
-    ("camera turned by 1 degree", ["camera.azimuth=36"]),
-    ("warp keys 110:80 -> 110:85", ["warp.keys=['110:85']"]),
-])
+@pytest.mark.parametrize(
+    "change, sets",
+    [
+        ("capsule radius +10 %", ["view.radius_scale=1.1"]),
+        ("camera turned by 1 degree", ["camera.azimuth=36"]),
+        ("warp keys 110:80 -> 110:85", ["warp.keys=['110:85']"]),
+    ],
+)
 def test_a_real_change_fails_with_a_diff_that_shows_it(tmp_path, variant, change, sets):
     result = run_check(load_config(DEMO, sets), GOLDENS, report_dir=tmp_path / "report")
     assert not result.passed, change
@@ -59,8 +62,11 @@ def test_the_neighbouring_frame_fails(variant):
 
     loaded = load_config(DEMO, ["check.frames=[21]"])
     _, images, _ = render_check(loaded)
-    m = compare(read_image(GOLDENS / "demo_side_by_side" / "frame_00020.png"), images["frame_00021.png"],
-                loaded.config.check.thresholds)
+    m = compare(
+        read_image(GOLDENS / "demo_side_by_side" / "frame_00020.png"),
+        images["frame_00021.png"],
+        loaded.config.check.thresholds,
+    )
     assert not m.passed
 
 
@@ -87,8 +93,21 @@ def test_goldens_say_where_they_were_made_and_a_check_elsewhere_says_why_bytes_d
     assert {"cpu", "isa", "libllvm", "mitsuba", "drjit", "variant"} <= set(meta["pixels"])
     meta["pixels"].update(cpu="Another CPU", isa=["avx", "avx2", "sse4_2"])
     meta_path.write_text(json.dumps(meta))
-    r = subprocess.run([sys.executable, "-m", "pipeline", "check", str(DEMO), "--golden", str(tmp_path),
-                        "--report", str(tmp_path / "report")], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pipeline",
+            "check",
+            str(DEMO),
+            "--golden",
+            str(tmp_path),
+            "--report",
+            str(tmp_path / "report"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     assert "2/2 images match" in r.stdout
     assert "note: exact pixels are not expected here (CPU Another CPU there" in r.stdout
@@ -128,8 +147,9 @@ def test_goldens_pass_when_the_kernels_are_compiled_for_another_cpu(variant):
 
     if variant.variant != "llvm_ad_rgb":
         pytest.skip("needs llvm_ad_rgb")
-    r = subprocess.run([sys.executable, "-c", ANOTHER_CPU, str(DEMO), str(GOLDENS)], capture_output=True, text=True,
-                       timeout=300)
+    r = subprocess.run(
+        [sys.executable, "-c", ANOTHER_CPU, str(DEMO), str(GOLDENS)], capture_output=True, text=True, timeout=300
+    )
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout.strip().splitlines()[-1])
     if "skip" in out:
@@ -143,8 +163,22 @@ def test_goldens_made_with_one_variant_pass_with_the_other(variant, tmp_path):
     other = "scalar_rgb" if variant.variant == "llvm_ad_rgb" else "llvm_ad_rgb"
     if other == "llvm_ad_rgb":
         pytest.skip("llvm_ad_rgb is not available here")
-    r = subprocess.run([sys.executable, "-m", "pipeline", "check", str(DEMO), "--golden", str(GOLDENS),
-                        "--set", f"render.variant={other}", "--report", str(tmp_path / "report")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pipeline",
+            "check",
+            str(DEMO),
+            "--golden",
+            str(GOLDENS),
+            "--set",
+            f"render.variant={other}",
+            "--report",
+            str(tmp_path / "report"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     assert "2/2 images match" in r.stdout

@@ -40,11 +40,19 @@ def test_the_command_exits_through_the_interpreter_so_atexit_hooks_run(tmp_path)
 
 def test_coverage_run_of_the_command_records_its_lines(tmp_path):
     pytest.importorskip("coverage")
-    r = subprocess.run([sys.executable, "-m", "coverage", "run", "--source=pipeline", "-m", "pipeline", "validate"],
-                       capture_output=True, text=True, cwd=tmp_path)
+    r = subprocess.run(
+        [sys.executable, "-m", "coverage", "run", "--source=pipeline", "-m", "pipeline", "validate"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert r.returncode == 0, r.stderr
-    report = subprocess.run([sys.executable, "-m", "coverage", "report", "--include=*/cli/app.py"],
-                            capture_output=True, text=True, cwd=tmp_path)
+    report = subprocess.run(
+        [sys.executable, "-m", "coverage", "report", "--include=*/cli/app.py"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert report.returncode == 0 and "app.py" in report.stdout, report.stdout + report.stderr
 
 
@@ -52,14 +60,20 @@ def test_coverage_run_of_the_command_records_its_lines(tmp_path):
 def installed(tmp_path_factory) -> Path:
     """A fresh virtual environment with the wheel built from this checkout installed in it."""
     folder = tmp_path_factory.mktemp("wheel")
-    build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q",
-                            "-w", str(folder / "dist"), str(ROOT)], capture_output=True, text=True)
+    build = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(folder / "dist"), str(ROOT)],
+        capture_output=True,
+        text=True,
+    )
     assert build.returncode == 0, build.stdout + build.stderr
-    wheel, = (folder / "dist").glob("mocap_pipeline-*.whl")
+    (wheel,) = (folder / "dist").glob("mocap_pipeline-*.whl")
     env_dir = folder / "venv"
     venv.create(env_dir, with_pip=True)
-    pip = subprocess.run([str(env_dir / "bin" / "python"), "-m", "pip", "install", "-q",
-                          "--disable-pip-version-check", str(wheel)], capture_output=True, text=True)
+    pip = subprocess.run(
+        [str(env_dir / "bin" / "python"), "-m", "pip", "install", "-q", "--disable-pip-version-check", str(wheel)],
+        capture_output=True,
+        text=True,
+    )
     assert pip.returncode == 0, pip.stdout + pip.stderr
     return env_dir
 
@@ -71,14 +85,41 @@ def _clean_env() -> dict[str, str]:
 
 @pytest.mark.render
 def test_the_installed_wheel_renders_the_demo_from_an_empty_folder(installed, tmp_path):
-    where = subprocess.run([str(installed / "bin" / "python"), "-c", "import pipeline; print(pipeline.__file__)"],
-                           capture_output=True, text=True, cwd=tmp_path, env=_clean_env())
+    where = subprocess.run(
+        [str(installed / "bin" / "python"), "-c", "import pipeline; print(pipeline.__file__)"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=_clean_env(),
+    )
     assert Path(where.stdout.strip()).is_relative_to(installed), where.stdout + where.stderr
-    r = subprocess.run([str(installed / "bin" / "mocap"), "-q", "render", "--out-dir", "out", "--no-progress",
-                        "--set", "render.resolution=[64,36]", "--set", "render.spp=1", "--set", "frames.stop=6",
-                        "--set", "outputs.onion_skin.enabled=false", "--set", "camera.preset=side",
-                        "--set", "scene.template=grid"],
-                       capture_output=True, text=True, cwd=tmp_path, env=_clean_env(), timeout=600)
+    r = subprocess.run(
+        [
+            str(installed / "bin" / "mocap"),
+            "-q",
+            "render",
+            "--out-dir",
+            "out",
+            "--no-progress",
+            "--set",
+            "render.resolution=[64,36]",
+            "--set",
+            "render.spp=1",
+            "--set",
+            "frames.stop=6",
+            "--set",
+            "outputs.onion_skin.enabled=false",
+            "--set",
+            "camera.preset=side",
+            "--set",
+            "scene.template=grid",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=_clean_env(),
+        timeout=600,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     from pipeline.outputs.video import probe_video
 

@@ -33,25 +33,34 @@ def _laughs(levels: int = 9) -> str:
     return "\n".join(lines) + "\n"
 
 
-@pytest.mark.parametrize("text, message", [
-    (_laughs(), "expands to more than 10000 values (YAML aliases?)"),
-    ("render:" + " [" * 3000 + "]" * 3000 + "\n", "nests deeper than 64 levels"),
-    ("a: " + "[" * (1 << 19) + "\n", "nests deeper than 64 levels"),
-    ("".join(" " * i + f"k{i}:\n" for i in range(200)), "nests deeper than 64 levels"),
-    ("check: {frames: [" + ",".join(["1"] * 300_000) + "]}\n", "has more than 20000 lines and list items"),
-    ("warp: {frames: 1000000000}\n", "warp.frames: Input should be less than or equal to 1000000"),
-    ("warp: {fps: 1e12}\n", "the warp makes 2.49e+12 output frames (speed 1, 120 -> 1e+12 fps); expected at most 1000000"),
-    ("warp: {speed: 1e-9}\n", "the warp makes 2.99e+11 output frames"),
-    ('warp: {keys: ["100000000000000000000000:5"]}\n', "warp.keys[0]: expected frame numbers from 0 to 1000000"),
-    ("frames: {stop: 100000000000000000000000}\n", "frames.stop: Input should be less than or equal to 1000000"),
-    ("render: {resolution: [200000, 200000]}\n", "render.resolution: expected at most 16384 pixels either way"),
-    ("render: {resolution: [8192, 8192], spp: 256}\n", "is 17179869184 samples a frame; expected at most 4294967295"),
-    ("render: {seed: 1e30}\n", "render.seed"),
-    ("check: {frames: [0, 99999999999]}\n", "check.frames[1]: Input should be less than or equal to 1000000"),
-    ("render: {spp: true}\n", "render.spp: expected a number, not true/false"),
-    ("outputs: {joint_speed: {joint: lwristt}}\n", "outputs.joint_speed.joint: unknown bone 'lwristt'"),
-    ("check: {frames: [0, 400]}\n", "check.frames[1]: check frame 400 is outside the output (frames 0..299)"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        (_laughs(), "expands to more than 10000 values (YAML aliases?)"),
+        ("render:" + " [" * 3000 + "]" * 3000 + "\n", "nests deeper than 64 levels"),
+        ("a: " + "[" * (1 << 19) + "\n", "nests deeper than 64 levels"),
+        ("".join(" " * i + f"k{i}:\n" for i in range(200)), "nests deeper than 64 levels"),
+        ("check: {frames: [" + ",".join(["1"] * 300_000) + "]}\n", "has more than 20000 lines and list items"),
+        ("warp: {frames: 1000000000}\n", "warp.frames: Input should be less than or equal to 1000000"),
+        (
+            "warp: {fps: 1e12}\n",
+            "the warp makes 2.49e+12 output frames (speed 1, 120 -> 1e+12 fps); expected at most 1000000",
+        ),
+        ("warp: {speed: 1e-9}\n", "the warp makes 2.99e+11 output frames"),
+        ('warp: {keys: ["100000000000000000000000:5"]}\n', "warp.keys[0]: expected frame numbers from 0 to 1000000"),
+        ("frames: {stop: 100000000000000000000000}\n", "frames.stop: Input should be less than or equal to 1000000"),
+        ("render: {resolution: [200000, 200000]}\n", "render.resolution: expected at most 16384 pixels either way"),
+        (
+            "render: {resolution: [8192, 8192], spp: 256}\n",
+            "is 17179869184 samples a frame; expected at most 4294967295",
+        ),
+        ("render: {seed: 1e30}\n", "render.seed"),
+        ("check: {frames: [0, 99999999999]}\n", "check.frames[1]: Input should be less than or equal to 1000000"),
+        ("render: {spp: true}\n", "render.spp: expected a number, not true/false"),
+        ("outputs: {joint_speed: {joint: lwristt}}\n", "outputs.joint_speed.joint: unknown bone 'lwristt'"),
+        ("check: {frames: [0, 400]}\n", "check.frames[1]: check frame 400 is outside the output (frames 0..299)"),
+    ],
+)
 def test_a_config_that_asks_too_much_is_refused_quickly_in_little_memory(tmp_path, capsys, text, message):
     t0, rss0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     status, err = _validate(tmp_path, text, capsys)
@@ -85,12 +94,22 @@ def _export(tmp_path: Path, amc: Path, capsys) -> tuple[int, str]:
 DEMO_FRAME = b"1\nroot 0 0 0 0 0 0\n"
 
 
-@pytest.mark.parametrize("data, line, message", [
-    (b":FULLY-SPECIFIED\n:DEGREES\n" + DEMO_FRAME.replace(b"0 0 0\n", b"0 0 \x00\n"), 4, "a NUL byte: expected a text file"),
-    (b":DEGREES\n1\nroot 1e308 0 0 0 0 0\n", 3, "expected a value within ±1e+06, got '1e308'"),
-    ("\ufeff:DEGREES\n1\nroot 0 0 0 0 0 0\n2\nroot 0 0 0 0 0 0\n".encode("utf-16"), 1,
-     "UTF-16 (or UTF-32) is not supported: convert the file to UTF-8"),
-])
+@pytest.mark.parametrize(
+    "data, line, message",
+    [
+        (
+            b":FULLY-SPECIFIED\n:DEGREES\n" + DEMO_FRAME.replace(b"0 0 0\n", b"0 0 \x00\n"),
+            4,
+            "a NUL byte: expected a text file",
+        ),
+        (b":DEGREES\n1\nroot 1e308 0 0 0 0 0\n", 3, "expected a value within ±1e+06, got '1e308'"),
+        (
+            "\ufeff:DEGREES\n1\nroot 0 0 0 0 0 0\n2\nroot 0 0 0 0 0 0\n".encode("utf-16"),
+            1,
+            "UTF-16 (or UTF-32) is not supported: convert the file to UTF-8",
+        ),
+    ],
+)
 def test_a_motion_file_that_is_not_motion_text_is_refused_with_its_line(tmp_path, capsys, data, line, message):
     status, err = _export(tmp_path, _amc(tmp_path, data), capsys)
     assert status == 2, err
@@ -108,12 +127,18 @@ def test_a_10000_bone_chain_is_read_in_a_second():
     from pipeline.mocap.asf import parse_asf
 
     n = 10_000
-    bones = "".join(f"begin\n id {i}\n name b{i}\n direction 0 1 0\n length 1\n axis 0 0 0 XYZ\nend\n"
-                    for i in range(1, n + 1))
+    bones = "".join(
+        f"begin\n id {i}\n name b{i}\n direction 0 1 0\n length 1\n axis 0 0 0 XYZ\nend\n" for i in range(1, n + 1)
+    )
     hierarchy = "root b1\n" + "".join(f"b{i} b{i + 1}\n" for i in range(1, n))
-    text = (":version 1.10\n:name chain\n:units\n  length 1\n  angle deg\n:root\n order TX TY TZ RX RY RZ\n"
-            " axis XYZ\n position 0 0 0\n orientation 0 0 0\n:bonedata\n" + bones + ":hierarchy\nbegin\n"
-            + hierarchy + "end\n")
+    text = (
+        ":version 1.10\n:name chain\n:units\n  length 1\n  angle deg\n:root\n order TX TY TZ RX RY RZ\n"
+        " axis XYZ\n position 0 0 0\n orientation 0 0 0\n:bonedata\n"
+        + bones
+        + ":hierarchy\nbegin\n"
+        + hierarchy
+        + "end\n"
+    )
     t0 = time.perf_counter()
     skel = parse_asf(text.encode(), "chain.asf")
     assert skel.n_bones == n + 1 and time.perf_counter() - t0 <= 10.0  # quadratic, 5000 bones took 527 s
@@ -123,9 +148,14 @@ def test_a_cycle_in_a_long_chain_is_named():
     from pipeline.errors import InputError
     from pipeline.mocap.asf import parse_asf
 
-    bones = "".join(f"begin\n id {i}\n name b{i}\n direction 0 1 0\n length 1\n axis 0 0 0 XYZ\nend\n" for i in range(1, 5))
-    text = (":root\n order TX TY TZ RX RY RZ\n axis XYZ\n position 0 0 0\n orientation 0 0 0\n:bonedata\n" + bones
-            + ":hierarchy\nbegin\nroot b1\nb2 b3\nb3 b4\nb4 b2\nend\n")
+    bones = "".join(
+        f"begin\n id {i}\n name b{i}\n direction 0 1 0\n length 1\n axis 0 0 0 XYZ\nend\n" for i in range(1, 5)
+    )
+    text = (
+        ":root\n order TX TY TZ RX RY RZ\n axis XYZ\n position 0 0 0\n orientation 0 0 0\n:bonedata\n"
+        + bones
+        + ":hierarchy\nbegin\nroot b1\nb2 b3\nb3 b4\nb4 b2\nend\n"
+    )
     with pytest.raises(InputError, match="cycle in :hierarchy: b.* -> b"):
         parse_asf(text.encode(), "cycle.asf")
 
@@ -143,14 +173,19 @@ app.run()
 
 def _validate_raising(tmp_path: Path, exception: str) -> subprocess.CompletedProcess:
     """``mocap validate`` in a child process where loading the config raises ``exception``."""
-    return subprocess.run([sys.executable, "-c", RAISES.format(exception=exception)], capture_output=True, text=True,
-                          cwd=tmp_path, env={"PATH": "/usr/bin:/bin", "TMPDIR": str(tmp_path)})
+    return subprocess.run(
+        [sys.executable, "-c", RAISES.format(exception=exception)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env={"PATH": "/usr/bin:/bin", "TMPDIR": str(tmp_path)},
+    )
 
 
 def test_an_internal_error_is_one_line_exit_4_with_the_traceback_saved(tmp_path):
     r = _validate_raising(tmp_path, 'ZeroDivisionError("a bug")')
     assert r.returncode == 4, r.stderr
-    line, = r.stderr.strip().splitlines()
+    (line,) = r.stderr.strip().splitlines()
     assert line.startswith("internal error: ZeroDivisionError: a bug (a bug; the traceback is in ")
     saved = Path(line.split("the traceback is in ")[1].split(";")[0])
     assert saved.parent == tmp_path and "ZeroDivisionError: a bug" in saved.read_text()
@@ -220,17 +255,25 @@ def test_an_unknown_long_bone_name_is_named_in_full():
         parse_amc(data, parse_asf(asf.encode(), "demo.asf"), "long.amc")
 
 
-@pytest.mark.parametrize("edit, message", [
-    ((" direction 0 1 0\n", " direction 1e308 1 0\n"), "expected a number within ±1e+06 for direction, got '1e308'"),
-    (("length 1\n", "length inf\n"), "expected a number within ±1e+06 for length, got 'inf'"),
-])
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (
+            (" direction 0 1 0\n", " direction 1e308 1 0\n"),
+            "expected a number within ±1e+06 for direction, got '1e308'",
+        ),
+        (("length 1\n", "length inf\n"), "expected a number within ±1e+06 for length, got 'inf'"),
+    ],
+)
 def test_an_asf_number_beyond_the_bound_is_refused_with_its_line(edit, message):
     """Found by the fuzz test: a direction of 1e308 has an infinite norm and became NaN."""
     from pipeline.errors import InputError
     from pipeline.mocap.asf import parse_asf
 
-    text = (":root\n order TX TY TZ RX RY RZ\n axis XYZ\n position 0 0 0\n orientation 0 0 0\n:bonedata\nbegin\n id 1\n"
-            " name b1\n direction 0 1 0\n length 1\n axis 0 0 0 XYZ\nend\n:hierarchy\nbegin\nroot b1\nend\n")
+    text = (
+        ":root\n order TX TY TZ RX RY RZ\n axis XYZ\n position 0 0 0\n orientation 0 0 0\n:bonedata\nbegin\n id 1\n"
+        " name b1\n direction 0 1 0\n length 1\n axis 0 0 0 XYZ\nend\n:hierarchy\nbegin\nroot b1\nend\n"
+    )
     with pytest.raises(InputError, match=re.escape(message)):
         parse_asf(text.replace(*edit).encode(), "odd.asf")
 

@@ -17,7 +17,7 @@ def _noisy_clip(frames: int = 12, h: int = 48, w: int = 96, seed: int = 0) -> li
     for k in range(frames):
         img = base + rng.normal(0, 1.5, base.shape)
         x = 4 + 6 * k
-        img[16:32, x:x + 12] = (240, 120, 30)
+        img[16:32, x : x + 12] = (240, 120, 30)
         clip.append(np.clip(np.rint(img), 0, 255).astype(np.uint8))
     return clip
 
@@ -161,8 +161,15 @@ def test_text_from_cached_glyphs_is_what_openimageio_draws(font):
     pairs, overlapping glyph boxes, leading and trailing spaces, every printable character)."""
     from pipeline.raster.text import _render_mask, text_mask, text_size
 
-    texts = ["frame 12/74   0.48 s   input frame 11.0", "frame 0/74   0.00 s   input frames 0.0 | 0.0",
-             "AVA Tyre fjord ffi", "  lead", "trail  ", "".join(map(chr, range(32, 127))), "x"]
+    texts = [
+        "frame 12/74   0.48 s   input frame 11.0",
+        "frame 0/74   0.00 s   input frames 0.0 | 0.0",
+        "AVA Tyre fjord ffi",
+        "  lead",
+        "trail  ",
+        "".join(map(chr, range(32, 127))),
+        "x",
+    ]
     for text in texts:
         for size in (9, 16, 22, 31):
             mask, dx, dy = text_mask.__wrapped__(text, size, font)
@@ -180,8 +187,10 @@ def test_latex_and_markdown_tables_escape_every_special_character():
     rows = [{"bone": "RightHand>End", "foot": "l|r ^{x}~ 50% & #1 $ \\ <a>"}]
     tex = latex_text(rows, ["bone", "foot"])
     body = tex.splitlines()[4]
-    assert body == (r"RightHand\textgreater{}End & l\textbar{}r \textasciicircum{}\{x\}\textasciitilde{} 50\% \& \#1 "
-                    r"\$ \textbackslash{} \textless{}a\textgreater{} \\")
+    assert body == (
+        r"RightHand\textgreater{}End & l\textbar{}r \textasciicircum{}\{x\}\textasciitilde{} 50\% \& \#1 "
+        r"\$ \textbackslash{} \textless{}a\textgreater{} \\"
+    )
     md = markdown_text(rows, ["bone", "foot"])
     assert md.splitlines()[2] == r"| RightHand>End | l\|r ^{x}~ 50% & #1 $ \\ <a> |"
     assert md.splitlines()[2].replace(r"\|", "").count("|") == 3  # three cell borders: two cells
@@ -215,16 +224,17 @@ def test_a_joint_that_never_moves_plots_without_a_warning(recwarn):
     import warnings
 
     from pipeline.kinematics.fk import forward_kinematics
+    from pipeline.mocap import demo_paths
     from pipeline.mocap.amc import read_amc
     from pipeline.mocap.asf import read_asf
-    from pipeline.mocap import demo_paths
     from pipeline.outputs.figures import joint_speed_figure
     from pipeline.timewarp.timemap import identity
 
     asf, amc = demo_paths()
     motion = read_amc(amc, read_asf(asf))
-    still = type(motion)(motion.skeleton, np.repeat(motion.channels[:1], 10, axis=0), np.arange(10), motion.fps,
-                         motion.source)
+    still = type(motion)(
+        motion.skeleton, np.repeat(motion.channels[:1], 10, axis=0), np.arange(10), motion.fps, motion.source
+    )
     poses = forward_kinematics(still)
     with warnings.catch_warnings():
         warnings.simplefilter("error")

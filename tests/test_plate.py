@@ -43,7 +43,7 @@ def srgb(panels) -> np.ndarray:
 
 
 def psnr(a: np.ndarray, ref: np.ndarray) -> float:
-    return float(10 * np.log10(255.0 ** 2 / np.mean((a - ref) ** 2)))
+    return float(10 * np.log10(255.0**2 / np.mean((a - ref) ** 2)))
 
 
 def test_a_window_shows_what_the_full_frame_shows_there(variant):
@@ -62,16 +62,29 @@ def test_a_window_shows_what_the_full_frame_shows_there(variant):
     r.update([(pos[0], nrm[0])], cam.origin[30], cam.target[30], cam.up, cam.half_height)
     window = linear_to_srgb8(r.render(3, 256)).astype(float)
     assert window.shape == (h, w, 3)
-    assert np.abs(window - full[y0:y0 + h, x0:x0 + w]).mean() < 1.0
-    assert abs((window - full[y0:y0 + h, x0:x0 + w]).mean()) < 0.2
+    assert np.abs(window - full[y0 : y0 + h, x0 : x0 + w]).mean() < 1.0
+    assert abs((window - full[y0 : y0 + h, x0 : x0 + w]).mean()) < 0.2
 
 
 CLIPS = {
     "demo": ([], None),
-    "punch_kick": (["motion.asf=data:nycu_ca2022_hw2/skeleton.asf", "motion.amc=data:nycu_ca2022_hw2/punch_kick.amc",
-                    "warp.keys=['160:150']"], None),
-    "walk": (["motion.asf=data:cmu_02/02.asf", "motion.amc=data:cmu_02/02_01.amc", "warp.keys=['120:90']",
-              "camera.preset=side"], None),
+    "punch_kick": (
+        [
+            "motion.asf=data:nycu_ca2022_hw2/skeleton.asf",
+            "motion.amc=data:nycu_ca2022_hw2/punch_kick.amc",
+            "warp.keys=['160:150']",
+        ],
+        None,
+    ),
+    "walk": (
+        [
+            "motion.asf=data:cmu_02/02.asf",
+            "motion.amc=data:cmu_02/02_01.amc",
+            "warp.keys=['120:90']",
+            "camera.preset=side",
+        ],
+        None,
+    ),
 }
 
 
@@ -96,9 +109,9 @@ def test_composited_frames_are_at_least_as_close_to_1024_spp_as_full_frames(clip
         panel = slice(k * plan.job.settings.width, (k + 1) * plan.job.settings.width)
         err = np.abs(comp - ref)[:, panel].mean(axis=-1)
         inside = np.zeros(err.shape, bool)
-        inside[y0:y0 + h, x0:x0 + w] = True
+        inside[y0 : y0 + h, x0 : x0 + w] = True
         grown = np.zeros(err.shape, bool)
-        grown[max(0, y0 - 4):y0 + h + 4, max(0, x0 - 4):x0 + w + 4] = True
+        grown[max(0, y0 - 4) : y0 + h + 4, max(0, x0 - 4) : x0 + w + 4] = True
         band = grown & ~inside
         if band.sum() < 50:
             continue  # the window reaches the panel's edges
@@ -129,8 +142,12 @@ def bands_outside(image: np.ndarray, at: tuple[int, int, int, int], width: int =
     (the sides the panel has room for)."""
     x0, y0, w, h = at
     H, W = image.shape[:2]
-    sides = {"top": image[max(0, y0 - width):y0, x0:x0 + w], "bottom": image[y0 + h:min(H, y0 + h + width), x0:x0 + w],
-             "left": image[y0:y0 + h, max(0, x0 - width):x0], "right": image[y0:y0 + h, x0 + w:min(W, x0 + w + width)]}
+    sides = {
+        "top": image[max(0, y0 - width) : y0, x0 : x0 + w],
+        "bottom": image[y0 + h : min(H, y0 + h + width), x0 : x0 + w],
+        "left": image[y0 : y0 + h, max(0, x0 - width) : x0],
+        "right": image[y0 : y0 + h, x0 + w : min(W, x0 + w + width)],
+    }
     return {k: v for k, v in sides.items() if v.size and min(v.shape[:2]) >= width // 2}
 
 
@@ -193,8 +210,12 @@ def test_a_low_sun_grows_the_window_over_the_long_shadow():
 
 
 def test_a_figure_walking_across_the_panel_has_its_window_follow_it(mocap_dir):
-    plan = plan_of("motion.asf=data:cmu_02/02.asf", "motion.amc=data:cmu_02/02_01.amc", "camera.preset=side",
-                   "warp.keys=['120:90']")
+    plan = plan_of(
+        "motion.asf=data:cmu_02/02.asf",
+        "motion.amc=data:cmu_02/02_01.amc",
+        "camera.preset=side",
+        "warp.keys=['120:90']",
+    )
     windows = plan.job.plate.windows[0]
     xs = windows.offsets[:, 0]
     assert xs.max() - xs.min() > windows.largest[0] // 2  # it moves more than half its width
@@ -216,12 +237,28 @@ def test_the_manifest_says_whether_plates_were_used_and_why(tmp_path, preset, us
     import json
 
     from pipeline.cli import main
-    from pipeline.rendering import views
 
     monkeypatch.setenv("MOCAP_CACHE_DIR", str(tmp_path / "cache"))
-    args = ["render", "--set", "render.resolution=[320,120]", "--set", "render.spp=1", "--set", "frames.stop=2",
-            "--set", f"camera.preset={preset}", "--set", "outputs.gif=false", "--set", "outputs.onion_skin=false",
-            "--out-dir", str(tmp_path / "out"), "--workers", "1", "--no-progress"]
+    args = [
+        "render",
+        "--set",
+        "render.resolution=[320,120]",
+        "--set",
+        "render.spp=1",
+        "--set",
+        "frames.stop=2",
+        "--set",
+        f"camera.preset={preset}",
+        "--set",
+        "outputs.gif=false",
+        "--set",
+        "outputs.onion_skin=false",
+        "--out-dir",
+        str(tmp_path / "out"),
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
     frame = tmp_path / "out/demo/frames/frame_00001.png"
     runs = []
     for again in (False, True):

@@ -57,7 +57,7 @@ def poisoned(good: bytes, how: str) -> bytes:
     if how == "ones-stale-checksum":  # the header of the good plate over other pixels
         return head + b"\n" + encode(np.ones((4, 6, 3), np.float32)).partition(b"\n")[2]
     if how == "flipped-bit":
-        return head + b"\n" + body[: n - 5] + bytes([body[n - 5] ^ 1]) + body[n - 4:]
+        return head + b"\n" + body[: n - 5] + bytes([body[n - 5] ^ 1]) + body[n - 4 :]
     if how == "truncated":
         return good[: len(good) // 2]
     if how == "negative":
@@ -65,8 +65,9 @@ def poisoned(good: bytes, how: str) -> bytes:
     raise AssertionError(how)
 
 
-@pytest.mark.parametrize("how", ["nan", "ones-no-checksum", "ones-stale-checksum", "flipped-bit", "truncated",
-                                 "negative"])
+@pytest.mark.parametrize(
+    "how", ["nan", "ones-no-checksum", "ones-stale-checksum", "flipped-bit", "truncated", "negative"]
+)
 def test_a_damaged_or_poisoned_strip_is_removed_with_one_warning(tmp_path, caplog, how):
     store = PlateStore(tmp_path)
     store.save("a", plate(1.0))
@@ -81,8 +82,11 @@ def test_a_damaged_or_poisoned_strip_is_removed_with_one_warning(tmp_path, caplo
 def test_decode_says_what_is_wrong():
     good = encode(plate(1.0))
     assert np.array_equal(decode(good)[0], plate(1.0))
-    for data, why in ((b"\x93NUMPY", "no plate header"), (poisoned(good, "flipped-bit"), "checksum"),
-                      (poisoned(good, "nan"), "NaN")):
+    for data, why in (
+        (b"\x93NUMPY", "no plate header"),
+        (poisoned(good, "flipped-bit"), "checksum"),
+        (poisoned(good, "nan"), "NaN"),
+    ):
         with pytest.raises(ValueError, match=why):
             decode(data)
     assert good.startswith(MAGIC)
@@ -135,8 +139,9 @@ def test_a_link_or_a_pipe_in_the_store_is_never_followed_nor_waited_on(tmp_path)
     (store_dir / "linked.plate").symlink_to(store_dir / "good.plate")
     os.mkfifo(store_dir / "fifo.plate")
     got = {}
-    reader = threading.Thread(target=lambda: got.update(
-        {n: store.load(n) for n in ("piped", "linked", "fifo")}), daemon=True)
+    reader = threading.Thread(
+        target=lambda: got.update({n: store.load(n) for n in ("piped", "linked", "fifo")}), daemon=True
+    )
     reader.start()
     reader.join(timeout=10)
     assert not reader.is_alive(), "a plate read blocked on a pipe"

@@ -89,8 +89,12 @@ def test_workers_stopped_while_sending_a_frame_leave_no_thread_behind():
     """Ctrl-C (or a failed write) stops the workers at once, often in the middle of sending a
     frame; a thread left reading the rest of it once kept the interpreter from exiting (a run
     piped into ``head`` hung for minutes). After close no thread is left, and the process exits."""
-    r = subprocess.run([sys.executable, "-c", STOPPED_WHILE_SENDING, str(Path(__file__).parent)],
-                       capture_output=True, text=True, timeout=60)  # a hang fails here
+    r = subprocess.run(
+        [sys.executable, "-c", STOPPED_WHILE_SENDING, str(Path(__file__).parent)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )  # a hang fails here
     assert r.returncode == 0, r.stderr
     assert r.stdout.split("\n")[:3] == ["no thread left"] * 3
 
@@ -125,8 +129,9 @@ def _running(pid: int) -> bool:
 @pytest.mark.parametrize("how", ["pdeathsig", "portable"])
 @pytest.mark.parametrize("doing", ["working", "sending"])
 def test_workers_exit_within_2_s_of_their_parents_sigkill(how, doing):
-    proc = subprocess.Popen([sys.executable, "-c", ORPHANED, str(Path(__file__).parent), how, doing],
-                            stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", ORPHANED, str(Path(__file__).parent), how, doing], stdout=subprocess.PIPE, text=True
+    )
     pids: list[int] = []
     try:
         pids = [int(p) for p in proc.stdout.readline().split()]
@@ -159,8 +164,9 @@ raise SystemExit(0)  # an exception took the program out before it closed the po
 def test_a_pool_left_open_does_not_hold_up_the_interpreters_exit():
     """multiprocessing's exit hook sends its children SIGTERM, which workers ignore, and then waits
     for them: a SIGTERM that came as the render finished left the command hanging there."""
-    r = subprocess.run([sys.executable, "-c", LEFT_OPEN, str(Path(__file__).parent)], capture_output=True, text=True,
-                       timeout=60)  # a hang fails here
+    r = subprocess.run(
+        [sys.executable, "-c", LEFT_OPEN, str(Path(__file__).parent)], capture_output=True, text=True, timeout=60
+    )  # a hang fails here
     assert r.returncode == 0, r.stderr
     pids = [int(p) for p in r.stdout.split()]
     assert len(pids) == 2 and not any(map(_running, pids))

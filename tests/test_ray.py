@@ -22,7 +22,9 @@ from pathlib import Path
 
 import pytest
 
-os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"  # read when Ray is imported: the one setting that binds to 127.0.0.1
+os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = (
+    "0"  # read when Ray is imported: the one setting that binds to 127.0.0.1
+)
 ray = pytest.importorskip("ray")
 
 from pipeline.cli import main  # noqa: E402
@@ -135,8 +137,9 @@ def test_a_killed_ray_worker_costs_a_retry_not_the_batch(cluster, tmp_path, vari
     clips = [c for p in _clips(tmp_path, 60) for c in expand(p)]
     out = tmp_path / "out"
     done: dict = {}
-    batch = threading.Thread(target=lambda: done.update(result=run_batch(
-        clips, out, show_progress=False, backend="ray", segment_frames=6)))
+    batch = threading.Thread(
+        target=lambda: done.update(result=run_batch(clips, out, show_progress=False, backend="ray", segment_frames=6))
+    )
     batch.start()
     killed, deadline = None, time.monotonic() + 60
     while killed is None and time.monotonic() < deadline and batch.is_alive():
@@ -159,9 +162,11 @@ def test_a_killed_ray_worker_costs_a_retry_not_the_batch(cluster, tmp_path, vari
 
 def test_the_local_backend_never_imports_ray(tmp_path):
     configs = [str(p) for p in _clips(tmp_path, 2)]
-    code = ("import sys\nfrom pipeline.cli import main\n"
-            f"code = main(['-q', 'render', *{configs!r}, '--out-dir', {str(tmp_path / 'out')!r}, '--no-progress'])\n"
-            "assert code == 0, code\nassert 'ray' not in sys.modules, 'ray was imported'\n")
+    code = (
+        "import sys\nfrom pipeline.cli import main\n"
+        f"code = main(['-q', 'render', *{configs!r}, '--out-dir', {str(tmp_path / 'out')!r}, '--no-progress'])\n"
+        "assert code == 0, code\nassert 'ray' not in sys.modules, 'ray was imported'\n"
+    )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
 
@@ -184,10 +189,23 @@ def test_a_killed_driver_leaves_no_task_writing_and_no_cluster_behind(tmp_path, 
         configs.append(str(p))
     out = tmp_path / "out"
     env = {k: v for k, v in os.environ.items() if k != "RAY_TMPDIR"}  # the module's cluster is not this one's
-    cmd = [sys.executable, "-m", "pipeline", "render", *configs, "--out-dir", str(out), "--backend", "ray",
-           "--segment-frames", "6", "--no-progress"]
-    driver = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                              start_new_session=True)
+    cmd = [
+        sys.executable,
+        "-m",
+        "pipeline",
+        "render",
+        *configs,
+        "--out-dir",
+        str(out),
+        "--backend",
+        "ray",
+        "--segment-frames",
+        "6",
+        "--no-progress",
+    ]
+    driver = subprocess.Popen(
+        cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     deadline = time.monotonic() + 180
     while len(list(out.glob("*/frames/*.png"))) < 12 and time.monotonic() < deadline and driver.poll() is None:
         time.sleep(0.05)

@@ -74,7 +74,9 @@ MOTIONS = [
 
 
 def test_every_file_is_in_the_tables(mocap_dir):
-    on_disk = {p.relative_to(mocap_dir).as_posix() for p in mocap_dir.rglob("*") if p.suffix.lower() in (".asf", ".amc")}
+    on_disk = {
+        p.relative_to(mocap_dir).as_posix() for p in mocap_dir.rglob("*") if p.suffix.lower() in (".asf", ".amc")
+    }
     listed = set(SKELETONS) | {m for m, *_ in MOTIONS} | {"jmocap/skel.amc"}
     assert on_disk == listed
 
@@ -97,13 +99,17 @@ def test_skeleton(mocap_dir, asf):
 
 def test_skel_amc_is_rejected_for_its_frame_numbers(mocap_dir):
     """skel.amc repeats frame numbers (1..6, 4, 5, 6, 6, 4, 5): rejected even with a valid skeleton."""
-    text = (mocap_dir / "jmocap/skel.asf").read_bytes().replace(b"id 3\r\n     name lwrist", b"id 4\r\n     name lwrist")
+    text = (
+        (mocap_dir / "jmocap/skel.asf").read_bytes().replace(b"id 3\r\n     name lwrist", b"id 4\r\n     name lwrist")
+    )
     skel = parse_asf(text, "skel-fixed.asf")
     with pytest.raises(InputError, match=r"skel\.amc:34: decreasing frame number 4 after 6"):
         read_amc(mocap_dir / "jmocap/skel.amc", skel)
 
 
-@pytest.mark.parametrize("amc,asf,n_frames,first,last", MOTIONS, ids=[f"{m}+{a.split('/')[-1]}" for m, a, *_ in MOTIONS])
+@pytest.mark.parametrize(
+    "amc,asf,n_frames,first,last", MOTIONS, ids=[f"{m}+{a.split('/')[-1]}" for m, a, *_ in MOTIONS]
+)
 def test_motion_loads_and_fk_is_consistent(mocap_dir, amc, asf, n_frames, first, last):
     skel = read_asf(mocap_dir / asf)
     data = (mocap_dir / amc).read_bytes()
@@ -139,6 +145,7 @@ def test_open_capsule_ends_stay_inside_their_joints(mocap_dir, amc, asf):
     """Every skeleton here, posed by its motion: the capsule ends an opaque figure leaves open are
     inside a joint sphere's mesh in every frame checked (odd bones included: zero-length, dof-less)."""
     from mesh_checks import assert_open_ends_buried
+
     from pipeline.geometry.capsules import build_rig, rig_mesh
     from pipeline.geometry.radii import bone_radii
 
@@ -190,7 +197,9 @@ def test_same_skeleton_different_bytes(mocap_dir):
     a = read_asf(mocap_dir / "nctu_ca2020_hw2/Skeleton.asf")
     b = read_asf(mocap_dir / "nycu_ca2022_hw2/skeleton.asf")
     amc = mocap_dir / "nycu_ca2022_hw2/punch_kick.amc"
-    np.testing.assert_allclose(forward_kinematics(read_amc(amc, a)).end, forward_kinematics(read_amc(amc, b)).end, atol=1e-12)
+    np.testing.assert_allclose(
+        forward_kinematics(read_amc(amc, a)).end, forward_kinematics(read_amc(amc, b)).end, atol=1e-12
+    )
 
 
 @pytest.mark.parametrize("amc,asf", [(m, a) for m, a, *_ in MOTIONS])

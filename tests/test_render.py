@@ -8,9 +8,9 @@ import sys
 import numpy as np
 import pytest
 
+from pipeline.colors import linear_to_srgb
 from pipeline.config.load import load_config
 from pipeline.jobs.plan import make_plan
-from pipeline.colors import linear_to_srgb
 from pipeline.outputs.images import read_image
 from pipeline.rendering.camera import project
 from pipeline.rendering.settings import effective_spp
@@ -126,9 +126,9 @@ def test_side_by_side_has_two_labelled_panels(renderer_of):
     assert labelled.shape == (180, 640, 3)
     diff = np.abs(labelled - bare).max(axis=-1) > 40
     for x0 in (0, 320):  # each panel: a title at the top left, a counter at the bottom left
-        assert diff[:30, x0: x0 + 120].sum() > 50
-        assert diff[-25:, x0: x0 + 200].sum() > 50
-        assert diff[40:-40, x0 + 160: x0 + 320].sum() == 0  # nothing drawn over the middle
+        assert diff[:30, x0 : x0 + 120].sum() > 50
+        assert diff[-25:, x0 : x0 + 200].sum() > 50
+        assert diff[40:-40, x0 + 160 : x0 + 320].sum() == 0  # nothing drawn over the middle
     # the two panels show different colours: blue original, orange warped
     left, right = bare[:, :320].reshape(-1, 3), bare[:, 320:].reshape(-1, 3)
     assert np.sum((left[:, 2] - left[:, 0]) > 40) > 200 and np.sum((left[:, 0] - left[:, 2]) > 60) < 20
@@ -154,8 +154,14 @@ def test_a_recoloured_scene_renders_as_one_built_in_that_colour(renderer_of):
     pos, nrm = rig_mesh(plan.rig, poses[[20]])
 
     def scene(color):
-        return SceneRenderer(plan.job.look, [MeshSpec("fig", plan.rig.faces, plan.rig.n_vertices, color)],
-                             plan.settings, plan.job.ground, cam.fov, cam.orthographic)
+        return SceneRenderer(
+            plan.job.look,
+            [MeshSpec("fig", plan.rig.faces, plan.rig.n_vertices, color)],
+            plan.settings,
+            plan.job.ground,
+            cam.fov,
+            cam.orthographic,
+        )
 
     def shot(r):
         r.update([(pos[0], nrm[0])], cam.origin[20], cam.target[20], cam.up, cam.half_height)
@@ -187,9 +193,27 @@ def test_effective_spp_matches_mitsuba(variant):
 
 
 def _render_in_subprocess(variant_name, out):
-    r = subprocess.run([sys.executable, "-m", "pipeline", "-q", "render-frame", *sum((["--set", s] for s in SMALL), []),
-                        "--set", "render.spp=64", "--set", f"render.variant={variant_name}", "--frame", "20",
-                        "--no-labels", "-o", str(out)], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pipeline",
+            "-q",
+            "render-frame",
+            *sum((["--set", s] for s in SMALL), []),
+            "--set",
+            "render.spp=64",
+            "--set",
+            f"render.variant={variant_name}",
+            "--frame",
+            "20",
+            "--no-labels",
+            "-o",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     return read_image(out)
 
@@ -240,8 +264,13 @@ def test_the_denoiser_clears_see_through_speckle(renderer_of):
     pytest.importorskip("mitsuba_oidn")
     from pipeline.bench.render_bench import psnr
 
-    plan = plan_of("view.layout=overlay", "view.overlay_opacity=0.5", "render.resolution=[160,90]", "render.spp=4",
-                   "render.plate=off")  # the reference below is a whole frame of the same scene
+    plan = plan_of(
+        "view.layout=overlay",
+        "view.overlay_opacity=0.5",
+        "render.resolution=[160,90]",
+        "render.spp=4",
+        "render.plate=off",
+    )  # the reference below is a whole frame of the same scene
     raw = renderer_of(plan, denoise=False)
     raw.frame(30)
     reference = raw.scenes[0].render(seed=11, spp=512)

@@ -55,8 +55,16 @@ def test_tiny_render_makes_every_output_and_an_honest_manifest(tmp_path, variant
     assert [f.name for f in frames] == [f"frame_{j:05d}.png" for j in range(8)]
     video = probe_video(run / "tiny.mp4")
     assert video == {"frames": 8, "width": 48, "height": 32, "fps": 30.0, "codec": "h264", "pix_fmt": "yuv420p"}
-    for rel in ("tiny.gif", "figures/contact_sheet.png", "figures/onion_skin.png", "figures/warp_curve.png",
-                "figures/warp_curve.svg", "figures/joint_speed.png", "warp/timemap.csv", "warp/warped.amc"):
+    for rel in (
+        "tiny.gif",
+        "figures/contact_sheet.png",
+        "figures/onion_skin.png",
+        "figures/warp_curve.png",
+        "figures/warp_curve.svg",
+        "figures/joint_speed.png",
+        "warp/timemap.csv",
+        "warp/warped.amc",
+    ):
         assert (run / rel).is_file() and (run / rel).stat().st_size > 0, rel
     manifest = json.loads((run / "manifest.json").read_text())
     assert manifest["frames"]["count"] == 8 and manifest["frames"]["rendered"] == 8
@@ -91,14 +99,47 @@ def test_a_second_run_reuses_frames_and_a_changed_config_rerenders(tmp_path, var
     assert main(["render", str(cfg), "--out-dir", str(out), "--workers", "1", "--no-progress"]) == 0
     assert "(0 rendered, 8 reused)" in capsys.readouterr().out
     assert (onion.stat().st_mtime_ns, sha(onion)) == onion_made  # the onion skin is reused too, not redrawn
-    assert main(["render", str(cfg), "--out-dir", str(out), "--workers", "1", "--no-progress",
-                 "--set", "outputs.onion_skin.poses=4"]) == 0
+    assert (
+        main(
+            [
+                "render",
+                str(cfg),
+                "--out-dir",
+                str(out),
+                "--workers",
+                "1",
+                "--no-progress",
+                "--set",
+                "outputs.onion_skin.poses=4",
+            ]
+        )
+        == 0
+    )
     assert "(0 rendered, 8 reused)" in capsys.readouterr().out and sha(onion) != onion_made[1]  # its own setting
     four_poses = sha(onion)
-    assert main(["render", str(cfg), "--out-dir", str(out), "--workers", "1", "--no-progress",
-                 "--set", "outputs.onion_skin.poses=4", "--set", "frames.stop=6"]) == 0
+    assert (
+        main(
+            [
+                "render",
+                str(cfg),
+                "--out-dir",
+                str(out),
+                "--workers",
+                "1",
+                "--no-progress",
+                "--set",
+                "outputs.onion_skin.poses=4",
+                "--set",
+                "frames.stop=6",
+            ]
+        )
+        == 0
+    )
     assert "(0 rendered, 6 reused)" in capsys.readouterr().out and sha(onion) != four_poses  # the range it spans
-    assert main(["render", str(cfg), "--out-dir", str(out), "--workers", "1", "--no-progress", "--set", "render.seed=5"]) == 0
+    assert (
+        main(["render", str(cfg), "--out-dir", str(out), "--workers", "1", "--no-progress", "--set", "render.seed=5"])
+        == 0
+    )
     assert "(8 rendered, 0 reused)" in capsys.readouterr().out
     assert {p.name: sha(p) for p in (out / "tiny" / "frames").glob("*.png")} != first
 
@@ -207,8 +248,11 @@ def test_the_end_to_end_benchmark_reads_a_real_run(variant):
     user does (forked workers on Linux) and reads the shares back from the manifest."""
     from pipeline.bench.render_bench import bench_e2e
 
-    r = bench_e2e(variant.variant, runs=2, sets=("render.resolution=[64,36]", "render.spp=1", "frames.stop=4",
-                                                 "outputs.onion_skin.enabled=false"))
+    r = bench_e2e(
+        variant.variant,
+        runs=2,
+        sets=("render.resolution=[64,36]", "render.spp=1", "frames.stop=4", "outputs.onion_skin.enabled=false"),
+    )
     assert r.case == "e2e" and r.ours > 0 and isinstance(r.passed, bool)
     assert 0 <= r.extra["outside_mitsuba"] <= r.extra["outside"] <= 1
     assert r.passed == (r.extra["split"]["pipeline"] <= 0.10) and "pipeline's own stages" in r.note
@@ -226,9 +270,26 @@ def answers_ctrl_c() -> None:
 @contextlib.contextmanager
 def running_render(cfg: Path, out: Path, workers: str, *flags: str):
     """``mocap [flags] render`` in a process group of its own, killed if the test leaves it running."""
-    proc = subprocess.Popen([sys.executable, "-m", "pipeline", *flags, "render", str(cfg), "--out-dir", str(out),
-                             "--workers", workers, "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True, preexec_fn=answers_ctrl_c)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "pipeline",
+            *flags,
+            "render",
+            str(cfg),
+            "--out-dir",
+            str(out),
+            "--workers",
+            workers,
+            "--no-progress",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=answers_ctrl_c,
+    )
     try:
         yield proc
     finally:
@@ -254,7 +315,11 @@ def _stop_after_frames(folder: Path, n: int, proc: subprocess.Popen, total: int,
     raise AssertionError("no frames appeared")
 
 
-RESUME = TINY.replace("frames: {stop: 8}", "frames: {stop: 40}").replace("[48, 32]", "[96, 64]").replace("spp: 1}", "spp: 4}", 1)
+RESUME = (
+    TINY.replace("frames: {stop: 8}", "frames: {stop: 40}")
+    .replace("[48, 32]", "[96, 64]")
+    .replace("spp: 1}", "spp: 4}", 1)
+)
 
 
 @pytest.mark.parametrize("workers", ["1", "2"])
@@ -335,8 +400,10 @@ def test_an_output_that_cannot_be_written_is_one_clear_line_with_its_name(tmp_pa
     asf, amc = demo_paths()
     blocker = tmp_path / "notes.txt"
     blocker.write_text("a file where a folder is expected")
-    for args, target in ((["export", asf, amc, "-o"], blocker / "joints.csv"),
-                         (["warp", asf, amc, "--speed", "2", "-o"], blocker / "fast.amc")):
+    for args, target in (
+        (["export", asf, amc, "-o"], blocker / "joints.csv"),
+        (["warp", asf, amc, "--speed", "2", "-o"], blocker / "fast.amc"),
+    ):
         r = cli(*args, target)
         assert r.returncode == 3, r.stderr
         assert r.stderr.strip() == f"error: {target}: {blocker} is a file, not a folder" and "Traceback" not in r.stderr
@@ -364,9 +431,14 @@ def test_a_closed_output_pipe_stops_the_run_and_it_resumes(tmp_path, variant):
     exits 141 (128 + SIGPIPE, as a shell reports it); the same command resumes it."""
     cfg = write_config(tmp_path, RESUME)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "pipeline", "render", str(cfg), "--out-dir", str(out),
-                             "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True, preexec_fn=answers_ctrl_c)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pipeline", "render", str(cfg), "--out-dir", str(out), "--workers", "2"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+        preexec_fn=answers_ctrl_c,
+    )
     try:
         assert proc.stdout.readline().startswith("rendering tiny: ")  # as head -1 reads it, then goes
         proc.stdout.close()
@@ -382,20 +454,23 @@ def test_a_closed_output_pipe_stops_the_run_and_it_resumes(tmp_path, variant):
     assert f"({40 - done} rendered, {done} reused)" in r.stdout
 
 
-@pytest.mark.parametrize("text, message", [
-    ("render: {spp: 8, colour: red}\n", r"bad\.yaml:1: render\.colour: unknown key"),
-    ("render:\n  spp: lots\n", r":2: render\.spp: Input should be a valid integer"),
-    ("motion: {amc: missing.amc}\n", r":1: motion\.amc: file not found: .*missing\.amc"),
-    ("warp: {keys: ['160:150', '100:200']}\n", r":1: warp\.keys\[0\]: warp key 160:150 after 100:200"),
-    ("warp: {keys: ['16o:150']}\n", r":1: warp\.keys\[0\]: expected a warp key OLD:NEW"),
-    ("frames: {start: 500}\n", r":1: frames\.start: frames\.start 500 is past the last output frame"),
-    ("frames: {start: 10, stop: 5}\n", r"frames: expected stop > start"),
-    ("render: {resolution: [641, 360]}\n", r"render\.resolution: expected an even width and height"),
-    ("view: {colors: {original: blueish}}\n", r"view\.colors\.original: expected a colour"),
-    ("camera: {preset: dolly}\n", r"camera\.preset: unknown camera preset 'dolly'"),
-    ("scene: {template: moon}\n", r"unknown scene template 'moon'"),
-    ("render: [1, 2]\n", r"render: Input should be a valid dictionary"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("render: {spp: 8, colour: red}\n", r"bad\.yaml:1: render\.colour: unknown key"),
+        ("render:\n  spp: lots\n", r":2: render\.spp: Input should be a valid integer"),
+        ("motion: {amc: missing.amc}\n", r":1: motion\.amc: file not found: .*missing\.amc"),
+        ("warp: {keys: ['160:150', '100:200']}\n", r":1: warp\.keys\[0\]: warp key 160:150 after 100:200"),
+        ("warp: {keys: ['16o:150']}\n", r":1: warp\.keys\[0\]: expected a warp key OLD:NEW"),
+        ("frames: {start: 500}\n", r":1: frames\.start: frames\.start 500 is past the last output frame"),
+        ("frames: {start: 10, stop: 5}\n", r"frames: expected stop > start"),
+        ("render: {resolution: [641, 360]}\n", r"render\.resolution: expected an even width and height"),
+        ("view: {colors: {original: blueish}}\n", r"view\.colors\.original: expected a colour"),
+        ("camera: {preset: dolly}\n", r"camera\.preset: unknown camera preset 'dolly'"),
+        ("scene: {template: moon}\n", r"unknown scene template 'moon'"),
+        ("render: [1, 2]\n", r"render: Input should be a valid dictionary"),
+    ],
+)
 def test_bad_configs_are_rejected_with_key_and_line_and_write_nothing(tmp_path, capsys, text, message):
     import re
 
@@ -451,8 +526,20 @@ def test_the_estimate_counts_the_windows_samples_when_plates_are_used():
 def test_schema_is_json_schema_of_every_section(capsys):
     assert main(["schema"]) == 0
     schema = json.loads(capsys.readouterr().out)
-    assert set(schema["properties"]) == {"name", "motion", "warp", "view", "camera", "scene", "render", "frames",
-                                         "outputs", "check", "sweep", "sweep_mode"}
+    assert set(schema["properties"]) == {
+        "name",
+        "motion",
+        "warp",
+        "view",
+        "camera",
+        "scene",
+        "render",
+        "frames",
+        "outputs",
+        "check",
+        "sweep",
+        "sweep_mode",
+    }
     assert schema["additionalProperties"] is False
 
 
@@ -490,8 +577,8 @@ def test_a_stopped_writer_keeps_every_frame_that_finished(tmp_path):
 
     import numpy as np
 
-    from pipeline.jobs.writer import FrameWriter
     from pipeline.jobs.workers import RENDER_KEY_ATTR, FrameFiles
+    from pipeline.jobs.writer import FrameWriter
     from pipeline.outputs.images import read_metadata
 
     class SlowSink:  # stands in for the MP4/GIF/sheet: the first frame keeps it busy
@@ -539,8 +626,16 @@ def test_the_cpu_split_shares_out_every_core_of_the_run(monkeypatch):
     from pipeline.bench.accounting import cpu_split
 
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
-    t = {"total_s": 10.0, "startup_s": 0.1, "finish_s": 0.2, "mitsuba_render_cpu_s": 14.0,
-         "mitsuba_update_cpu_s": 1.0, "worker_setup_cpu_s": 1.0, "cpu_this_process_s": 1.5, "cpu_workers_s": 17.0}
+    t = {
+        "total_s": 10.0,
+        "startup_s": 0.1,
+        "finish_s": 0.2,
+        "mitsuba_render_cpu_s": 14.0,
+        "mitsuba_update_cpu_s": 1.0,
+        "worker_setup_cpu_s": 1.0,
+        "cpu_this_process_s": 1.5,
+        "cpu_workers_s": 17.0,
+    }
     split = cpu_split(t)
     # 20 CPU-s: 14 render, 2 Mitsuba's other, 18.5 - 16 = 2.5 ours + 0.3 s alone on 1 spare core, 1.2 idle
     assert split == pytest.approx({"render": 0.70, "mitsuba_other": 0.10, "pipeline": 0.14, "idle": 0.06})
@@ -583,7 +678,7 @@ def test_a_faster_warp_shortens_a_single_clip_and_holds_in_side_by_side():
     both = make_plan(load_config(None, fast))
     assert single.n_output == single.timemap.n_output < both.n_output == 76
     warped = both.scenes[1][0]
-    assert not warped.held[: single.n_output].any() and warped.held[single.n_output:].all()
+    assert not warped.held[: single.n_output].any() and warped.held[single.n_output :].all()
     assert warped.shown[-1] == warped.shown[single.n_output - 1] == 299  # the last input frame, held
     assert not both.scenes[0][0].held.any()
 
@@ -593,9 +688,31 @@ def test_a_one_frame_motion_renders_as_a_still(tmp_path, mocap_dir, variant, cap
     the demo config's warp is not applied (it says so)."""
     out = tmp_path / "out"
     asf, amc = mocap_dir / "nycu_ca2024_lab2/skeleton.asf", mocap_dir / "nycu_ca2024_lab2/IK.amc"
-    assert main(["render", "--skeleton", str(asf), "--motion", str(amc), "--set", "name=ik", "--set",
-                 "outputs.joint_speed.joint=null", "--set", "render.resolution=[96,48]", "--set", "render.spp=1",
-                 "--out-dir", str(out), "--workers", "1", "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "render",
+                "--skeleton",
+                str(asf),
+                "--motion",
+                str(amc),
+                "--set",
+                "name=ik",
+                "--set",
+                "outputs.joint_speed.joint=null",
+                "--set",
+                "render.resolution=[96,48]",
+                "--set",
+                "render.spp=1",
+                "--out-dir",
+                str(out),
+                "--workers",
+                "1",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     err = capsys.readouterr().err
     assert "one frame (a still); the warp is not applied" in err and "no MP4 or GIF" in err
     run = out / "ik"

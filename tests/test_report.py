@@ -20,11 +20,28 @@ from pipeline.outputs import pages
 
 CHROMIUM = os.environ.get("MOCAP_CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
 # the flags a closed network needs: no background fetches, no first-run or sync traffic
-CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync"]
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 DEMO = Path(__file__).resolve().parents[1] / "configs" / "demo.yaml"
-SMALL = ["--set", "render.resolution=[96,48]", "--set", "render.spp=1", "--set", "frames.stride=6",
-         "--set", "outputs.onion_skin.resolution=[96,48]", "--set", "outputs.onion_skin.spp=1"]
+SMALL = [
+    "--set",
+    "render.resolution=[96,48]",
+    "--set",
+    "render.spp=1",
+    "--set",
+    "frames.stride=6",
+    "--set",
+    "outputs.onion_skin.resolution=[96,48]",
+    "--set",
+    "outputs.onion_skin.spp=1",
+]
 
 
 def render(tmp_path: Path, *args: str) -> int:
@@ -80,8 +97,14 @@ def test_a_runs_report_shows_in_a_browser_whole(tmp_path, browser):
     assert problems == []
     sizes = image_sizes(page)
     shown = {src for src, _, _ in sizes}
-    assert {"demo.gif", "figures/warp_curve.png", "figures/joint_speed.png", "figures/gait.png",
-            "figures/contact_sheet.png", "figures/onion_skin.png"} <= shown
+    assert {
+        "demo.gif",
+        "figures/warp_curve.png",
+        "figures/joint_speed.png",
+        "figures/gait.png",
+        "figures/contact_sheet.png",
+        "figures/onion_skin.png",
+    } <= shown
     assert all(w > 0 and h > 0 for _, w, h in sizes), sizes
     page.wait_for_function("document.querySelector('video').readyState >= 1")
     duration = page.evaluate("document.querySelector('video').duration")
@@ -114,15 +137,27 @@ def test_the_index_lists_every_run_and_links_to_each_report(tmp_path, browser):
 
 def test_a_still_has_no_video_and_says_why_in_its_report(tmp_path, mocap_dir, variant):
     """A one-frame motion: the report shows the frame where the video would be."""
-    assert render(tmp_path, "--skeleton", str(mocap_dir / "nycu_ca2024_lab2/skeleton.asf"),
-                  "--motion", str(mocap_dir / "nycu_ca2024_lab2/IK.amc"), "--set", "name=still") == 0
+    assert (
+        render(
+            tmp_path,
+            "--skeleton",
+            str(mocap_dir / "nycu_ca2024_lab2/skeleton.asf"),
+            "--motion",
+            str(mocap_dir / "nycu_ca2024_lab2/IK.amc"),
+            "--set",
+            "name=still",
+        )
+        == 0
+    )
     text = (tmp_path / "out/still/report.html").read_text()
     assert "<video" not in text and "frames/frame_00000.png" in text
 
 
 def test_the_index_marks_a_run_without_manifest_incomplete(tmp_path):
     (tmp_path / "half" / "frames").mkdir(parents=True)
-    (tmp_path / "index.json").write_text(json.dumps({"clips": [{"name": "gone", "status": "failed", "error": "no file"}]}))
+    (tmp_path / "index.json").write_text(
+        json.dumps({"clips": [{"name": "gone", "status": "failed", "error": "no file"}]})
+    )
     rows = pages.scan_runs(tmp_path)
     assert [(r.name, r.status, r.error) for r in rows] == [("half", "incomplete", ""), ("gone", "failed", "no file")]
     page = pages.index_html(rows)
@@ -135,11 +170,16 @@ def test_report_text_is_escaped():
     from pipeline.outputs.tables import html_table
 
     table = html_table(rows, ["motion", "foot", "contacts"])
-    assert "&lt;script&gt;" in table and "<td class=\"num\">1</td>" in table
+    assert "&lt;script&gt;" in table and '<td class="num">1</td>' in table
 
 
-FOREIGN = {"empty": "{}", "list": "[]", "zero-fps": json.dumps({"frames": {"count": 3, "video_fps": 0, "files": []}}),
-           "not-json": "{", "string-keys": json.dumps({"frames": {"count": "x", "video_fps": 30}})}
+FOREIGN = {
+    "empty": "{}",
+    "list": "[]",
+    "zero-fps": json.dumps({"frames": {"count": 3, "video_fps": 0, "files": []}}),
+    "not-json": "{",
+    "string-keys": json.dumps({"frames": {"count": "x", "video_fps": 30}}),
+}
 
 
 def test_foreign_manifests_in_the_root_are_listed_unreadable_with_the_reason(tmp_path):
@@ -174,13 +214,18 @@ def hostile_root(root: Path) -> None:
     (evil / "report.html").write_text("<p>a report</p>")
     frame = {"count": 1, "video_fps": 30, "files": [{"path": "frames/frame_00000.png"}]}
     (evil / "manifest.json").write_text(json.dumps({"frames": frame}))
-    shutil.copy(Path(__file__).parent / "goldens" / "demo_side_by_side" / sorted(
-        p.name for p in (Path(__file__).parent / "goldens" / "demo_side_by_side").glob("*.png"))[0],
-        evil / "frames" / "frame_00000.png")
+    shutil.copy(
+        Path(__file__).parent
+        / "goldens"
+        / "demo_side_by_side"
+        / sorted(p.name for p in (Path(__file__).parent / "goldens" / "demo_side_by_side").glob("*.png"))[0],
+        evil / "frames" / "frame_00000.png",
+    )
     out = root / "escape"
     out.mkdir()
-    (out / "manifest.json").write_text(json.dumps(
-        {"frames": {"count": 1, "video_fps": 30, "files": [{"path": "../../../../etc/hostname"}]}}))
+    (out / "manifest.json").write_text(
+        json.dumps({"frames": {"count": 1, "video_fps": 30, "files": [{"path": "../../../../etc/hostname"}]}})
+    )
 
 
 def test_index_links_stay_in_the_root_and_run_no_script(tmp_path):

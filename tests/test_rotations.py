@@ -27,7 +27,11 @@ from pipeline.rotations import (
 
 SEQS = ["x", "y", "z"] + ["".join(p) for n in (2, 3) for p in itertools.permutations("xyz", n)]
 angle = st.floats(-2 * np.pi, 2 * np.pi, allow_nan=False)
-quat = arrays(np.float64, 4, elements=st.floats(-1, 1, allow_nan=False)).filter(lambda q: np.linalg.norm(q) > 0.1).map(quat_normalize)
+quat = (
+    arrays(np.float64, 4, elements=st.floats(-1, 1, allow_nan=False))
+    .filter(lambda q: np.linalg.norm(q) > 0.1)
+    .map(quat_normalize)
+)
 
 
 def same_rotation(q1, q2, atol=1e-9):

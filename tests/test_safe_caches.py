@@ -4,8 +4,8 @@ nothing stale, poisoned or foreign reaches a frame or a page, nothing is written
 from __future__ import annotations
 
 import io
-import os
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -15,9 +15,26 @@ from pipeline.cli import main
 from pipeline.rendering import plate as pl
 from pipeline.rendering.plate_store import encode
 
-PLATED = ["render", "--set", "render.resolution=[320,120]", "--set", "render.spp=1", "--set", "frames.stop=3",
-          "--set", "camera.preset=three_quarter", "--set", "outputs.gif=false", "--set", "outputs.onion_skin=false",
-          "--set", "outputs.contact_sheet=false", "--workers", "1", "--no-progress"]
+PLATED = [
+    "render",
+    "--set",
+    "render.resolution=[320,120]",
+    "--set",
+    "render.spp=1",
+    "--set",
+    "frames.stop=3",
+    "--set",
+    "camera.preset=three_quarter",
+    "--set",
+    "outputs.gif=false",
+    "--set",
+    "outputs.onion_skin=false",
+    "--set",
+    "outputs.contact_sheet=false",
+    "--workers",
+    "1",
+    "--no-progress",
+]
 
 
 def frames_of(out: Path) -> dict[str, bytes]:
@@ -107,9 +124,24 @@ def test_a_resumed_run_whose_plate_was_pruned_renders_its_frames_again(tmp_path,
     assert manifest["plate"]["strips_rendered"] == pl.PLATE_STRIPS
 
 
-TINY = ["render", "--set", "render.resolution=[32,16]", "--set", "render.spp=1", "--set", "frames.stop=2",
-        "--set", "outputs.gif=false", "--set", "outputs.onion_skin=false", "--set", "outputs.contact_sheet=false",
-        "--workers", "1", "--no-progress"]
+TINY = [
+    "render",
+    "--set",
+    "render.resolution=[32,16]",
+    "--set",
+    "render.spp=1",
+    "--set",
+    "frames.stop=2",
+    "--set",
+    "outputs.gif=false",
+    "--set",
+    "outputs.onion_skin=false",
+    "--set",
+    "outputs.contact_sheet=false",
+    "--workers",
+    "1",
+    "--no-progress",
+]
 
 
 @pytest.mark.render
@@ -139,8 +171,18 @@ def test_a_batch_fails_only_the_clip_whose_lock_is_a_link(tmp_path, capsys, vari
     (tmp_path / "b.yaml").write_text("name: b\nrender: {resolution: [32, 16], spp: 1}\nframes: {stop: 2}\n")
     (tmp_path / "out" / "a").mkdir(parents=True)
     (tmp_path / "out" / "a" / ".mocap-run.lock").symlink_to(tmp_path / "elsewhere")
-    status = main(["render", str(tmp_path / "a.yaml"), str(tmp_path / "b.yaml"), "--out-dir", str(tmp_path / "out"),
-                   "--workers", "1", "--no-progress"])
+    status = main(
+        [
+            "render",
+            str(tmp_path / "a.yaml"),
+            str(tmp_path / "b.yaml"),
+            "--out-dir",
+            str(tmp_path / "out"),
+            "--workers",
+            "1",
+            "--no-progress",
+        ]
+    )
     assert status == 2  # a failed clip, as for a bad config
     clips = {c["name"]: c for c in json.loads((tmp_path / "out" / "index.json").read_text())["clips"]}
     assert clips["a"]["status"] == "failed" and "symbolic link" in clips["a"]["error"]
@@ -150,8 +192,20 @@ def test_a_batch_fails_only_the_clip_whose_lock_is_a_link(tmp_path, capsys, vari
 @pytest.mark.render
 def test_two_configs_of_one_name_in_a_batch_are_said_to_clash(tmp_path, capsys, variant):
     for stem in ("one", "two"):
-        (tmp_path / f"{stem}.yaml").write_text("name: same\nrender: {resolution: [32, 16], spp: 1}\nframes: {stop: 2}\n")
-    main(["render", str(tmp_path / "one.yaml"), str(tmp_path / "two.yaml"), "--out-dir", str(tmp_path / "out"),
-          "--workers", "1", "--no-progress"])
+        (tmp_path / f"{stem}.yaml").write_text(
+            "name: same\nrender: {resolution: [32, 16], spp: 1}\nframes: {stop: 2}\n"
+        )
+    main(
+        [
+            "render",
+            str(tmp_path / "one.yaml"),
+            str(tmp_path / "two.yaml"),
+            "--out-dir",
+            str(tmp_path / "out"),
+            "--workers",
+            "1",
+            "--no-progress",
+        ]
+    )
     err = capsys.readouterr().err
     assert "two.yaml renders into" in err and "one.yaml" in err and "another run (PID" not in err

@@ -42,8 +42,16 @@ def test_a_config_file_whose_name_is_no_folder_name_is_refused(stem):
         from_stem(stem)
 
 
-@pytest.mark.parametrize("stem, name", [("a\nb", "a_b"), ("my walk", "my_walk"), ("HW2 - Lee", "HW2_-_Lee"),
-                                        ("punch_kick_course", "punch_kick_course"), (".hidden", "hidden")])
+@pytest.mark.parametrize(
+    "stem, name",
+    [
+        ("a\nb", "a_b"),
+        ("my walk", "my_walk"),
+        ("HW2 - Lee", "HW2_-_Lee"),
+        ("punch_kick_course", "punch_kick_course"),
+        (".hidden", "hidden"),
+    ],
+)
 def test_a_config_file_name_is_made_into_one_folder_name(stem, name):
     assert from_stem(stem) == name == check_name(name)
 
@@ -99,8 +107,11 @@ def test_a_run_folder_that_links_out_of_the_output_root_is_refused(tmp_path, cap
 def test_a_run_cleans_up_only_its_own_folders(tmp_path, variant):
     """The start-up clean-up took every ``.partial-*`` file below the run's folder's parent."""
     out = tmp_path / "out"
-    strangers = [out / ".partial-other-job.png", out / "other" / "frames" / ".partial-frame_00001-x.png",
-                 out / "tiny" / "mine" / ".partial-user-file.txt"]
+    strangers = [
+        out / ".partial-other-job.png",
+        out / "other" / "frames" / ".partial-frame_00001-x.png",
+        out / "tiny" / "mine" / ".partial-user-file.txt",
+    ]
     ours = out / "tiny" / "frames" / ".partial-frame_00000-abc.png"
     for p in [*strangers, ours]:
         p.parent.mkdir(parents=True, exist_ok=True)
@@ -165,8 +176,16 @@ def test_the_summary_reads_in_a_javascript_json_parser(tmp_path):
         pytest.skip("no node here")
     a, b = _exr(tmp_path / "a.exr", 0.5), _exr(tmp_path / "b.exr", float("nan"), (0, 0))
     main(["diff", str(a), str(b), "--report", str(tmp_path / "report")])
-    r = subprocess.run([node, "-e", "JSON.parse(require('fs').readFileSync(process.argv[1], 'utf8'))",
-                        str(tmp_path / "report" / "summary.json")], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            node,
+            "-e",
+            "JSON.parse(require('fs').readFileSync(process.argv[1], 'utf8'))",
+            str(tmp_path / "report" / "summary.json"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
 
 
@@ -179,25 +198,39 @@ def test_a_second_run_into_the_same_folder_stops_at_once_naming_the_first(tmp_pa
     cfg = tmp_path / "busy.yaml"
     cfg.write_text(SLOW)
     out = tmp_path / "out"
-    first = subprocess.Popen([sys.executable, "-m", "pipeline", "render", str(cfg), "--out-dir", str(out),
-                              "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                             start_new_session=True)
+    first = subprocess.Popen(
+        [sys.executable, "-m", "pipeline", "render", str(cfg), "--out-dir", str(out), "--no-progress"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         frames = out / "busy" / "frames"
         deadline = time.monotonic() + 120
         while not list(frames.glob("frame_*.png")) and time.monotonic() < deadline:
             time.sleep(0.02)
         os.killpg(first.pid, signal.SIGSTOP)  # held mid-run, lock and all, however fast this machine is
-        second = subprocess.run([sys.executable, "-m", "pipeline", "render", str(cfg), "--out-dir", str(out),
-                                 "--no-progress"], capture_output=True, text=True, timeout=60)
+        second = subprocess.run(
+            [sys.executable, "-m", "pipeline", "render", str(cfg), "--out-dir", str(out), "--no-progress"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert second.returncode == 3, second.stderr
-        assert second.stderr.strip() == (f"error: {out / 'busy'}: another run (PID {first.pid}) is rendering into "
-                                         "this folder: wait for it to finish, or choose another --out-dir or name")
+        assert second.stderr.strip() == (
+            f"error: {out / 'busy'}: another run (PID {first.pid}) is rendering into "
+            "this folder: wait for it to finish, or choose another --out-dir or name"
+        )
     finally:
         os.killpg(first.pid, signal.SIGKILL)  # the lock goes with the process, however it ends
         first.wait()
-    again = subprocess.run([sys.executable, "-m", "pipeline", "-q", "render", str(cfg), "--out-dir", str(out),
-                            "--no-progress"], capture_output=True, text=True, timeout=300)
+    again = subprocess.run(
+        [sys.executable, "-m", "pipeline", "-q", "render", str(cfg), "--out-dir", str(out), "--no-progress"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert again.returncode == 0, again.stderr
 
 
@@ -259,8 +292,10 @@ def test_an_empty_asf_is_no_skeleton(tmp_path, capsys):
     empty = tmp_path / "empty.asf"
     empty.write_bytes(b"")
     assert main(["export", str(empty), str(demo_paths()[1]), "-o", str(tmp_path / "j.csv")]) == 2
-    assert f"error: {empty}:1: expected an ASF skeleton with bones in a :bonedata section; the file is empty" in \
-        capsys.readouterr().err
+    assert (
+        f"error: {empty}:1: expected an ASF skeleton with bones in a :bonedata section; the file is empty"
+        in capsys.readouterr().err
+    )
 
 
 def test_warp_refuses_to_overwrite_its_own_input(tmp_path, capsys):
@@ -278,16 +313,37 @@ def test_warp_checks_every_output_before_writing_any(tmp_path, capsys):
     from pipeline.mocap.demo import demo_paths
 
     asf, amc = demo_paths()
-    assert main(["warp", str(asf), str(amc), "--speed", "2", "-o", str(tmp_path / "w2.amc"),
-                 "--map", str(tmp_path / "x.asf")]) == 2
+    assert (
+        main(
+            [
+                "warp",
+                str(asf),
+                str(amc),
+                "--speed",
+                "2",
+                "-o",
+                str(tmp_path / "w2.amc"),
+                "--map",
+                str(tmp_path / "x.asf"),
+            ]
+        )
+        == 2
+    )
     assert "--map: expected a file ending in .csv or .json, got" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("text, line, key", [
-    ("scene:\n  template: studio\n  overrides:\n    ground: {pattern: zigzag}\n", 4, "scene.overrides.ground.pattern"),
-    ('warp:\n  keys:\n    - "100:90"\n    - "500:200"\n', 4, "warp.keys[1]"),
-])
+@pytest.mark.parametrize(
+    "text, line, key",
+    [
+        (
+            "scene:\n  template: studio\n  overrides:\n    ground: {pattern: zigzag}\n",
+            4,
+            "scene.overrides.ground.pattern",
+        ),
+        ('warp:\n  keys:\n    - "100:90"\n    - "500:200"\n', 4, "warp.keys[1]"),
+    ],
+)
 def test_errors_deep_in_a_config_name_their_own_line(tmp_path, capsys, text, line, key):
     cfg = tmp_path / "c.yaml"
     cfg.write_text(text)

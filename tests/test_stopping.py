@@ -16,8 +16,10 @@ import pytest
 
 from pipeline.outputs.video import probe_video
 
-pytestmark = [pytest.mark.render,
-              pytest.mark.skipif(not Path("/proc/self/stat").is_file(), reason="finds a run's processes in /proc")]
+pytestmark = [
+    pytest.mark.render,
+    pytest.mark.skipif(not Path("/proc/self/stat").is_file(), reason="finds a run's processes in /proc"),
+]
 
 FRAMES = 24
 # big enough frames that finishing (the MP4's end at a slow preset, the GIF) takes a moment to hit
@@ -36,9 +38,26 @@ outputs:
 
 
 def _render(cfg: Path, out: Path, **popen) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "pipeline", "-v", "render", str(cfg), "--out-dir", str(out),
-                             "--workers", "2", "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True, **popen)
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "pipeline",
+            "-v",
+            "render",
+            str(cfg),
+            "--out-dir",
+            str(out),
+            "--workers",
+            "2",
+            "--no-progress",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        **popen,
+    )
 
 
 def _frames(out: Path) -> dict[str, str]:
@@ -85,11 +104,13 @@ def _stop_at(moment: str, proc: subprocess.Popen, out: Path) -> None:
     before the test acts."""
     frames = out / "stop" / "frames"
     if moment == "start-up":
+
         def starting():
             """the log line said before the workers start"""
             line = proc.stderr.readline()
             assert line or proc.poll() is None, "the run ended before it started its workers"
             return "to render with 2 worker(s)" in line
+
         _wait_until(starting, step=0)
     else:
         want = 3 if moment == "mid-run" else FRAMES
@@ -97,6 +118,7 @@ def _stop_at(moment: str, proc: subprocess.Popen, out: Path) -> None:
         def rendered():
             """the frames"""
             return len(list(frames.glob("frame_*.png"))) >= want
+
         _wait_until(rendered)
     os.killpg(proc.pid, signal.SIGSTOP)
     assert not (out / "stop" / "manifest.json").exists(), "the run finished before the test could stop it"

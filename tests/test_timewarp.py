@@ -6,9 +6,10 @@ import json
 
 import numpy as np
 import pytest
-
 from asf_text import amc, asf, bone, chain_asf
+
 from pipeline.cli import main
+from pipeline.config.warp_model import warp_spec
 from pipeline.errors import InputError
 from pipeline.kinematics.fk import forward_kinematics, motion_quats
 from pipeline.mocap import load_demo
@@ -19,7 +20,6 @@ from pipeline.mocap.motion import Motion
 from pipeline.rotations import euler_to_quat, quat_angle, slerp
 from pipeline.timewarp.dtw import align
 from pipeline.timewarp.resample import resample
-from pipeline.config.warp_model import warp_spec
 from pipeline.timewarp.spec import warp_motion
 from pipeline.timewarp.timemap import from_keys, identity, parse_key
 
@@ -36,6 +36,7 @@ def punch_kick(mocap_dir):
 
 
 # --------------------------------------------------------------------------- time maps
+
 
 def test_keys_pin_ends_and_are_hit_exactly():
     tm = from_keys([(160, 150)], 450)
@@ -61,9 +62,11 @@ def test_smooth_curve_is_monotone_and_has_no_kinks():
     for k_old, k_new in keys:
         assert smooth.times[k_new] == pytest.approx(k_old)
     assert np.all(np.diff(smooth.times) > 0)
+
     # speed jumps at a key for linear, changes little across it for smooth
     def jump(tm, j):
         return abs((tm.times[j + 1] - tm.times[j]) - (tm.times[j] - tm.times[j - 1]))
+
     assert jump(lin, 60) > 0.3
     assert jump(smooth, 60) < 0.05
 
@@ -85,8 +88,7 @@ def test_our_pchip_is_scipys(n):
         if trial % 5 == 0 and n > 2:
             y[1] = y[0]  # a hold
         u = np.concatenate([np.linspace(x[0], x[-1], 301), x])
-        np.testing.assert_allclose(pchip(x, y)(u), PchipInterpolator(x, y, extrapolate=False)(u),
-                                   rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(pchip(x, y)(u), PchipInterpolator(x, y, extrapolate=False)(u), rtol=1e-12, atol=1e-9)
     assert np.isnan(pchip([0, 1], [0, 1])([-0.5, 1.5])).all()
     with pytest.raises(ValueError):
         pchip([0, 0, 1], [0, 1, 2])
@@ -105,7 +107,7 @@ def test_output_length_speed_and_rate():
     assert from_keys([], 449, fps_in=120, fps_out=30).times.tolist() == list(range(0, 449, 4))  # 448 / 4: every 4th
     # keys, then speed: key 160:150 lands near output frame 75 at speed 2, the ends exactly
     both = from_keys([(160, 150)], 450, speed=2.0)
-    (_, at), = [k for k in both.key_frames() if k[0] == 160]
+    ((_, at),) = [k for k in both.key_frames() if k[0] == 160]
     assert 75 <= at <= 76 and both.times[0] == 0 and both.times[-1] == 449
     # the course's warp at 30 fps shows the last input frame last (the seed's skipped it)
     course = from_keys([(160, 150)], 450, fps_in=120, fps_out=30)
@@ -118,17 +120,20 @@ def test_unpinned_ends_run_at_normal_speed():
     assert tm.times[0] == 10 and tm.times[90] == 100 and tm.times[-1] == 300 + (449 - 310)
 
 
-@pytest.mark.parametrize("keys, kw, message", [
-    ([(160, 150), (100, 200)], {}, r"warp key 160:150 after 100:200: expected keys strictly increasing"),
-    ([(160, 150), (170, 150)], {}, r"warp key 170:150 after 160:150"),
-    ([(500, 150)], {}, r"warp key 500:150: input frame 500 is outside the motion \(frames 0..449\)"),
-    ([(100, 460)], {}, r"warp key 100:460: output frame 460 is outside the output"),
-    ([(0, 5)], {}, r"warp key 0:5 moves a pinned end"),
-    ([], {"n_output": 1}, r"expected at least 2 output frames"),
-    ([], {"speed": 2000.0}, r"leaves 1 output frame"),
-    ([(400, 100)], {"pin_ends": False}, r"warp key 400:100: the map reaches input frame .* outside the motion"),
-    ([], {"curve": "cubic"}, r"expected warp curve 'linear' or 'smooth'"),
-])
+@pytest.mark.parametrize(
+    "keys, kw, message",
+    [
+        ([(160, 150), (100, 200)], {}, r"warp key 160:150 after 100:200: expected keys strictly increasing"),
+        ([(160, 150), (170, 150)], {}, r"warp key 170:150 after 160:150"),
+        ([(500, 150)], {}, r"warp key 500:150: input frame 500 is outside the motion \(frames 0..449\)"),
+        ([(100, 460)], {}, r"warp key 100:460: output frame 460 is outside the output"),
+        ([(0, 5)], {}, r"warp key 0:5 moves a pinned end"),
+        ([], {"n_output": 1}, r"expected at least 2 output frames"),
+        ([], {"speed": 2000.0}, r"leaves 1 output frame"),
+        ([(400, 100)], {"pin_ends": False}, r"warp key 400:100: the map reaches input frame .* outside the motion"),
+        ([], {"curve": "cubic"}, r"expected warp curve 'linear' or 'smooth'"),
+    ],
+)
 def test_bad_warps_name_the_key(keys, kw, message):
     with pytest.raises(InputError, match=message):
         from_keys(keys, 450, **kw)
@@ -142,6 +147,7 @@ def test_parse_key():
 
 
 # --------------------------------------------------------------------------- resampling
+
 
 def test_identity_returns_the_input_exactly(demo):
     out = resample(demo, identity(demo.n_frames, demo.fps))
@@ -221,12 +227,15 @@ def test_cubic_interpolation_is_exact_at_integer_times_and_close_to_linear(demo)
 
 def test_translations_lerp():
     skel = parse_asf(chain_asf())
-    m = parse_amc(amc([(1, ["root 0 0 0 0 0 0", "a 0 0 0", "b 0 0"]), (2, ["root 10 20 30 0 0 0", "a 0 0 0", "b 0 0"])]), skel)
+    m = parse_amc(
+        amc([(1, ["root 0 0 0 0 0 0", "a 0 0 0", "b 0 0"]), (2, ["root 10 20 30 0 0 0", "a 0 0 0", "b 0 0"])]), skel
+    )
     out = resample(m, from_keys([], 2, n_output=5))
     np.testing.assert_allclose(out.root_translation_m()[:, 0] / 0.0254, [0, 2.5, 5, 7.5, 10])
 
 
 # --------------------------------------------------------------------------- the homework's cases
+
 
 def _course_reference(motion: Motion, old: int, new: int):
     """The 2022 grader's warp, frame by frame: s(i), then lerp/slerp of every bone's quaternion."""
@@ -279,6 +288,7 @@ def test_written_amc_round_trips(punch_kick, tmp_path):
 
 # --------------------------------------------------------------------------- DTW
 
+
 @pytest.mark.realdata
 @pytest.mark.parametrize("keys, curve", [([(160, 130), (300, 320)], "smooth"), ([(200, 100)], "linear")])
 def test_dtw_recovers_a_known_warp(punch_kick, keys, curve):
@@ -307,15 +317,48 @@ def test_dtw_handles_different_lengths_and_rejects_impossible_ones(demo):
 
 # --------------------------------------------------------------------------- commands and specs
 
+
 def test_warp_command_writes_amc_and_time_map(tmp_path):
     from pipeline.mocap.demo import demo_paths
 
     asf_path, amc_path = demo_paths()
     out, csv_map, json_map = tmp_path / "w.amc", tmp_path / "m.csv", tmp_path / "m.json"
-    assert main(["warp", str(asf_path), str(amc_path), "--warp", "120:90", "--curve", "smooth", "-o", str(out),
-                 "--map", str(csv_map)]) == 0
-    assert main(["warp", str(asf_path), str(amc_path), "--warp", "120:90", "--curve", "smooth", "-o", str(out),
-                 "--map", str(json_map)]) == 0
+    assert (
+        main(
+            [
+                "warp",
+                str(asf_path),
+                str(amc_path),
+                "--warp",
+                "120:90",
+                "--curve",
+                "smooth",
+                "-o",
+                str(out),
+                "--map",
+                str(csv_map),
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "warp",
+                str(asf_path),
+                str(amc_path),
+                "--warp",
+                "120:90",
+                "--curve",
+                "smooth",
+                "-o",
+                str(out),
+                "--map",
+                str(json_map),
+            ]
+        )
+        == 0
+    )
     skel = read_asf(asf_path)
     back = read_amc(out, skel)
     rows = np.loadtxt(csv_map, delimiter=",", skiprows=1)
@@ -363,7 +406,12 @@ def test_export_with_warp_flags_equals_export_of_written_amc(tmp_path):
     w = tmp_path / "w.amc"
     assert main(["warp", str(asf_path), str(amc_path), "--warp", "120:90", "-o", str(w)]) == 0
     assert main(["export", str(asf_path), str(w), "-o", str(tmp_path / "a.npz"), "--units", "m"]) == 0
-    assert main(["export", str(asf_path), str(amc_path), "--warp", "120:90", "-o", str(tmp_path / "b.npz"), "--units", "m"]) == 0
+    assert (
+        main(
+            ["export", str(asf_path), str(amc_path), "--warp", "120:90", "-o", str(tmp_path / "b.npz"), "--units", "m"]
+        )
+        == 0
+    )
     a, b = np.load(tmp_path / "a.npz"), np.load(tmp_path / "b.npz")
     for name in a["bone_names"]:
         np.testing.assert_allclose(a[name], b[name], atol=1e-6)
@@ -417,10 +465,10 @@ def test_key_frames_follow_speed_and_rate():
     onion skin and render-frame's default frame all ask this)."""
     plain = from_keys([(110, 80)], 300)
     assert plain.key_frames() == [(110, 80.0)]
-    (old, j), = from_keys([(110, 80)], 300, fps_out=30).key_frames()  # 80 / 4, the spacing pinned to 299 / 75
+    ((old, j),) = from_keys([(110, 80)], 300, fps_out=30).key_frames()  # 80 / 4, the spacing pinned to 299 / 75
     assert old == 110 and j == pytest.approx(80 * 75 / 299, abs=0.05)  # read back between samples
     fast = from_keys([(110, 80)], 300, speed=2.0, fps_out=30)
-    (old, j), = fast.key_frames()
+    ((old, j),) = fast.key_frames()
     assert old == 110 and j == pytest.approx(80 * 37 / 299, abs=0.05)
     assert np.interp(j, np.arange(fast.n_output), fast.times) == pytest.approx(110.0, abs=1e-6)
     assert from_keys([], 300).key_frames() == []

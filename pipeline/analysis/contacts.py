@@ -120,7 +120,7 @@ def foot_contacts(poses: Poses, up_axis: int = 1, foot_bones: dict[str, list[int
     for f, (height, speed, points) in foot_state(poses, foot_bones, up_axis).items():
         for a, b in intervals(_hysteresis(height, speed), gap):
             if b - a + 1 >= shortest:
-                out.append(Contact(f, int(a), int(b), skate(points[a:b + 1], up_axis)))
+                out.append(Contact(f, int(a), int(b), skate(points[a : b + 1], up_axis)))
     return sorted(out, key=lambda c: (c.start, c.foot))
 
 

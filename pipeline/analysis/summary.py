@@ -11,17 +11,37 @@ from pipeline.analysis.contacts import feet as find_feet
 from pipeline.kinematics.fk import Poses
 from pipeline.timewarp.timemap import TimeMap
 
-SUMMARY = ["motion", "foot", "contacts", "mean_contact_s", "skate_cm", "skate_per_contact_cm", "peak_bone",
-           "peak_speed_ms", "peak_at_s", "max_angular_accel", "max_angular_jerk"]
+SUMMARY = [
+    "motion",
+    "foot",
+    "contacts",
+    "mean_contact_s",
+    "skate_cm",
+    "skate_per_contact_cm",
+    "peak_bone",
+    "peak_speed_ms",
+    "peak_at_s",
+    "max_angular_accel",
+    "max_angular_jerk",
+]
 KEYS = ["input_frame", "input_s", "output_frame", "output_s", "speed_before", "speed_after"]
 CONTACTS = ["motion", "foot", "start_frame", "end_frame", "start_s", "end_s", "skate_cm"]
 
 
 def contact_rows(label: str, contacts: list[Contact], fps: float) -> list[dict]:
     """One row per contact: for ``analysis/contacts.csv``."""
-    return [{"motion": label, "foot": c.foot, "start_frame": c.start, "end_frame": c.end,
-             "start_s": round(c.start / fps, 4), "end_s": round(c.end / fps, 4), "skate_cm": round(100 * c.skate_m, 2)}
-            for c in contacts]
+    return [
+        {
+            "motion": label,
+            "foot": c.foot,
+            "start_frame": c.start,
+            "end_frame": c.end,
+            "start_s": round(c.start / fps, 4),
+            "end_s": round(c.end / fps, 4),
+            "skate_cm": round(100 * c.skate_m, 2),
+        }
+        for c in contacts
+    ]
 
 
 def summary_rows(label: str, contacts: list[Contact], fps: float, feet: list[str] | None = None) -> list[dict]:
@@ -32,8 +52,16 @@ def summary_rows(label: str, contacts: list[Contact], fps: float, feet: list[str
         mine = [c for c in contacts if c.foot == foot]
         skate = 100 * sum(c.skate_m for c in mine)
         mean_s = float(np.mean([(c.end - c.start + 1) / fps for c in mine])) if mine else 0.0
-        rows.append({"motion": label, "foot": foot, "contacts": len(mine), "mean_contact_s": round(mean_s, 3),
-                     "skate_cm": round(skate, 2), "skate_per_contact_cm": round(skate / len(mine), 2) if mine else 0.0})
+        rows.append(
+            {
+                "motion": label,
+                "foot": foot,
+                "contacts": len(mine),
+                "mean_contact_s": round(mean_s, 3),
+                "skate_cm": round(skate, 2),
+                "skate_per_contact_cm": round(skate / len(mine), 2) if mine else 0.0,
+            }
+        )
     return rows
 
 
@@ -69,8 +97,15 @@ def key_rows(tm: TimeMap) -> list[dict]:
     the output frame step just before it and just after it (they differ at a linear warp's kink)."""
     rows = []
     for old, at in tm.key_frames():
-        rows.append({"input_frame": old, "input_s": round(old / tm.fps_in, 4), "output_frame": round(at, 3),
-                     "output_s": round(at / tm.fps_out, 4), **_speeds_around(tm, at)})
+        rows.append(
+            {
+                "input_frame": old,
+                "input_s": round(old / tm.fps_in, 4),
+                "output_frame": round(at, 3),
+                "output_s": round(at / tm.fps_out, 4),
+                **_speeds_around(tm, at),
+            }
+        )
     return rows
 
 
@@ -83,8 +118,10 @@ def _speeds_around(tm: TimeMap, at: float) -> dict[str, float]:
     before = int(np.clip(np.floor(at), 1, last))
     after = int(np.clip(np.ceil(at), 0, last - 1))
     scale = tm.fps_out / tm.fps_in
-    return {"speed_before": round(float(tm.times[before] - tm.times[before - 1]) * scale, 4),
-            "speed_after": round(float(tm.times[after + 1] - tm.times[after]) * scale, 4)}
+    return {
+        "speed_before": round(float(tm.times[before] - tm.times[before - 1]) * scale, 4),
+        "speed_after": round(float(tm.times[after + 1] - tm.times[after]) * scale, 4),
+    }
 
 
 @dataclass(frozen=True)
@@ -109,8 +146,13 @@ def analyse(motions: dict[str, Poses], up_axis: int = 1, feet: dict[str, list[st
         contacts += contact_rows(label, found, poses.fps)
         bone, speed, at = peak_speed(poses)
         accel, jerk = angular_extremes(poses)
-        peak = {"peak_bone": bone, "peak_speed_ms": round(speed, 3), "peak_at_s": round(at, 3),
-                "max_angular_accel": round(accel, 1), "max_angular_jerk": int(round(jerk))}
+        peak = {
+            "peak_bone": bone,
+            "peak_speed_ms": round(speed, 3),
+            "peak_at_s": round(at, 3),
+            "max_angular_accel": round(accel, 1),
+            "max_angular_jerk": int(round(jerk)),
+        }
         rows = summary_rows(label, found, poses.fps, list(bones)) or [{"motion": label, "foot": "-", "contacts": 0}]
         summary += [{**r, **peak} for r in rows]
     return Analysis(tuple(labels), found_by, contacts, summary)

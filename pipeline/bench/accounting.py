@@ -47,4 +47,9 @@ def cpu_split(timings: dict[str, float], cores: int | None = None) -> dict[str, 
     pipeline = max(0.0, used - render - other) + alone
     idle = max(0.0, capacity - render - other - pipeline)
     total = render + other + pipeline + idle  # = capacity unless the CPU counts overshoot a little
-    return {"render": render / total, "mitsuba_other": other / total, "pipeline": pipeline / total, "idle": idle / total}
+    return {
+        "render": render / total,
+        "mitsuba_other": other / total,
+        "pipeline": pipeline / total,
+        "idle": idle / total,
+    }

@@ -46,7 +46,7 @@ def parse_amc_per_line(data: bytes, skeleton: Skeleton, fps: float = 120.0) -> M
             continue
         j = file_skel.index[tokens[0]]
         sl = file_skel.channel_slice(j)
-        for k, tok in enumerate(tokens[1: 1 + (sl.stop - sl.start)]):
+        for k, tok in enumerate(tokens[1 : 1 + (sl.stop - sl.start)]):
             current[sl.start + k] = float(tok)
     channels = np.array(frames).reshape(len(frames), file_skel.n_channels)
     if columns is not None:
@@ -81,8 +81,6 @@ def fk_per_frame(motion: Motion, frames: np.ndarray | None = None) -> np.ndarray
             end[j] = end[p] + g[j] @ skel.rest_offsets_m[j]
         out[n] = np.array(end)
     return out
-
-
 
 
 def parse_bvh_per_line(data: bytes) -> np.ndarray:

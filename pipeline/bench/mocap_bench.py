@@ -6,6 +6,13 @@ measured in the same run, interleaved round by round.
 
 from __future__ import annotations
 
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -18,13 +25,6 @@ from pipeline.mocap.asf import read_asf
 from pipeline.mocap.bvh import parse_bvh
 from pipeline.timewarp.resample import resample
 from pipeline.timewarp.timemap import from_keys
-import re
-from importlib import metadata
-import os
-import subprocess
-import sys
-import tempfile
-import time
 
 PARSE_TARGET_MBS = 45.0
 FK_TARGET_BFS = 3e6
@@ -40,8 +40,15 @@ def bench_parse(asf: Path, amc: Path, repeat: int = 5) -> Result:
     )
     mb = len(data) / 1e6
     ours, base = mb / median(times["ours"]), mb / median(times["baseline"])
-    return Result("parse", f"AMC parse ({Path(amc).name}, {mb:.1f} MB)", ours, base, "MB/s",
-                  f">= {PARSE_TARGET_MBS:g} MB/s", ours >= PARSE_TARGET_MBS)
+    return Result(
+        "parse",
+        f"AMC parse ({Path(amc).name}, {mb:.1f} MB)",
+        ours,
+        base,
+        "MB/s",
+        f">= {PARSE_TARGET_MBS:g} MB/s",
+        ours >= PARSE_TARGET_MBS,
+    )
 
 
 def bench_fk(asf: Path, amc: Path, repeat: int = 5, baseline_frames: int = 300) -> Result:
@@ -59,8 +66,15 @@ def bench_fk(asf: Path, amc: Path, repeat: int = 5, baseline_frames: int = 300) 
     )
     ours = motion.n_frames * skel.n_bones / median(times["ours"])
     base = len(frames) * skel.n_bones / median(times["baseline"])
-    return Result("fk", f"FK ({motion.n_frames} frames x {skel.n_bones} bones)", ours, base, "bone-frames/s",
-                  f">= {FK_TARGET_BFS / 1e6:g} M/s", ours >= FK_TARGET_BFS)
+    return Result(
+        "fk",
+        f"FK ({motion.n_frames} frames x {skel.n_bones} bones)",
+        ours,
+        base,
+        "bone-frames/s",
+        f">= {FK_TARGET_BFS / 1e6:g} M/s",
+        ours >= FK_TARGET_BFS,
+    )
 
 
 def bench_warp(asf: Path, amc: Path, repeat: int = 5) -> Result:
@@ -81,8 +95,16 @@ def bench_warp(asf: Path, amc: Path, repeat: int = 5) -> Result:
     times = interleaved({"warp+fk": warp_and_fk, "fk": lambda: forward_kinematics(motion)}, repeat=repeat)
     both, fk = median(times["warp+fk"]), median(times["fk"])
     warp = both - fk
-    return Result("warp", f"warp+FK vs FK ({n} frames, smooth 2-key warp)", warp / fk, None, "warp / FK",
-                  "< 1", warp < fk, note=f"warp+FK {1e3 * both:.1f} ms, FK {1e3 * fk:.1f} ms, warp {1e3 * warp:.1f} ms")
+    return Result(
+        "warp",
+        f"warp+FK vs FK ({n} frames, smooth 2-key warp)",
+        warp / fk,
+        None,
+        "warp / FK",
+        "< 1",
+        warp < fk,
+        note=f"warp+FK {1e3 * both:.1f} ms, FK {1e3 * fk:.1f} ms, warp {1e3 * warp:.1f} ms",
+    )
 
 
 EXPORT_MEMORY_TARGET = 3.0  # peak RSS of parse + FK + export, in file sizes
@@ -93,7 +115,7 @@ def long_amc(amc: Path, size_mb: float, out: Path) -> Path:
 
     data = Path(amc).read_bytes()
     first = re.search(rb"(?m)^[ \t]*1[ \t]*\r?$", data)
-    header, body = data[:first.start()], data[first.start():]
+    header, body = data[: first.start()], data[first.start() :]
     frames = re.split(rb"(?m)^[ \t]*[0-9]+[ \t]*\r?\n", body)[1:]
     with open(out, "wb") as f:
         f.write(header)
@@ -114,8 +136,10 @@ def bench_export_memory(asf: Path, amc: Path, size_mb: float = 300.0) -> Result:
 
     def peak(motion: Path, folder: Path) -> tuple[int, float]:
         t0 = time.perf_counter()
-        p = subprocess.Popen([sys.executable, "-m", "pipeline", "-q", "export", str(asf), str(motion),
-                              "-o", str(folder / "joints.npz")], stderr=subprocess.PIPE)
+        p = subprocess.Popen(
+            [sys.executable, "-m", "pipeline", "-q", "export", str(asf), str(motion), "-o", str(folder / "joints.npz")],
+            stderr=subprocess.PIPE,
+        )
         _, status, usage = os.wait4(p.pid, 0)
         if status:
             raise RuntimeError(f"mocap export failed: {p.stderr.read().decode(errors='replace')}")
@@ -128,10 +152,16 @@ def bench_export_memory(asf: Path, amc: Path, size_mb: float = 300.0) -> Result:
         base, _ = peak(Path(amc), folder)
         rss, seconds = peak(big, folder)
     ratio = rss / size
-    return Result("export-memory", f"export of a {size / 1e6:.0f} MB AMC (parse, FK, .npz)", rss / 1e6, None,
-                  "MB peak", f"<= {EXPORT_MEMORY_TARGET:g}x the file", ratio <= EXPORT_MEMORY_TARGET,
-                  note=f"{ratio:.2f}x the file; {seconds:.1f} s; the same command on {Path(amc).name}: "
-                       f"{base / 1e6:.0f} MB")
+    return Result(
+        "export-memory",
+        f"export of a {size / 1e6:.0f} MB AMC (parse, FK, .npz)",
+        rss / 1e6,
+        None,
+        "MB peak",
+        f"<= {EXPORT_MEMORY_TARGET:g}x the file",
+        ratio <= EXPORT_MEMORY_TARGET,
+        note=f"{ratio:.2f}x the file; {seconds:.1f} s; the same command on {Path(amc).name}: {base / 1e6:.0f} MB",
+    )
 
 
 def largest_bvh(root: Path | None) -> Path | None:
@@ -144,7 +174,10 @@ def bench_bvh_parse(path: Path, repeat: int = 5) -> Result:
     """BVH parse throughput in MB/s (file read included): ours vs a per-line reader, and beside
     them the bvhio package (a test and bench dependency), when installed."""
     size_mb = path.stat().st_size / 1e6
-    fns = {"ours": lambda: parse_bvh(path.read_bytes(), path), "baseline": lambda: parse_bvh_per_line(path.read_bytes())}
+    fns = {
+        "ours": lambda: parse_bvh(path.read_bytes(), path),
+        "baseline": lambda: parse_bvh_per_line(path.read_bytes()),
+    }
     times = interleaved(fns, repeat=repeat)
     ours, base = size_mb / median(times["ours"]), size_mb / median(times["baseline"])
     note = "bvhio is not installed (pip install bvhio)"
@@ -156,5 +189,13 @@ def bench_bvh_parse(path: Path, repeat: int = 5) -> Result:
         peer = interleaved({"bvhio": lambda: bvhio.readAsHierarchy(str(path))}, repeat=min(repeat, 3), warmup=0)
         peer_mbs = size_mb / median(peer["bvhio"])
         note = f"bvhio {metadata.version('bvhio')}: {peer_mbs:.2f} MB/s, {ours / peer_mbs:.0f}x slower than ours"
-    return Result("bvh-parse", f"BVH parse ({path.name}, {size_mb:.1f} MB)", ours, base, "MB/s",
-                  f">= {PARSE_TARGET_MBS:g} MB/s", ours >= PARSE_TARGET_MBS, note)
+    return Result(
+        "bvh-parse",
+        f"BVH parse ({path.name}, {size_mb:.1f} MB)",
+        ours,
+        base,
+        "MB/s",
+        f">= {PARSE_TARGET_MBS:g} MB/s",
+        ours >= PARSE_TARGET_MBS,
+        note,
+    )

@@ -16,8 +16,11 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import shutil
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -26,16 +29,12 @@ import numpy as np
 
 from pipeline.bench.accounting import cpu_split, outside_render_share
 from pipeline.bench.timing import Result, parallel_ceiling
+from pipeline.checks.compare import compare
+from pipeline.colors import linear_to_srgb
 from pipeline.config.load import load_config
 from pipeline.jobs.plan import make_plan
-from pipeline.colors import linear_to_srgb
-from pipeline.checks.compare import compare
+from pipeline.jobs.workers import FrameFiles, RenderPool
 from pipeline.jobs.writer import FrameWriter
-from pipeline.jobs.workers import FrameFiles
-from pipeline.jobs.workers import RenderPool
-import json
-import subprocess
-import sys
 
 CYCLES_PANEL_S = 0.27  # Blender Cycles on the same scene, 2 threads, ~42 dB (docs/rendering-notes)
 TARGET_FPS = 10.0  # issue 18: side-by-side demo frames with plates
@@ -60,8 +59,16 @@ def _plan(sets: list[str]):
     return make_plan(load_config(None, sets))
 
 
-def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseline_frames: int = 6,
-                 reference_spp: int = 1024, workers: int = 2, target: bool = False) -> list[Result]:
+def bench_render(
+    label: str,
+    sets: list[str],
+    choice,
+    n_frames: int = 24,
+    baseline_frames: int = 6,
+    reference_spp: int = 1024,
+    workers: int = 2,
+    target: bool = False,
+) -> list[Result]:
     """End-to-end side-by-side frames, in-place updates vs load_dict per frame; and the job's
     ``workers`` processes in steady state on twice the frames, with plates (when the camera
     allows them) against full frames, the plates' one-off cost apart; ``target``: the demo's
@@ -78,10 +85,14 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
         total, inside = _timed_frames(fr.frame, frames, tmp / "one")
         steady = np.linspace(0, plan.n_output - 1, 2 * n_frames).astype(int)
         job_per_frame = _steady_state(plan, choice, steady, workers, tmp)
-        full_per_frame = _steady_state(full_plan, choice, steady, workers, tmp) if plan.job.plate.used else job_per_frame
+        full_per_frame = (
+            _steady_state(full_plan, choice, steady, workers, tmp) if plan.job.plate.used else job_per_frame
+        )
         # baseline: a fresh scene (load_dict) for every frame, same work otherwise
         base = frames[:baseline_frames]
-        base_per_frame = _timed_frames(lambda j: FrameRenderer(full_plan.job).frame(j), base, tmp / "base")[0] / len(base)
+        base_per_frame = _timed_frames(lambda j: FrameRenderer(full_plan.job).frame(j), base, tmp / "base")[0] / len(
+            base
+        )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     per_frame = total / len(frames)
@@ -92,22 +103,46 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
     fps, job_fps = 1.0 / per_frame, 1.0 / job_per_frame
     panel_s = per_frame / len(plan.scenes)
     what = f"{label} {w}x{h} side by side, {plan.settings.spp} spp"
-    one = Result("render", f"{what}, 1 process", per_frame, base_per_frame, "s/frame", "-", None,
-                 f"{fps:.2f} frames/s on both cores ({1000 * per_frame:.0f} ms: {100 * outside:.0f}% outside mi.render); "
-                 f"full frames with load_dict every frame {1000 * base_per_frame:.0f} ms "
-                 f"({base_per_frame / per_frame:.2f}x slower); Cycles needs ~{CYCLES_PANEL_S:.2f} s/panel for 42 dB "
-                 f"(notes) vs {panel_s:.3f} s here ({CYCLES_PANEL_S / panel_s:.1f}x)",
-                 {"fps": fps, "outside_share": outside, "loaddict_ratio": base_per_frame / per_frame,
-                  "cycles_ratio": CYCLES_PANEL_S / panel_s})
+    one = Result(
+        "render",
+        f"{what}, 1 process",
+        per_frame,
+        base_per_frame,
+        "s/frame",
+        "-",
+        None,
+        f"{fps:.2f} frames/s on both cores ({1000 * per_frame:.0f} ms: {100 * outside:.0f}% outside mi.render); "
+        f"full frames with load_dict every frame {1000 * base_per_frame:.0f} ms "
+        f"({base_per_frame / per_frame:.2f}x slower); Cycles needs ~{CYCLES_PANEL_S:.2f} s/panel for 42 dB "
+        f"(notes) vs {panel_s:.3f} s here ({CYCLES_PANEL_S / panel_s:.1f}x)",
+        {
+            "fps": fps,
+            "outside_share": outside,
+            "loaddict_ratio": base_per_frame / per_frame,
+            "cycles_ratio": CYCLES_PANEL_S / panel_s,
+        },
+    )
     plates = plan.job.plate
-    how = (f"plates ({plates.spp} spp, {plate_s:.1f} s once per clip, {plate_s / plan.n_output * 1000:.0f} ms per "
-           f"frame over its {plan.n_output}), windows {', '.join('x'.join(map(str, s)) for s in plates.as_dict()['window_sizes'])}"
-           if plates.used else f"full frames: {plates.reason}")
-    job = Result("render", f"{what}, as the job", job_per_frame, full_per_frame, "s/frame", "-", None,
-                 f"{job_fps:.2f} frames/s with the job's default {workers} worker processes x 1 thread, in steady "
-                 f"state ({2 * n_frames} frames), {how}; full frames {1 / full_per_frame:.2f} frames/s "
-                 f"({full_per_frame / job_per_frame:.2f}x); PSNR {quality:.1f} dB vs {reference_spp} spp",
-                 {"fps": job_fps, "psnr": quality, "full_fps": 1 / full_per_frame, "plate_s": plate_s})
+    how = (
+        f"plates ({plates.spp} spp, {plate_s:.1f} s once per clip, {plate_s / plan.n_output * 1000:.0f} ms per "
+        f"frame over its {plan.n_output}), windows "
+        f"{', '.join('x'.join(map(str, s)) for s in plates.as_dict()['window_sizes'])}"
+        if plates.used
+        else f"full frames: {plates.reason}"
+    )
+    job = Result(
+        "render",
+        f"{what}, as the job",
+        job_per_frame,
+        full_per_frame,
+        "s/frame",
+        "-",
+        None,
+        f"{job_fps:.2f} frames/s with the job's default {workers} worker processes x 1 thread, in steady "
+        f"state ({2 * n_frames} frames), {how}; full frames {1 / full_per_frame:.2f} frames/s "
+        f"({full_per_frame / job_per_frame:.2f}x); PSNR {quality:.1f} dB vs {reference_spp} spp",
+        {"fps": job_fps, "psnr": quality, "full_fps": 1 / full_per_frame, "plate_s": plate_s},
+    )
     out = [one, job]
     if target:
         out.append(bench_equal_quality(label, sets, choice, n_frames, reference_spp, workers))
@@ -117,8 +152,9 @@ def bench_render(label: str, sets: list[str], choice, n_frames: int = 24, baseli
 SPP_LADDER = (2, 4, 6, 8, 12, 16, 24, 32)  # counts multijitter takes as they are
 
 
-def bench_equal_quality(label: str, sets: list[str], choice, n_frames: int = 24, reference_spp: int = 1024,
-                        workers: int = 2) -> Result:
+def bench_equal_quality(
+    label: str, sets: list[str], choice, n_frames: int = 24, reference_spp: int = 1024, workers: int = 2
+) -> Result:
     """Frames per second at equal quality: for plates and for full frames, the fewest samples
     per pixel (of :data:`SPP_LADDER`) whose frames reach :data:`TARGET_PSNR` against
     ``reference_spp`` full frames, on every one of a few frames (the worst counts), and the
@@ -140,8 +176,16 @@ def bench_equal_quality(label: str, sets: list[str], choice, n_frames: int = 24,
                 found[mode] = (plan, spp, worst)
                 break
     if len(found) < 2:
-        return Result("render", f"{label} at >= {TARGET_PSNR:g} dB", float("nan"), None, "frames/s", "", None,
-                      f"no sample count up to {SPP_LADDER[-1]} reaches {TARGET_PSNR:g} dB")
+        return Result(
+            "render",
+            f"{label} at >= {TARGET_PSNR:g} dB",
+            float("nan"),
+            None,
+            "frames/s",
+            "",
+            None,
+            f"no sample count up to {SPP_LADDER[-1]} reaches {TARGET_PSNR:g} dB",
+        )
     tmp = Path(tempfile.mkdtemp(prefix="mocap-bench-"))
     try:
         steady = np.linspace(0, found["auto"][0].n_output - 1, 2 * n_frames).astype(int)
@@ -149,13 +193,29 @@ def bench_equal_quality(label: str, sets: list[str], choice, n_frames: int = 24,
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     (_, spp_p, db_p), (_, spp_f, db_f) = found["auto"], found["off"]
-    note = (f"the fewest spp reaching {TARGET_PSNR:g} dB on frames {', '.join(map(str, picks))} (worst of them): plates "
-            f"{spp_p} spp ({db_p:.1f} dB) {fps['auto']:.2f} frames/s, full frames {spp_f} spp ({db_f:.1f} dB) "
-            f"{fps['off']:.2f} frames/s ({fps['auto'] / fps['off']:.2f}x at equal quality), as the job, steady state")
-    return Result("render", f"{label} at >= {TARGET_PSNR:g} dB, plates vs full frames", fps["auto"], fps["off"],
-                  "frames/s", f">= {TARGET_FPS:g} fps", fps["auto"] >= TARGET_FPS, note,
-                  {"plate_spp": spp_p, "plate_psnr": db_p, "full_spp": spp_f, "full_psnr": db_f,
-                   "full_fps": fps["off"], "fps": fps["auto"]})
+    note = (
+        f"the fewest spp reaching {TARGET_PSNR:g} dB on frames {', '.join(map(str, picks))} (worst of them): plates "
+        f"{spp_p} spp ({db_p:.1f} dB) {fps['auto']:.2f} frames/s, full frames {spp_f} spp ({db_f:.1f} dB) "
+        f"{fps['off']:.2f} frames/s ({fps['auto'] / fps['off']:.2f}x at equal quality), as the job, steady state"
+    )
+    return Result(
+        "render",
+        f"{label} at >= {TARGET_PSNR:g} dB, plates vs full frames",
+        fps["auto"],
+        fps["off"],
+        "frames/s",
+        f">= {TARGET_FPS:g} fps",
+        fps["auto"] >= TARGET_FPS,
+        note,
+        {
+            "plate_spp": spp_p,
+            "plate_psnr": db_p,
+            "full_spp": spp_f,
+            "full_psnr": db_f,
+            "full_fps": fps["off"],
+            "fps": fps["auto"],
+        },
+    )
 
 
 def _references(plan, frames, spp: int) -> list[np.ndarray]:
@@ -252,11 +312,22 @@ def bench_memory(n_frames: int = 1000, baseline_frames: int = 100) -> Result:
         if j in (10, baseline_frames - 1):
             base.append(_rss_mb())
     base_growth = (base[-1] - base[0]) * (n_frames - 100) / max(baseline_frames - 11, 1)
-    note = (f"RSS {rss[1]:.0f} -> {rss[-1]:.0f} MB from frame 100 to {n_frames}; load_dict per frame grew "
-            f"{base[-1] - base[0]:.1f} MB over {baseline_frames - 11} frames (~{base_growth:.0f} MB per {n_frames - 100})")
+    note = (
+        f"RSS {rss[1]:.0f} -> {rss[-1]:.0f} MB from frame 100 to {n_frames}; load_dict per frame grew "
+        f"{base[-1] - base[0]:.1f} MB over {baseline_frames - 11} frames (~{base_growth:.0f} MB per {n_frames - 100})"
+    )
     # no ratio column: both growths are near zero here, and a ratio of two noises means nothing
-    return Result("memory", f"RSS growth over {n_frames} frames (160x90, 1 spp)", growth, None, "MB",
-                  "flat (< 10 MB)", growth < 10.0, note, {"baseline_growth": base_growth})
+    return Result(
+        "memory",
+        f"RSS growth over {n_frames} frames (160x90, 1 spp)",
+        growth,
+        None,
+        "MB",
+        "flat (< 10 MB)",
+        growth < 10.0,
+        note,
+        {"baseline_growth": base_growth},
+    )
 
 
 def _cli_render(out: Path, variant: str, sets=(), *args: str) -> tuple[float, dict]:
@@ -264,8 +335,19 @@ def _cli_render(out: Path, variant: str, sets=(), *args: str) -> tuple[float, di
     a process of its own (which has not loaded Mitsuba, so its workers start as they do for a
     user): its wall seconds and its manifest."""
 
-    cmd = [sys.executable, "-m", "pipeline", "-q", "render", "--out-dir", str(out), "--force", "--no-progress",
-           *[a for s in (f"render.variant={variant}", *sets) for a in ("--set", s)], *args]
+    cmd = [
+        sys.executable,
+        "-m",
+        "pipeline",
+        "-q",
+        "render",
+        "--out-dir",
+        str(out),
+        "--force",
+        "--no-progress",
+        *[a for s in (f"render.variant={variant}", *sets) for a in ("--set", s)],
+        *args,
+    ]
     t0 = time.perf_counter()
     done = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
@@ -287,7 +369,9 @@ def bench_e2e(variant: str, runs: int = 3, sets: tuple[str, ...] = ()) -> Result
     outside its ``mi.render`` calls)."""
     out = Path(tempfile.mkdtemp(prefix="mocap-e2e-"))
     try:
-        done = sorted((_cli_render(out, variant, sets) for _ in range(runs)), key=lambda r: r[1]["timings_s"]["total_s"])
+        done = sorted(
+            (_cli_render(out, variant, sets) for _ in range(runs)), key=lambda r: r[1]["timings_s"]["total_s"]
+        )
     finally:
         shutil.rmtree(out, ignore_errors=True)
     wall, m = done[len(done) // 2]
@@ -296,48 +380,97 @@ def bench_e2e(variant: str, runs: int = 3, sets: tuple[str, ...] = ()) -> Result
     strict, loose = outside_render_share(t, n), outside_render_share(t, n, with_updates=True)
     setup = t.get("worker_setup_s", 0.0) / max(n, 1)
     cpu_s = (os.cpu_count() or 1) * t["total_s"]
-    note = (f"{m['frames']['count']} frames in {t['total_s']:.1f} s with {n} {m['worker_start']}ed worker(s) "
-            f"({t['frames_s'] / max(m['frames']['rendered'], 1):.3f} s/frame); the command took {wall:.1f} s "
-            f"(Python start, imports and exit {wall - t['total_s']:.2f} s); "
-            f"of the machine's {cpu_s:.1f} CPU-s: render calls {100 * split['render']:.1f}%, Mitsuba's scene updates "
-            f"and set-up {100 * split['mitsuba_other']:.1f}%, the pipeline's own stages {100 * split['pipeline']:.1f}% "
-            f"(this process {t['cpu_this_process_s']:.1f} CPU-s: plan, encoders, plots; start {t['startup_s']:.2f} s and "
-            f"finish {t['finish_s']:.2f} s with the other cores idle), idle {100 * split['idle']:.1f}%; each worker's "
-            f"wall time outside mi.render {100 * strict:.0f}%, outside mi.render and the scene updates {100 * loose:.0f}%; "
-            f"worker set-up {setup:.2f} s each")
+    note = (
+        f"{m['frames']['count']} frames in {t['total_s']:.1f} s with {n} {m['worker_start']}ed worker(s) "
+        f"({t['frames_s'] / max(m['frames']['rendered'], 1):.3f} s/frame); the command took {wall:.1f} s "
+        f"(Python start, imports and exit {wall - t['total_s']:.2f} s); "
+        f"of the machine's {cpu_s:.1f} CPU-s: render calls {100 * split['render']:.1f}%, Mitsuba's scene updates "
+        f"and set-up {100 * split['mitsuba_other']:.1f}%, the pipeline's own stages {100 * split['pipeline']:.1f}% "
+        f"(this process {t['cpu_this_process_s']:.1f} CPU-s: plan, encoders, plots; start {t['startup_s']:.2f} s and "
+        f"finish {t['finish_s']:.2f} s with the other cores idle), idle {100 * split['idle']:.1f}%; each worker's "
+        f"wall time outside mi.render {100 * strict:.0f}%, outside mi.render and the scene updates {100 * loose:.0f}%; "
+        f"worker set-up {setup:.2f} s each"
+    )
     if runs > 1:
+
         def span(get, fmt: str = ".0f") -> str:
             vals = sorted(get(r[1]) for r in done)
             return f"{vals[0]:{fmt}}-{vals[-1]:{fmt}}"
-        note = (f"median of {runs} runs: " + note + f"; over the runs: {span(lambda m: m['timings_s']['total_s'], '.1f')} s, "
-                f"pipeline {span(lambda m: 100 * cpu_split(m['timings_s'])['pipeline'], '.1f')}%, "
-                f"outside mi.render {span(lambda m: 100 * outside_render_share(m['timings_s'], m['workers']))}%")
-    return Result("e2e", f"configs/demo.yaml, {m['frames']['count']} frames", t["total_s"], None, "s",
-                  "pipeline <= 10% of CPU", split["pipeline"] <= 0.10, note,
-                  {"split": split, "outside": strict, "outside_mitsuba": loose, "command_s": wall,
-                   "own_cpu_s": t["cpu_this_process_s"], "workers_cpu_s": t["cpu_workers_s"]})
+
+        note = (
+            f"median of {runs} runs: "
+            + note
+            + f"; over the runs: {span(lambda m: m['timings_s']['total_s'], '.1f')} s, "
+            f"pipeline {span(lambda m: 100 * cpu_split(m['timings_s'])['pipeline'], '.1f')}%, "
+            f"outside mi.render {span(lambda m: 100 * outside_render_share(m['timings_s'], m['workers']))}%"
+        )
+    return Result(
+        "e2e",
+        f"configs/demo.yaml, {m['frames']['count']} frames",
+        t["total_s"],
+        None,
+        "s",
+        "pipeline <= 10% of CPU",
+        split["pipeline"] <= 0.10,
+        note,
+        {
+            "split": split,
+            "outside": strict,
+            "outside_mitsuba": loose,
+            "command_s": wall,
+            "own_cpu_s": t["cpu_this_process_s"],
+            "workers_cpu_s": t["cpu_workers_s"],
+        },
+    )
 
 
 def bench_workers(variant: str, frames: int = 60) -> Result:
     """Frames only (no video or figures), 1 vs 2 workers on the same frames, as ``mocap render``."""
-    sets = ["outputs.video=false", "outputs.gif=false", "outputs.contact_sheet=false", "outputs.onion_skin=false",
-            "outputs.warp_curve=false", "outputs.joint_speed=false", f"frames.stop={frames}"]
+    sets = [
+        "outputs.video=false",
+        "outputs.gif=false",
+        "outputs.contact_sheet=false",
+        "outputs.onion_skin=false",
+        "outputs.warp_curve=false",
+        "outputs.joint_speed=false",
+        f"frames.stop={frames}",
+    ]
     out = Path(tempfile.mkdtemp(prefix="mocap-workers-"))
     runs = {}
     before = parallel_ceiling(2)
     try:
-        for label, w, th in (("1 worker x 1 thread", 1, 1), ("1 worker x 2 threads", 1, 2), ("2 workers x 1 thread", 2, 1)):
-            runs[label] = _cli_render(out, variant, sets, "--workers", str(w), "--threads", str(th))[1]["timings_s"]["total_s"]
+        for label, w, th in (
+            ("1 worker x 1 thread", 1, 1),
+            ("1 worker x 2 threads", 1, 2),
+            ("2 workers x 1 thread", 2, 1),
+        ):
+            runs[label] = _cli_render(out, variant, sets, "--workers", str(w), "--threads", str(th))[1]["timings_s"][
+                "total_s"
+            ]
     finally:
         shutil.rmtree(out, ignore_errors=True)
     two = runs["2 workers x 1 thread"]
     one1, one2 = runs["1 worker x 1 thread"], runs["1 worker x 2 threads"]
     ceiling = (before + parallel_ceiling(2)) / 2  # before and after the runs: the host's load varies
-    note = f"{frames} frames: " + ", ".join(f"{k} {v:.1f} s" for k, v in runs.items()) + \
-        f"; 2 workers are {one1 / two:.2f}x faster than 1 single-thread worker, {one2 / two:.2f}x than 1 worker using both cores; " \
-        f"this machine's 2 CPUs do {ceiling:.2f}x the work of one (2 processes of pure-Python arithmetic, before and after)"
-    return Result("workers", "2 workers vs 1 (same frames)", one1 / two, None, "x faster", ">= 1.6x", one1 / two >= 1.6, note,
-                  {"vs_two_threads": one2 / two, "ceiling": ceiling})
+    note = (
+        f"{frames} frames: "
+        + ", ".join(f"{k} {v:.1f} s" for k, v in runs.items())
+        + f"; 2 workers are {one1 / two:.2f}x faster than 1 single-thread worker, {one2 / two:.2f}x than 1 worker "
+        "using both cores; "
+        f"this machine's 2 CPUs do {ceiling:.2f}x the work of one (2 processes of pure-Python arithmetic, before and "
+        "after)"
+    )
+    return Result(
+        "workers",
+        "2 workers vs 1 (same frames)",
+        one1 / two,
+        None,
+        "x faster",
+        ">= 1.6x",
+        one1 / two >= 1.6,
+        note,
+        {"vs_two_threads": one2 / two, "ceiling": ceiling},
+    )
 
 
 BATCH_TARGET = 1.3
@@ -363,14 +496,32 @@ def bench_batch(variant: str, clips: int = 8) -> Result:
         one = _timed_command([str(sweep), "--out-dir", str(out / "one")])
         separate = 0.0
         for i in range(clips):
-            separate += _timed_command([str(sweep), "--out-dir", str(out / "sep" / str(i)), "--set", "sweep={}",
-                                        "--set", f"warp.keys=[\"{100 + 2 * i}:80\"]"])
+            separate += _timed_command(
+                [
+                    str(sweep),
+                    "--out-dir",
+                    str(out / "sep" / str(i)),
+                    "--set",
+                    "sweep={}",
+                    "--set",
+                    f'warp.keys=["{100 + 2 * i}:80"]',
+                ]
+            )
     finally:
         shutil.rmtree(out, ignore_errors=True)
     ratio = separate / one
     note = f"{clips} clips x 16 frames at 320x96: one command {one:.1f} s, {clips} commands {separate:.1f} s"
-    return Result("batch", f"{clips} clips as one command vs {clips}", ratio, None, "x faster",
-                  f">= {BATCH_TARGET:g}x", ratio >= BATCH_TARGET, note, {"one_s": one, "separate_s": separate})
+    return Result(
+        "batch",
+        f"{clips} clips as one command vs {clips}",
+        ratio,
+        None,
+        "x faster",
+        f">= {BATCH_TARGET:g}x",
+        ratio >= BATCH_TARGET,
+        note,
+        {"one_s": one, "separate_s": separate},
+    )
 
 
 def _timed_command(args: list[str]) -> float:
@@ -420,8 +571,18 @@ def bench_ray(variant: str, clips: int = 2, frames: int = 72) -> Result:
         shutil.rmtree(out, ignore_errors=True)
     local, on_ray = min(times["local"]), min(times["ray"])
     overhead = on_ray / local - 1
-    note = (f"{clips} clips x {frames} frames at 640x180: local {local:.1f} s, ray {on_ray:.1f} s (best of 2 each); "
-            f"the cluster took {start:.1f} s to start")
-    return Result("ray", "ray vs local backend, same batch", overhead * 100, None, "% slower",
-                  f"<= {RAY_OVERHEAD_TARGET:.0%}", overhead <= RAY_OVERHEAD_TARGET, note,
-                  {"local_s": local, "ray_s": on_ray, "start_s": start})
+    note = (
+        f"{clips} clips x {frames} frames at 640x180: local {local:.1f} s, ray {on_ray:.1f} s (best of 2 each); "
+        f"the cluster took {start:.1f} s to start"
+    )
+    return Result(
+        "ray",
+        "ray vs local backend, same batch",
+        overhead * 100,
+        None,
+        "% slower",
+        f"<= {RAY_OVERHEAD_TARGET:.0%}",
+        overhead <= RAY_OVERHEAD_TARGET,
+        note,
+        {"local_s": local, "ray_s": on_ray, "start_s": start},
+    )

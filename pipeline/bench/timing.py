@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import statistics
 import time
@@ -9,7 +10,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from pipeline.clock import cpu_seconds
-import multiprocessing
 
 
 @dataclass

@@ -105,23 +105,42 @@ class Sums:
         rms = float(np.sqrt(self.sq_sum / values))
         psnr = 20.0 * float(np.log10(1.0 / rms)) if rms > 0 else float("inf")
         pct = 100.0 * self.n_fail / max(n, 1)
-        reasons = [f"{k} pixels of the {role} are not finite numbers (NaN or Inf)"
-                   for k, role in zip(self.n_bad, ("reference", "candidate")) if k]
+        reasons = [
+            f"{k} pixels of the {role} are not finite numbers (NaN or Inf)"
+            for k, role in zip(self.n_bad, ("reference", "candidate"))
+            if k
+        ]
         if pct > thresholds.failpercent:
-            reasons.append(f"{pct:.3g}% of pixels differ by more than {thresholds.fail:g} "
-                           f"(limit {thresholds.failpercent:g}%)")
+            reasons.append(
+                f"{pct:.3g}% of pixels differ by more than {thresholds.fail:g} (limit {thresholds.failpercent:g}%)"
+            )
         if psnr < thresholds.psnr:
             reasons.append(f"PSNR {psnr:.1f} dB is below {thresholds.psnr:g} dB")
-        return Metrics(self.abs_sum / values, rms, psnr, self.max_error, self.max_at, self.n_fail, pct, n,
-                       not reasons, tuple(reasons), self.n_bad)
+        return Metrics(
+            self.abs_sum / values,
+            rms,
+            psnr,
+            self.max_error,
+            self.max_at,
+            self.n_fail,
+            pct,
+            n,
+            not reasons,
+            tuple(reasons),
+            self.n_bad,
+        )
 
 
-def compare(reference: NDArray, candidate: NDArray, thresholds: Thresholds = Thresholds(), name: str = "image") -> Metrics:
+def compare(
+    reference: NDArray, candidate: NDArray, thresholds: Thresholds = Thresholds(), name: str = "image"
+) -> Metrics:
     """Metrics of ``candidate`` against ``reference`` (both ``(H, W, C)``) and whether it passes."""
     ref, cand = as_float(reference), as_float(candidate)
     if ref.shape != cand.shape:
-        raise InputError(f"size mismatch for {name}: reference {ref.shape[1]}x{ref.shape[0]}, "
-                         f"candidate {cand.shape[1]}x{cand.shape[0]}")
+        raise InputError(
+            f"size mismatch for {name}: reference {ref.shape[1]}x{ref.shape[0]}, "
+            f"candidate {cand.shape[1]}x{cand.shape[0]}"
+        )
     sums = Sums()
     sums.add(ref, cand, 0, thresholds.fail)
     return sums.metrics(thresholds)

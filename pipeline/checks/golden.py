@@ -2,10 +2,11 @@
 
 Goldens live in ``GOLDEN_DIR/<name>/frame_NNNNN.png`` with a ``golden.json`` saying how they
 were made (variant, versions, size, spp, seed) and on what (``pixels``: the CPU, its instruction
-sets, libLLVM, Mitsuba and Dr.Jit, which decide exact pixels: :mod:`pipeline.machine`). Check renders are small, unlabelled, seeded and
-rendered at the ``check`` section's size and spp; the thresholds tolerate the Monte Carlo
-difference between Mitsuba's CPU variants (so goldens made with llvm_ad_rgb pass on a machine
-that only has scalar_rgb) but not a real change of the pictures.
+sets, libLLVM, Mitsuba and Dr.Jit, which decide exact pixels: :mod:`pipeline.machine`). Check
+renders are small, unlabelled, seeded and rendered at the ``check`` section's size and spp; the
+thresholds tolerate the Monte Carlo difference between Mitsuba's CPU variants (so goldens made
+with llvm_ad_rgb pass on a machine that only has scalar_rgb) but not a real change of the
+pictures.
 
 Updating (``--update`` or ``MOCAP_UPDATE_GOLDENS=1``) first compares and reports, then rewrites
 only the goldens that differ or are missing, and removes those no longer checked.
@@ -14,7 +15,6 @@ only the goldens that differ or are missing, and removes those no longer checked
 from __future__ import annotations
 
 import json
-import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,15 +22,14 @@ from pathlib import Path
 import numpy as np
 
 from pipeline import atomic
-from pipeline.machine import differences, pixel_identity
 from pipeline.checks.report import Summary, diff_images
-from pipeline.checks.update import UPDATE_ENV, update_requested
+from pipeline.checks.update import UPDATE_ENV
 from pipeline.config.load import LoadedConfig, load_config, where
 from pipeline.errors import InputError
-from pipeline.outputs.images import read_image, write_png
 from pipeline.jobs.plan import make_plan
+from pipeline.machine import differences, package_versions, pixel_identity
+from pipeline.outputs.images import read_image, write_png
 from pipeline.rendering.variant import select_variant
-from pipeline.machine import package_versions
 
 META = "golden.json"
 
@@ -69,21 +68,32 @@ def render_check(loaded: LoadedConfig) -> tuple[str, dict[str, np.ndarray], dict
         frames = sorted({0, plan.n_output // 2, plan.n_output - 1})
     for j in frames:
         if not 0 <= j < plan.n_output:
-            raise InputError(f"check frame {j} is outside the output (frames 0..{plan.n_output - 1})",
-                             **where(loaded, "check", "frames"))
+            raise InputError(
+                f"check frame {j} is outside the output (frames 0..{plan.n_output - 1})",
+                **where(loaded, "check", "frames"),
+            )
     choice = select_variant(checked.config.render.variant)
     renderer = FrameRenderer(plan.job, denoise=False)
     images = {f"frame_{j:05d}.png": renderer.frame(int(j), labels=False).image for j in frames}
 
     v = package_versions()
-    meta = {"config": loaded.name, "frames": list(map(int, frames)), "resolution": list(plan.resolution),
-            "spp": plan.settings.spp, "seed": checked.config.render.seed, "variant": choice.variant,
-            "versions": {k: v[k] for k in ("mitsuba", "drjit", "OpenImageIO") if k in v},
-            "render_key": plan.render_key, "pixels": pixel_identity(choice.variant, choice.llvm_version, v)}
+    meta = {
+        "config": loaded.name,
+        "frames": list(map(int, frames)),
+        "resolution": list(plan.resolution),
+        "spp": plan.settings.spp,
+        "seed": checked.config.render.seed,
+        "variant": choice.variant,
+        "versions": {k: v[k] for k in ("mitsuba", "drjit", "OpenImageIO") if k in v},
+        "render_key": plan.render_key,
+        "pixels": pixel_identity(choice.variant, choice.llvm_version, v),
+    }
     return loaded.name, images, meta
 
 
-def run_check(loaded: LoadedConfig, golden_root: Path, update: bool = False, report_dir: Path | None = None) -> CheckResult:
+def run_check(
+    loaded: LoadedConfig, golden_root: Path, update: bool = False, report_dir: Path | None = None
+) -> CheckResult:
     """Render the check frames of ``loaded`` and compare them with ``golden_root/<name>/``."""
     name, images, meta = render_check(loaded)
     gdir = Path(golden_root) / name
@@ -91,8 +101,7 @@ def run_check(loaded: LoadedConfig, golden_root: Path, update: bool = False, rep
     have = {n for n in images if (gdir / n).is_file()}
     missing = sorted(set(images) - have)
     if missing and not update:
-        raise InputError(f"no golden for {', '.join(missing)} in {gdir}; create them with --update "
-                         f"(or {UPDATE_ENV}=1)")
+        raise InputError(f"no golden for {', '.join(missing)} in {gdir}; create them with --update (or {UPDATE_ENV}=1)")
     pairs = [(n, read_image(gdir / n), images[n]) for n in sorted(have)]
     summary = diff_images(pairs, loaded.config.check.thresholds, str(gdir), f"{name} (rendered now)", report_dir)
     made = golden_meta(gdir) or {}

@@ -24,8 +24,12 @@ from pipeline.checks.update import update_requested  # nothing else loads until 
 
 def pytest_addoption(parser) -> None:
     group = parser.getgroup("mocap", "golden-image checks of renders")
-    group.addoption("--update-goldens", action="store_true", default=False,
-                    help="write or rewrite golden images instead of failing on differences")
+    group.addoption(
+        "--update-goldens",
+        action="store_true",
+        default=False,
+        help="write or rewrite golden images instead of failing on differences",
+    )
     parser.addini("mocap_golden_dir", "folder of golden images (default: goldens/ beside each test file)")
 
 
@@ -55,7 +59,9 @@ class GoldenChecker:
                 return
             pytest.fail(f"no golden image {path}; run pytest --update-goldens to create it", pytrace=False)
         report = self.report_root / name
-        summary = diff_images([(f"{name}.png", read_image(path), img8)], thresholds or Thresholds(), str(path), name, report)
+        summary = diff_images(
+            [(f"{name}.png", read_image(path), img8)], thresholds or Thresholds(), str(path), name, report
+        )
         if summary.passed:
             return
         if self.update:
@@ -66,7 +72,9 @@ class GoldenChecker:
 
     def check_config(self, config, sets=(), data_root=None) -> None:
         """Render a config's ``check`` frames and compare them with ``<golden_dir>/<name>/``."""
-        from pipeline.checks.golden import run_check  # a plugin loads in every pytest session of the venv: its imports wait for use
+        from pipeline.checks.golden import (
+            run_check,  # a plugin loads in every pytest session of the venv: its imports wait for use
+        )
         from pipeline.config.load import load_config
 
         loaded = load_config(config, list(sets), data_root)
@@ -75,8 +83,11 @@ class GoldenChecker:
         if not result.passed and not self.update:
             names = ", ".join(e.name for e in result.summary.failed)
             where = f" (made elsewhere: {'; '.join(result.elsewhere)})" if result.elsewhere else ""
-            pytest.fail(f"{loaded.name}: {names} differ from the goldens in {result.golden_dir}{where}; "
-                        f"report: {report / 'index.html'}", pytrace=False)
+            pytest.fail(
+                f"{loaded.name}: {names} differ from the goldens in {result.golden_dir}{where}; "
+                f"report: {report / 'index.html'}",
+                pytrace=False,
+            )
 
 
 @pytest.fixture

@@ -61,8 +61,9 @@ class Summary:
             "reference": self.reference,
             "candidate": self.candidate,
             "thresholds": self.thresholds.model_dump(),
-            "images": [{"name": e.name, **e.metrics.as_dict(), "files": e.images, "note": e.note}
-                       for e in self.entries],
+            "images": [
+                {"name": e.name, **e.metrics.as_dict(), "files": e.images, "note": e.note} for e in self.entries
+            ],
             "failed": [e.name for e in self.failed],
         }
 
@@ -79,6 +80,7 @@ def pair_images(reference: Path, candidate: Path) -> list[tuple[str, Path, Path]
     if reference.is_file() and candidate.is_file():
         return [(candidate.name, reference, candidate)]
     if reference.is_dir() and candidate.is_dir():
+
         def listing(d):
             return {p.name: p for p in sorted(d.iterdir()) if p.suffix.lower() in IMAGE_SUFFIXES and p.is_file()}
 
@@ -86,19 +88,30 @@ def pair_images(reference: Path, candidate: Path) -> list[tuple[str, Path, Path]
         missing = sorted(set(ref) - set(cand))
         extra = sorted(set(cand) - set(ref))
         if missing:
-            raise InputError(f"missing in the candidate: {', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''} "
-                             f"({len(missing)} of {len(ref)} reference images)", candidate)
+            raise InputError(
+                f"missing in the candidate: {', '.join(missing[:5])}{' ...' if len(missing) > 5 else ''} "
+                f"({len(missing)} of {len(ref)} reference images)",
+                candidate,
+            )
         if extra:
-            raise InputError(f"not in the reference: {', '.join(extra[:5])}{' ...' if len(extra) > 5 else ''} "
-                             "(new images? update the references)", candidate)
+            raise InputError(
+                f"not in the reference: {', '.join(extra[:5])}{' ...' if len(extra) > 5 else ''} "
+                "(new images? update the references)",
+                candidate,
+            )
         if not ref:
             raise InputError("no images to compare", reference)
         return [(name, ref[name], cand[name]) for name in ref]
     raise InputError("expected two image files or two folders", candidate)
 
 
-def diff_images(pairs: list[tuple[str, np.ndarray, np.ndarray]], thresholds: Thresholds, reference: str, candidate: str,
-                report_dir: Path | None = None) -> Summary:
+def diff_images(
+    pairs: list[tuple[str, np.ndarray, np.ndarray]],
+    thresholds: Thresholds,
+    reference: str,
+    candidate: str,
+    report_dir: Path | None = None,
+) -> Summary:
     """Compare in-memory images ``(name, reference, candidate)``; write the report if asked."""
     entries = [Entry(name, compare(ref, cand, thresholds, name)) for name, ref, cand in pairs]
     summary = Summary(reference, candidate, thresholds, entries, report_dir)
@@ -132,8 +145,9 @@ def image_header(path: Path) -> ImageFile:
     is checked whole first (its chunks' CRCs), so that a torn one is refused in one line, not
     after libpng's own messages."""
     if Path(path).suffix.lower() == ".png" and not is_whole(path):
-        raise InputError("the PNG file is damaged or cut short (a chunk is missing or fails its CRC): "
-                         "expected a whole PNG", path)
+        raise InputError(
+            "the PNG file is damaged or cut short (a chunk is missing or fails its CRC): expected a whole PNG", path
+        )
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
         raise InputError(f"cannot read image: {oiio.geterror().strip() or 'unknown format'}", path)
@@ -170,19 +184,28 @@ def _comparable(ref_path: Path, cand_path: Path) -> tuple[ImageFile, ImageFile, 
     ref, cand = image_header(ref_path), image_header(cand_path)
     for f in (ref, cand):
         if max(f.width, f.height) > limits.IMAGE_SIDE or f.width * f.height > limits.IMAGE_PIXELS:
-            raise InputError(f"the image is {f.width}x{f.height}; expected at most {limits.IMAGE_SIDE} pixels "
-                             f"either way and {limits.IMAGE_PIXELS} in all", f.path)
+            raise InputError(
+                f"the image is {f.width}x{f.height}; expected at most {limits.IMAGE_SIDE} pixels "
+                f"either way and {limits.IMAGE_PIXELS} in all",
+                f.path,
+            )
     if (ref.width, ref.height) != (cand.width, cand.height):
-        raise InputError(f"size mismatch: reference {ref.width}x{ref.height}, candidate {cand.width}x{cand.height}",
-                         cand_path)
+        raise InputError(
+            f"size mismatch: reference {ref.width}x{ref.height}, candidate {cand.width}x{cand.height}", cand_path
+        )
     if min(ref.channels, 3) != min(cand.channels, 3):
-        raise InputError(f"channel mismatch: reference has {ref.channels} channel(s), candidate {cand.channels} "
-                         "(grey against colour); expected the same kind of image", cand_path)
+        raise InputError(
+            f"channel mismatch: reference has {ref.channels} channel(s), candidate {cand.channels} "
+            "(grey against colour); expected the same kind of image",
+            cand_path,
+        )
     note = ""
     if ref.linear != cand.linear:
         which = "reference" if ref.linear else "candidate"
-        note = (f"the {which} holds linear light (floating point) and the other sRGB levels: the {which} was "
-                "encoded as sRGB to compare them as displayed")
+        note = (
+            f"the {which} holds linear light (floating point) and the other sRGB levels: the {which} was "
+            "encoded as sRGB to compare them as displayed"
+        )
     return ref, cand, note
 
 
@@ -244,8 +267,12 @@ def _reduced_views(ref: np.ndarray, cand: np.ndarray, fail: float, f: int) -> di
     from matplotlib import colormaps  # as heat_map: only reports with pictures need it
 
     heat = colormaps["inferno"](np.clip(worst.max(axis=-1) / (2.0 * fail), 0.0, 1.0))[..., :3].astype(np.float32)
-    return {"reference": _blocks(ref, f).mean(axis=2), "candidate": _blocks(cand, f).mean(axis=2),
-            "difference": np.clip(worst * (0.5 / fail), 0.0, 1.0).astype(np.float32), "heat": heat}
+    return {
+        "reference": _blocks(ref, f).mean(axis=2),
+        "candidate": _blocks(cand, f).mean(axis=2),
+        "difference": np.clip(worst * (0.5 / fail), 0.0, 1.0).astype(np.float32),
+        "heat": heat,
+    }
 
 
 def views(ref: np.ndarray, cand: np.ndarray, fail: float) -> dict[str, np.ndarray]:
@@ -255,8 +282,12 @@ def views(ref: np.ndarray, cand: np.ndarray, fail: float) -> dict[str, np.ndarra
     bad = ~np.isfinite(ref).all(axis=-1) | ~np.isfinite(cand).all(axis=-1)
     if bad.any():
         ref, cand = (np.where(bad[..., None], MAGENTA, a) for a in (ref, cand))
-    return {"reference": ref, "candidate": cand, "difference": difference_image(ref, cand, fail),
-            "heat": heat_map(ref, cand, fail)}
+    return {
+        "reference": ref,
+        "candidate": cand,
+        "difference": difference_image(ref, cand, fail),
+        "heat": heat_map(ref, cand, fail),
+    }
 
 
 def _thumb(img: np.ndarray, width: int | None = None, height: int | None = None) -> np.ndarray:
@@ -300,15 +331,20 @@ def _html(s: Summary) -> str:
         rows.append(
             f"<tr class='{cls}'><td>{html.escape(e.name)}</td><td>{status}</td><td>{_psnr(m)}</td>"
             f"<td>{m.fail_percent:.3f}</td><td>{m.max_error:.3f} at {m.max_at[0]},{m.max_at[1]}</td>"
-            f"<td>{m.mean_error:.4f}</td><td>{m.rms_error:.4f}</td><td>{html.escape('; '.join(m.reasons))}</td></tr>")
+            f"<td>{m.mean_error:.4f}</td><td>{m.rms_error:.4f}</td><td>{html.escape('; '.join(m.reasons))}</td></tr>"
+        )
     panels = []
     for e in s.failed:
         cells = "".join(
             f"<figure><img src='{html.escape(quote(e.images[r]))}' alt='{r}'><figcaption>{r}</figcaption></figure>"
-            for r in ("reference", "candidate", "difference", "heat") if r in e.images)
+            for r in ("reference", "candidate", "difference", "heat")
+            if r in e.images
+        )
         note = f"<p>{html.escape(e.note)}</p>" if e.note else ""
-        panels.append(f"<section><h2>{html.escape(e.name)}</h2><p>{html.escape('; '.join(e.metrics.reasons))}</p>"
-                      f"{note}<div class='row'>{cells}</div></section>")
+        panels.append(
+            f"<section><h2>{html.escape(e.name)}</h2><p>{html.escape('; '.join(e.metrics.reasons))}</p>"
+            f"{note}<div class='row'>{cells}</div></section>"
+        )
     verdict = "all images match" if s.passed else f"{len(s.failed)} of {len(s.entries)} images differ"
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>Image diff: {html.escape(verdict)}</title>
@@ -316,7 +352,8 @@ def _html(s: Summary) -> str:
 body {{ font-family: system-ui, sans-serif; margin: 2em; color: #222; }}
 table {{ border-collapse: collapse; }} td, th {{ padding: 4px 10px; border-bottom: 1px solid #ddd; text-align: left; }}
 tr.fail td:nth-child(2) {{ color: #b00; font-weight: bold; }} tr.pass td:nth-child(2) {{ color: #070; }}
-.row {{ display: flex; gap: 12px; flex-wrap: wrap; }} figure {{ margin: 0; }} img {{ max-width: 480px; image-rendering: pixelated; border: 1px solid #ccc; }}
+.row {{ display: flex; gap: 12px; flex-wrap: wrap; }} figure {{ margin: 0; }}
+img {{ max-width: 480px; image-rendering: pixelated; border: 1px solid #ccc; }}
 figcaption {{ font-size: 0.85em; color: #555; }}
 </style></head><body>
 <h1>Image diff: {html.escape(verdict)}</h1>
@@ -325,9 +362,10 @@ figcaption {{ font-size: 0.85em; color: #555; }}
 (sRGB, 0 to 1) in a channel, or when its PSNR is below <b>{t.psnr:g} dB</b>. The difference image shows
 |candidate - reference| with an error of {t.fail:g} at half brightness; the heat map runs from black (equal) to
 yellow (twice the threshold).</p>
-<table><tr><th>image</th><th>result</th><th>PSNR dB</th><th>% over {t.fail:g}</th><th>max error</th><th>mean</th><th>RMS</th><th>why</th></tr>
-{''.join(rows)}
+<table><tr><th>image</th><th>result</th><th>PSNR dB</th><th>% over {t.fail:g}</th><th>max error</th><th>mean</th>
+<th>RMS</th><th>why</th></tr>
+{"".join(rows)}
 </table>
-{''.join(panels)}
+{"".join(panels)}
 </body></html>
 """

@@ -25,32 +25,58 @@ from pipeline import __version__
 from pipeline.cli.status import ExitStatus
 from pipeline.errors import InputError, Terminated, os_error_line, stop_signal
 
-
 # Every command: where it lives and its one-line help, so that ``mocap --help`` imports none of
 # them (tests/test_cli_start.py checks each line against the command's own docstring).
 COMMANDS = {
     "export": ("pipeline.cli.mocap_commands", "export", "World position of every joint, every frame."),
-    "warp": ("pipeline.cli.mocap_commands", "warp",
-             "Retime a motion and write it as AMC or BVH (each joint's own channel order kept)."),
-    "align": ("pipeline.cli.mocap_commands", "align",
-              "Find by dynamic time warping when each REFERENCE frame happens in MOTION."),
-    "convert": ("pipeline.cli.mocap_commands", "convert",
-                "Write a motion as BVH: an ASF/AMC pair converted (one joint per bone, in the ASF's length unit), "
-                "or a BVH written again in this tool's layout."),
-    "render": ("pipeline.cli.render_commands", "render",
-               "Render CONFIG (default: configs/demo.yaml, the built-in demo) to outputs/<name>/."),
-    "render-frame": ("pipeline.cli.render_commands", "render_frame",
-                     "Render one output frame of CONFIG (default: the built-in demo) to an image, for a quick look."),
-    "validate": ("pipeline.cli.render_commands", "validate",
-                 "Check CONFIG without rendering: keys, types, files, warp and frame range (of every point of its "
-                 "sweep, if it has one)."),
-    "schema": ("pipeline.cli.render_commands", "schema",
-               "Print the JSON Schema of run configs (point your editor's YAML support at it)."),
+    "warp": (
+        "pipeline.cli.mocap_commands",
+        "warp",
+        "Retime a motion and write it as AMC or BVH (each joint's own channel order kept).",
+    ),
+    "align": (
+        "pipeline.cli.mocap_commands",
+        "align",
+        "Find by dynamic time warping when each REFERENCE frame happens in MOTION.",
+    ),
+    "convert": (
+        "pipeline.cli.mocap_commands",
+        "convert",
+        "Write a motion as BVH: an ASF/AMC pair converted (one joint per bone, in the ASF's length unit), "
+        "or a BVH written again in this tool's layout.",
+    ),
+    "render": (
+        "pipeline.cli.render_commands",
+        "render",
+        "Render CONFIG (default: configs/demo.yaml, the built-in demo) to outputs/<name>/.",
+    ),
+    "render-frame": (
+        "pipeline.cli.render_commands",
+        "render_frame",
+        "Render one output frame of CONFIG (default: the built-in demo) to an image, for a quick look.",
+    ),
+    "validate": (
+        "pipeline.cli.render_commands",
+        "validate",
+        "Check CONFIG without rendering: keys, types, files, warp and frame range (of every point of its "
+        "sweep, if it has one).",
+    ),
+    "schema": (
+        "pipeline.cli.render_commands",
+        "schema",
+        "Print the JSON Schema of run configs (point your editor's YAML support at it).",
+    ),
     "diff": ("pipeline.cli.check_commands", "diff", "Compare two images, or two folders of frames matched by name."),
-    "check": ("pipeline.cli.check_commands", "check",
-              "Render CONFIG's check frames and compare them with its goldens (exit 1 when they differ)."),
-    "bench": ("pipeline.cli.bench_command", "bench",
-              "Measure speed against baselines in the same run; print ratios and targets."),
+    "check": (
+        "pipeline.cli.check_commands",
+        "check",
+        "Render CONFIG's check frames and compare them with its goldens (exit 1 when they differ).",
+    ),
+    "bench": (
+        "pipeline.cli.bench_command",
+        "bench",
+        "Measure speed against baselines in the same run; print ratios and targets.",
+    ),
 }
 
 
@@ -132,7 +158,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _internal_error(exc: Exception) -> int:
-
     try:
         fd, path = tempfile.mkstemp(prefix="mocap-error-", suffix=".txt")
         with os.fdopen(fd, "w") as f:
@@ -142,8 +167,9 @@ def _internal_error(exc: Exception) -> int:
     except OSError:
         where = "MOCAP_TRACEBACK=1 shows the traceback"
     if isinstance(exc, MemoryError):  # the machine's limit, not necessarily a bug
-        click.echo(f"error: ran out of memory ({where}); try a smaller resolution, fewer frames or fewer workers",
-                   err=True)
+        click.echo(
+            f"error: ran out of memory ({where}); try a smaller resolution, fewer frames or fewer workers", err=True
+        )
     else:
         what = f"{type(exc).__name__}: {exc}".splitlines()[0]
         click.echo(f"internal error: {what} (a bug; {where}; please report it)", err=True)

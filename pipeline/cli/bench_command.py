@@ -40,8 +40,10 @@ def print_results(results: list[Result]) -> None:
     for r in results:
         ratio = "-" if r.ratio is None else f"{r.ratio:.2f}x"
         verdict = "" if r.passed is None else ("  ok" if r.passed else "  MISSED")
-        click.echo(f"{r.case:8s} {r.metric[:52]:52s} {_fmt(r.ours, r.unit):>10s} {_fmt(r.baseline, r.unit):>10s} "
-                   f"{ratio:>7s}  {r.unit:14s} {r.target}{verdict}")
+        click.echo(
+            f"{r.case:8s} {r.metric[:52]:52s} {_fmt(r.ours, r.unit):>10s} {_fmt(r.baseline, r.unit):>10s} "
+            f"{ratio:>7s}  {r.unit:14s} {r.target}{verdict}"
+        )
         if r.note:
             click.echo(f"{'':8s}   {r.note}")
 
@@ -51,12 +53,23 @@ def print_results(results: list[Result]) -> None:
 @click.option("--skeleton", type=click.Path(path_type=Path, dir_okay=False), help="ASF for the motion cases.")
 @click.option("--motion", type=click.Path(path_type=Path, dir_okay=False), help="AMC for the motion cases.")
 @click.option("--repeat", type=click.IntRange(min=1), default=5, show_default=True, help="Timed rounds per case.")
-@click.option("--variant", type=click.Choice(["auto", "llvm_ad_rgb", "scalar_rgb"]), default="auto", show_default=True,
-              help="Mitsuba variant for the render cases.")
-@click.option("--reference-spp", type=click.IntRange(min=16), default=1024, show_default=True,
-              help="Samples per pixel of the PSNR reference render.")
-def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, repeat: int, variant: str,
-          reference_spp: int) -> None:
+@click.option(
+    "--variant",
+    type=click.Choice(["auto", "llvm_ad_rgb", "scalar_rgb"]),
+    default="auto",
+    show_default=True,
+    help="Mitsuba variant for the render cases.",
+)
+@click.option(
+    "--reference-spp",
+    type=click.IntRange(min=16),
+    default=1024,
+    show_default=True,
+    help="Samples per pixel of the PSNR reference render.",
+)
+def bench(
+    cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, repeat: int, variant: str, reference_spp: int
+) -> None:
     """Measure speed against baselines in the same run; print ratios and targets.
 
     Cases: parse, fk, warp (motion stages, on walk_fwd_circle when the data root, $MOCAP_DATA, holds it),
@@ -74,7 +87,10 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
         raise click.UsageError("give both --skeleton and --motion, or neither")
     asf, amc = (skeleton, motion) if skeleton else _default_pair()
     cases = cases or CASES
-    click.echo(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}")
+    click.echo(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, Python "
+        f"{platform.python_version()}"
+    )
     click.echo(f"motion:  {amc}")
     results: list[Result] = []
     with CpuLoad() as load:
@@ -102,16 +118,32 @@ def bench(cases: tuple[str, ...], skeleton: Path | None, motion: Path | None, re
             results.extend(render_bench.bench_render("demo", [], choice, reference_spp=reference_spp, target=True))
             pk = Path(asf).parent.parent / "nycu_ca2022_hw2"
             if (pk / "punch_kick.amc").exists():
-                results.extend(render_bench.bench_render("punch_kick", [
-                    f"motion.asf={pk / 'skeleton.asf'}", f"motion.amc={pk / 'punch_kick.amc'}",
-                    "warp.keys=['160:150']", "warp.fps=30"], choice, reference_spp=reference_spp))
+                results.extend(
+                    render_bench.bench_render(
+                        "punch_kick",
+                        [
+                            f"motion.asf={pk / 'skeleton.asf'}",
+                            f"motion.amc={pk / 'punch_kick.amc'}",
+                            "warp.keys=['160:150']",
+                            "warp.fps=30",
+                        ],
+                        choice,
+                        reference_spp=reference_spp,
+                    )
+                )
             walk = Path(asf).parent.parent / "cmu_02"
             if (walk / "02_01.amc").exists():
                 clip = [f"motion.asf={walk / '02.asf'}", f"motion.amc={walk / '02_01.amc'}", "warp.keys=['120:90']"]
-                results.extend(render_bench.bench_render("walk 02_01 side", [*clip, "camera.preset=side"], choice,
-                                                         reference_spp=reference_spp))
-                results.extend(render_bench.bench_render("walk 02_01 follow", [*clip, "camera.preset=follow"], choice,
-                                                         reference_spp=reference_spp))
+                results.extend(
+                    render_bench.bench_render(
+                        "walk 02_01 side", [*clip, "camera.preset=side"], choice, reference_spp=reference_spp
+                    )
+                )
+                results.extend(
+                    render_bench.bench_render(
+                        "walk 02_01 follow", [*clip, "camera.preset=follow"], choice, reference_spp=reference_spp
+                    )
+                )
         if "memory" in cases:
             results.append(render_bench.bench_memory())
         if "e2e" in cases:

@@ -26,18 +26,32 @@ def _print(summary, limit: int = 20) -> None:
     if len(summary.failed) > limit:
         click.echo(f"... and {len(summary.failed) - limit} more")
     n = len(summary.entries)
-    click.echo(f"{n - len(summary.failed)}/{n} images match" + (f"; report: {summary.report_dir / 'index.html'}"
-                                                                 if summary.report_dir else ""))
+    click.echo(
+        f"{n - len(summary.failed)}/{n} images match"
+        + (f"; report: {summary.report_dir / 'index.html'}" if summary.report_dir else "")
+    )
 
 
 @click.command()
 @click.argument("reference", type=_path)
 @click.argument("candidate", type=_path)
-@click.option("--fail", type=click.FloatRange(min=0, min_open=True, max=1), help="Per-pixel error that fails a pixel (default 0.1).")
-@click.option("--failpercent", type=click.FloatRange(min=0, max=100), help="Largest share of failing pixels, % (default 0.05).")
+@click.option(
+    "--fail",
+    type=click.FloatRange(min=0, min_open=True, max=1),
+    help="Per-pixel error that fails a pixel (default 0.1).",
+)
+@click.option(
+    "--failpercent", type=click.FloatRange(min=0, max=100), help="Largest share of failing pixels, % (default 0.05)."
+)
 @click.option("--psnr", type=click.FloatRange(min=0), help="Smallest PSNR in dB (default 42).")
-@click.option("--report", "report_dir", type=_path, default=Path("diff-report"), show_default=True,
-              help="Folder for index.html, summary.json and the difference images.")
+@click.option(
+    "--report",
+    "report_dir",
+    type=_path,
+    default=Path("diff-report"),
+    show_default=True,
+    help="Folder for index.html, summary.json and the difference images.",
+)
 def diff(reference, candidate, fail, failpercent, psnr, report_dir):
     """Compare two images, or two folders of frames matched by name.
 
@@ -53,15 +67,31 @@ def diff(reference, candidate, fail, failpercent, psnr, report_dir):
 
 @click.command()
 @config_options
-@click.option("--golden", "golden_dir", type=click.Path(path_type=Path, file_okay=False), required=True,
-              help="Folder of goldens; the config's are in <folder>/<name>/.")
-@click.option("--update", is_flag=True, help="Rewrite goldens that differ (and create missing ones) after reporting; "
-              "the same as MOCAP_UPDATE_GOLDENS=1.")
-@click.option("--report", "report_dir", type=_path, default=None,
-              help="Folder for the report (default: outputs/<name>/check-report).")
+@click.option(
+    "--golden",
+    "golden_dir",
+    type=click.Path(path_type=Path, file_okay=False),
+    required=True,
+    help="Folder of goldens; the config's are in <folder>/<name>/.",
+)
+@click.option(
+    "--update",
+    is_flag=True,
+    help="Rewrite goldens that differ (and create missing ones) after reporting; the same as MOCAP_UPDATE_GOLDENS=1.",
+)
+@click.option(
+    "--report",
+    "report_dir",
+    type=_path,
+    default=None,
+    help="Folder for the report (default: outputs/<name>/check-report).",
+)
 def check(config, sets, data_root, skeleton_file, motion_file, warp_keys, golden_dir, update, report_dir):
     """Render CONFIG's check frames and compare them with its goldens (exit 1 when they differ)."""
-    from pipeline.checks.golden import run_check, update_requested  # a stage's imports wait until its command runs (fast --help)
+    from pipeline.checks.golden import (  # a stage's imports wait until its command runs (fast --help)
+        run_check,
+        update_requested,
+    )
 
     loaded = load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys)
     report_dir = report_dir or Path("outputs") / loaded.name / "check-report"
@@ -69,8 +99,7 @@ def check(config, sets, data_root, skeleton_file, motion_file, warp_keys, golden
     result = run_check(loaded, golden_dir, update=upd, report_dir=report_dir)
     _print(result.summary)
     if result.elsewhere:
-        click.echo(f"note: exact pixels are not expected here ({'; '.join(result.elsewhere)}): "
-                   "the thresholds decide")
+        click.echo(f"note: exact pixels are not expected here ({'; '.join(result.elsewhere)}): the thresholds decide")
     for verb, names in (("updated", result.updated), ("created", result.created), ("removed", result.removed)):
         if names:
             click.echo(f"{verb} {len(names)} golden(s) in {result.golden_dir}: {', '.join(names)}")

@@ -67,17 +67,32 @@ class _WarpChoice(click.Choice):
 # Each flag sets one key of the config's warp section and is validated by its model; unset flags
 # (None) leave the model's defaults.
 _WARP_OPTIONS = (
-    click.option("--warp", "keys", multiple=True, metavar="OLD:NEW",
-                 help="Show input frame OLD at output frame NEW (0-based rows); repeatable (warp.keys in a config)."),
+    click.option(
+        "--warp",
+        "keys",
+        multiple=True,
+        metavar="OLD:NEW",
+        help="Show input frame OLD at output frame NEW (0-based rows); repeatable (warp.keys in a config).",
+    ),
     click.option("--frames", type=int, cls=_WarpFlag, key="frames"),
     click.option("--curve", type=_WarpChoice("curve"), cls=_WarpFlag, key="curve"),
     click.option("--speed", type=float, cls=_WarpFlag, key="speed"),
     click.option("--fps-out", type=float, cls=_WarpFlag, key="fps"),
-    click.option("--no-pin-ends", is_flag=True, default=None, help="Do not pin first->first and last->last (warp.pin_ends: false)."),
+    click.option(
+        "--no-pin-ends",
+        is_flag=True,
+        default=None,
+        help="Do not pin first->first and last->last (warp.pin_ends: false).",
+    ),
     click.option("--interpolation", type=_WarpChoice("interpolation"), cls=_WarpFlag, key="interpolation"),
-    click.option("--spec", type=_file, help="A YAML warp spec (a 'warp:' section or its contents) instead of the flags."),
-    click.option("--data-root", type=click.Path(path_type=Path, file_okay=False),
-                 help="Where 'data:' paths in a spec point (default: $MOCAP_DATA)."),
+    click.option(
+        "--spec", type=_file, help="A YAML warp spec (a 'warp:' section or its contents) instead of the flags."
+    ),
+    click.option(
+        "--data-root",
+        type=click.Path(path_type=Path, file_okay=False),
+        help="Where 'data:' paths in a spec point (default: $MOCAP_DATA).",
+    ),
 )
 
 
@@ -106,10 +121,17 @@ def _warp_options(fn):
 
 _MOTION_FILES = "SKELETON.asf MOTION.amc | MOTION.bvh"
 _bvh_units = click.option(
-    "--bvh-units", default="auto", show_default=True, metavar="UNIT",
-    help=f"A BVH file's length unit: auto (guessed from its size), {', '.join(n for n in UNITS_M)} or metres per unit.")
-_fps = click.option("--fps", type=_positive, help=f"Frame rate of the motion (default: {DEFAULT_FPS:g} for AMC, which "
-                    "carries none; a BVH's Frame Time).")
+    "--bvh-units",
+    default="auto",
+    show_default=True,
+    metavar="UNIT",
+    help=f"A BVH file's length unit: auto (guessed from its size), {', '.join(n for n in UNITS_M)} or metres per unit.",
+)
+_fps = click.option(
+    "--fps",
+    type=_positive,
+    help=f"Frame rate of the motion (default: {DEFAULT_FPS:g} for AMC, which carries none; a BVH's Frame Time).",
+)
 
 
 def _unit(text: str) -> str | float:
@@ -134,8 +156,14 @@ def _load_motion(files: tuple[Path, ...], fps: float | None, bvh_units: str = "a
 
 def _named(files: tuple[Path, ...], names: tuple[str, ...] = ("SKELETON", "MOTION")) -> dict[str, Path]:
     """The input files by the names the usage line gives them (the last ones when fewer)."""
-    return dict(zip(names[len(names) - len(files):] if len(files) <= len(names) else
-                    [f"FILE {i + 1}" for i in range(len(files))], files))
+    return dict(
+        zip(
+            names[len(names) - len(files) :]
+            if len(files) <= len(names)
+            else [f"FILE {i + 1}" for i in range(len(files))],
+            files,
+        )
+    )
 
 
 def _up_axis(motion: Motion) -> int:
@@ -159,16 +187,31 @@ def _write_motion(motion: Motion, path: Path, comment: str) -> None:
         write_amc(motion, path, comment=comment)
 
 
-_FLAG_OF = {"keys": "--warp", "frames": "--frames", "curve": "--curve", "speed": "--speed", "fps": "--fps-out",
-            "pin_ends": "--no-pin-ends", "interpolation": "--interpolation"}
+_FLAG_OF = {
+    "keys": "--warp",
+    "frames": "--frames",
+    "curve": "--curve",
+    "speed": "--speed",
+    "fps": "--fps-out",
+    "pin_ends": "--no-pin-ends",
+    "interpolation": "--interpolation",
+}
 
 
-def _spec(motion: Motion, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec,
-          data_root_dir) -> WarpSpec | None:
+def _spec(
+    motion: Motion, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec, data_root_dir
+) -> WarpSpec | None:
     """The warp the flags (or ``--spec``) describe, validated by the config's warp model; None
     when neither is given (then nothing of the warp stage or the config models loads)."""
-    given = {"keys": list(keys) or None, "frames": frames, "curve": curve, "speed": speed, "fps": fps_out,
-             "pin_ends": False if no_pin_ends else None, "interpolation": interpolation}
+    given = {
+        "keys": list(keys) or None,
+        "frames": frames,
+        "curve": curve,
+        "speed": speed,
+        "fps": fps_out,
+        "pin_ends": False if no_pin_ends else None,
+        "interpolation": interpolation,
+    }
     given = {k: v for k, v in given.items() if v is not None}
     if spec is not None:
         if given:
@@ -209,20 +252,41 @@ def write_timemap(tm: TimeMap, path: Path) -> Path:
 
 def _describe(tm: TimeMap) -> str:
     keys = ", ".join(f"{o}:{n}" for o, n in tm.keys) if len(tm.keys) else "none"
-    return (f"{tm.n_input} frames at {tm.fps_in:g} fps -> {tm.n_output} frames at {tm.fps_out:g} fps "
-            f"({tm.curve}; keys {keys})")
+    return (
+        f"{tm.n_input} frames at {tm.fps_in:g} fps -> {tm.n_output} frames at {tm.fps_out:g} fps "
+        f"({tm.curve}; keys {keys})"
+    )
 
 
 @click.command()
 @click.argument("files", nargs=-1, required=True, type=_file, metavar=_MOTION_FILES)
 @click.option("-o", "--output", type=_file, required=True, help="Output file, .npz or .csv.")
-@click.option("--units", type=click.Choice(UNITS), default="file", show_default=True,
-              help="Length units: the file's own ('file') or metres.")
+@click.option(
+    "--units",
+    type=click.Choice(UNITS),
+    default="file",
+    show_default=True,
+    help="Length units: the file's own ('file') or metres.",
+)
 @_fps
 @_bvh_units
 @_warp_options
-def export(files, output, units, fps, bvh_units, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation,
-           spec, data_root):
+def export(
+    files,
+    output,
+    units,
+    fps,
+    bvh_units,
+    keys,
+    frames,
+    curve,
+    speed,
+    fps_out,
+    no_pin_ends,
+    interpolation,
+    spec,
+    data_root,
+):
     """World position of every joint, every frame.
 
     From ASF/AMC: every bone's end point (the root: its position). From BVH: every ROOT and
@@ -231,8 +295,7 @@ def export(files, output, units, fps, bvh_units, keys, frames, curve, speed, fps
     """
     from pipeline.outputs.joints import joint_layout, write_joints
 
-    check_outputs({**_named(files), "--spec": spec},
-                  {"--output": (output, (".npz", ".csv"))})
+    check_outputs({**_named(files), "--spec": spec}, {"--output": (output, (".npz", ".csv"))})
     mot = _load_motion(files, fps, bvh_units)
     warp = _spec(mot, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec, data_root)
     note = ""
@@ -242,21 +305,44 @@ def export(files, output, units, fps, bvh_units, keys, frames, curve, speed, fps
         mot, tm = warp_motion(mot, warp)
         note = f", warped: {_describe(tm)}"
     path = write_joints(mot, output, units)
-    click.echo(f"wrote {path} ({mot.n_frames} frames, {len(joint_layout(mot.skeleton)[0])} joints, units {units}{note})")
+    click.echo(
+        f"wrote {path} ({mot.n_frames} frames, {len(joint_layout(mot.skeleton)[0])} joints, units {units}{note})"
+    )
 
 
 @click.command()
 @click.argument("files", nargs=-1, required=True, type=_file, metavar=_MOTION_FILES)
-@click.option("-o", "--output", type=_file, required=True,
-              help="The warped motion: .amc (from ASF/AMC) or .bvh (from either).")
-@click.option("--map", "map_path", type=_file, help="Also write the time map (output frame -> input time), .csv or .json.")
+@click.option(
+    "-o", "--output", type=_file, required=True, help="The warped motion: .amc (from ASF/AMC) or .bvh (from either)."
+)
+@click.option(
+    "--map", "map_path", type=_file, help="Also write the time map (output frame -> input time), .csv or .json."
+)
 @_fps
 @_bvh_units
-@click.option("--align-to", type=_file, help="Align to this reference motion (AMC, or BVH for a BVH) by DTW instead of keys.")
+@click.option(
+    "--align-to", type=_file, help="Align to this reference motion (AMC, or BVH for a BVH) by DTW instead of keys."
+)
 @click.option("--align-skeleton", type=_file, help="The reference's ASF, if not SKELETON.")
 @_warp_options
-def warp(files, output, map_path, fps, bvh_units, align_to, align_skeleton, keys, frames, curve, speed, fps_out,
-         no_pin_ends, interpolation, spec, data_root):
+def warp(
+    files,
+    output,
+    map_path,
+    fps,
+    bvh_units,
+    align_to,
+    align_skeleton,
+    keys,
+    frames,
+    curve,
+    speed,
+    fps_out,
+    no_pin_ends,
+    interpolation,
+    spec,
+    data_root,
+):
     """Retime a motion and write it as AMC or BVH (each joint's own channel order kept).
 
     Keys move poses in time: --warp 160:150 shows input frame 160 at output frame 150, with the
@@ -265,9 +351,10 @@ def warp(files, output, map_path, fps, bvh_units, align_to, align_skeleton, keys
     from pipeline.config.warp_model import warp_spec
     from pipeline.timewarp.spec import warp_motion
 
-    check_outputs({**_named(files), "--align-to": align_to,
-                   "--align-skeleton": align_skeleton, "--spec": spec},
-                  {"--output": (output, (".amc", ".bvh")), "--map": (map_path, (".csv", ".json"))})
+    check_outputs(
+        {**_named(files), "--align-to": align_to, "--align-skeleton": align_skeleton, "--spec": spec},
+        {"--output": (output, (".amc", ".bvh")), "--map": (map_path, (".csv", ".json"))},
+    )
     mot = _load_motion(files, fps, bvh_units)
     ws = _spec(mot, keys, frames, curve, speed, fps_out, no_pin_ends, interpolation, spec, data_root) or warp_spec()
     if align_to is not None:
@@ -301,7 +388,13 @@ def convert(files, output, fps, bvh_units):
 
 
 @click.command()
-@click.argument("files", nargs=-1, required=True, type=_file, metavar="SKELETON.asf MOTION.amc REFERENCE.amc | MOTION.bvh REFERENCE.bvh")
+@click.argument(
+    "files",
+    nargs=-1,
+    required=True,
+    type=_file,
+    metavar="SKELETON.asf MOTION.amc REFERENCE.amc | MOTION.bvh REFERENCE.bvh",
+)
 @click.option("--reference-skeleton", type=_file, help="The reference's ASF, if not SKELETON.")
 @click.option("-o", "--output", type=_file, required=True, help="The time map, .csv or .json.")
 @click.option("--amc", "amc_out", type=_file, help="Also write MOTION resampled onto the reference's timing (AMC).")
@@ -309,12 +402,20 @@ def convert(files, output, fps, bvh_units):
 @_fps
 @_bvh_units
 @click.option("--band", type=click.IntRange(min=1), help="Sakoe-Chiba radius in frames (default: automatic).")
-@click.option("--max-slope", type=click.IntRange(min=2, max=8), default=2, show_default=True,
-              help="Largest local speed ratio either way.")
+@click.option(
+    "--max-slope",
+    type=click.IntRange(min=2, max=8),
+    default=2,
+    show_default=True,
+    help="Largest local speed ratio either way.",
+)
 @click.option("--heading-invariant", is_flag=True, help="Compare poses in the root's heading frame.")
-@click.option("--weight", "weights", multiple=True, metavar="BONE=W", help="Weight of a bone in the pose feature; repeatable.")
-def align(files, reference_skeleton, output, amc_out, bvh_out, fps, bvh_units, band, max_slope, heading_invariant,
-          weights):
+@click.option(
+    "--weight", "weights", multiple=True, metavar="BONE=W", help="Weight of a bone in the pose feature; repeatable."
+)
+def align(
+    files, reference_skeleton, output, amc_out, bvh_out, fps, bvh_units, band, max_slope, heading_invariant, weights
+):
     """Find by dynamic time warping when each REFERENCE frame happens in MOTION.
 
     The time map has one row per reference frame; resampling MOTION with it (--amc, --bvh) plays
@@ -330,8 +431,10 @@ def align(files, reference_skeleton, output, amc_out, bvh_out, fps, bvh_units, b
             w[name] = float(value)
         except ValueError:
             raise click.UsageError(f"expected --weight BONE=NUMBER, got {item!r}") from None
-    check_outputs({**_named(files, ("SKELETON", "MOTION", "REFERENCE")), "--reference-skeleton": reference_skeleton},
-                  {"--output": (output, (".csv", ".json")), "--amc": (amc_out, (".amc",)), "--bvh": (bvh_out, (".bvh",))})
+    check_outputs(
+        {**_named(files, ("SKELETON", "MOTION", "REFERENCE")), "--reference-skeleton": reference_skeleton},
+        {"--output": (output, (".csv", ".json")), "--amc": (amc_out, (".amc",)), "--bvh": (bvh_out, (".bvh",))},
+    )
     bvh = all(f.suffix.lower() == ".bvh" for f in files)
     if not ((bvh and len(files) == 2) or (not bvh and len(files) == 3)):
         raise click.UsageError("expected SKELETON.asf MOTION.amc REFERENCE.amc, or MOTION.bvh REFERENCE.bvh")

@@ -5,6 +5,8 @@ from __future__ import annotations
 import contextlib
 import glob
 import importlib.util
+import io
+import json
 import logging
 import signal
 import time
@@ -14,8 +16,6 @@ import click
 
 from pipeline.cli.status import ExitStatus
 from pipeline.errors import InputError
-import io
-import json
 
 log = logging.getLogger(__name__)
 _file = click.Path(path_type=Path, dir_okay=False)
@@ -24,14 +24,28 @@ _file = click.Path(path_type=Path, dir_okay=False)
 def config_options(fn, many: bool = False):
     """CONFIG argument (CONFIGS..., with ``many``) plus --set / --data-root / quick motion and
     warp overrides."""
-    fn = click.option("--warp", "warp_keys", multiple=True, metavar="OLD:NEW",
-                      help="Shorthand for --set warp.keys=[...]; repeatable.")(fn)
-    fn = click.option("--motion", "motion_file", type=_file, help="Shorthand for --set motion.amc=PATH; a .bvh replaces the config's motion (skeleton and rate too).")(fn)
+    fn = click.option(
+        "--warp", "warp_keys", multiple=True, metavar="OLD:NEW", help="Shorthand for --set warp.keys=[...]; repeatable."
+    )(fn)
+    fn = click.option(
+        "--motion",
+        "motion_file",
+        type=_file,
+        help="Shorthand for --set motion.amc=PATH; a .bvh replaces the config's motion (skeleton and rate too).",
+    )(fn)
     fn = click.option("--skeleton", "skeleton_file", type=_file, help="Shorthand for --set motion.asf=PATH.")(fn)
-    fn = click.option("--data-root", type=click.Path(path_type=Path, file_okay=False),
-                      help="Folder that 'data:' paths point into (default: $MOCAP_DATA).")(fn)
-    fn = click.option("--set", "sets", multiple=True, metavar="KEY.PATH=VALUE",
-                      help="Override a config value, e.g. --set render.spp=64; repeatable.")(fn)
+    fn = click.option(
+        "--data-root",
+        type=click.Path(path_type=Path, file_okay=False),
+        help="Folder that 'data:' paths point into (default: $MOCAP_DATA).",
+    )(fn)
+    fn = click.option(
+        "--set",
+        "sets",
+        multiple=True,
+        metavar="KEY.PATH=VALUE",
+        help="Override a config value, e.g. --set render.spp=64; repeatable.",
+    )(fn)
     if many:
         fn = click.argument("configs", nargs=-1, metavar="[CONFIG]...")(fn)
     else:
@@ -70,8 +84,13 @@ def cli_sets(sets, skeleton_file, motion_file, warp_keys) -> list[str]:
     if motion_file and motion_file.suffix.lower() == ".bvh" and not skeleton_file:
         # a BVH replaces the config's motion whole: its skeleton, its rate (the file's own) and so
         # the bone the joint-speed plot follows (the fastest hand, unless --set names one)
-        extra[:0] = [f"motion.bvh={motion_file.resolve()}", "motion.asf=null", "motion.amc=null", "motion.fps=null",
-                     "outputs.joint_speed.joint=null"]
+        extra[:0] = [
+            f"motion.bvh={motion_file.resolve()}",
+            "motion.asf=null",
+            "motion.amc=null",
+            "motion.fps=null",
+            "outputs.joint_speed.joint=null",
+        ]
     elif motion_file:
         extra.append(f"motion.amc={motion_file.resolve()}")
     if warp_keys:
@@ -81,8 +100,13 @@ def cli_sets(sets, skeleton_file, motion_file, warp_keys) -> list[str]:
 
 @click.command("render-frame")
 @config_options
-@click.option("--frame", "frame_index", type=click.IntRange(min=0), default=None,
-              help="Output frame to render (default: the warp's first key, else the middle).")
+@click.option(
+    "--frame",
+    "frame_index",
+    type=click.IntRange(min=0),
+    default=None,
+    help="Output frame to render (default: the warp's first key, else the middle).",
+)
 @click.option("-o", "--output", type=_file, required=True, help="PNG to write (an .exr gets linear half floats).")
 @click.option("--no-labels", is_flag=True, help="Leave out titles and frame counters.")
 def render_frame(config, sets, data_root, skeleton_file, motion_file, warp_keys, frame_index, output, no_labels):
@@ -109,31 +133,73 @@ def render_frame(config, sets, data_root, skeleton_file, motion_file, warp_keys,
         write_png(output, frame.image)
     else:
         raise InputError(f"expected an output ending in .png or .exr, got {str(output)!r}")
-    click.echo(f"wrote {output}: frame {frame_index}/{plan.n_output - 1} of {plan.name}, "
-               f"{plan.resolution[0]}x{plan.resolution[1]} at {plan.settings.spp} spp, {choice.variant}, "
-               f"{time.perf_counter() - t0:.2f} s")
+    click.echo(
+        f"wrote {output}: frame {frame_index}/{plan.n_output - 1} of {plan.name}, "
+        f"{plan.resolution[0]}x{plan.resolution[1]} at {plan.settings.spp} spp, {choice.variant}, "
+        f"{time.perf_counter() - t0:.2f} s"
+    )
 
 
 @click.command()
 @(lambda fn: config_options(fn, many=True))
-@click.option("--out-dir", type=click.Path(path_type=Path, file_okay=False), default=Path("outputs"), show_default=True,
-              help="Where outputs/<name>/ goes.")
-@click.option("--workers", type=click.IntRange(min=1), default=None,
-              help="Render processes (default: one per CPU core, each with one render thread).")
-@click.option("--threads", type=click.IntRange(min=1), default=None,
-              help="Render threads per worker (default: the CPU cores shared out among the workers).")
+@click.option(
+    "--out-dir",
+    type=click.Path(path_type=Path, file_okay=False),
+    default=Path("outputs"),
+    show_default=True,
+    help="Where outputs/<name>/ goes.",
+)
+@click.option(
+    "--workers",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Render processes (default: one per CPU core, each with one render thread).",
+)
+@click.option(
+    "--threads",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Render threads per worker (default: the CPU cores shared out among the workers).",
+)
 @click.option("--force", is_flag=True, help="Re-render frames that are already there.")
 @click.option("--dry-run", is_flag=True, help="Print the resolved config and the work plan; render nothing.")
 @click.option("--fail-fast", is_flag=True, help="In a batch: stop at the first bad config, before rendering.")
-@click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True,
-              help="local: this machine's worker processes; ray: Ray tasks (pip install 'mocap-pipeline[ray]').")
-@click.option("--ray-address", metavar="auto|HOST:PORT", help="The Ray cluster to join (default: start one on this "
-              "machine, on 127.0.0.1 only).")
-@click.option("--segment-frames", type=click.IntRange(min=1), help="Frames per Ray task (default: at least 4 per "
-              "task slot, at least 48).")
+@click.option(
+    "--backend",
+    type=click.Choice(["local", "ray"]),
+    default="local",
+    show_default=True,
+    help="local: this machine's worker processes; ray: Ray tasks (pip install 'mocap-pipeline[ray]').",
+)
+@click.option(
+    "--ray-address",
+    metavar="auto|HOST:PORT",
+    help="The Ray cluster to join (default: start one on this machine, on 127.0.0.1 only).",
+)
+@click.option(
+    "--segment-frames",
+    type=click.IntRange(min=1),
+    help="Frames per Ray task (default: at least 4 per task slot, at least 48).",
+)
 @click.option("--no-progress", is_flag=True, help="No progress bar or progress log lines.")
-def render(configs, sets, data_root, skeleton_file, motion_file, warp_keys, out_dir, workers, threads, force, dry_run,
-           fail_fast, backend, ray_address, segment_frames, no_progress):
+def render(
+    configs,
+    sets,
+    data_root,
+    skeleton_file,
+    motion_file,
+    warp_keys,
+    out_dir,
+    workers,
+    threads,
+    force,
+    dry_run,
+    fail_fast,
+    backend,
+    ray_address,
+    segment_frames,
+    no_progress,
+):
     """Render CONFIG (default: configs/demo.yaml, the built-in demo) to outputs/<name>/.
 
     Writes frames/, <name>.mp4, <name>.gif, figures/, analysis/, manifest.json and report.html
@@ -154,8 +220,16 @@ def render(configs, sets, data_root, skeleton_file, motion_file, warp_keys, out_
     if backend == "local" and len(clips) == 1 and not isinstance(clips[0], ClipError) and not clips[0].folder:
         _render_one(clips[0].loaded, out_dir, workers, threads, force, no_progress)
     else:
-        _render_batch(clips, out_dir, workers, threads, force, no_progress, fail_fast,
-                      {"backend": backend, "ray_address": ray_address, "segment_frames": segment_frames})
+        _render_batch(
+            clips,
+            out_dir,
+            workers,
+            threads,
+            force,
+            no_progress,
+            fail_fast,
+            {"backend": backend, "ray_address": ray_address, "segment_frames": segment_frames},
+        )
 
 
 def _clips(files, sets, data_root, skeleton_file, motion_file, warp_keys, fail_fast: bool) -> list:
@@ -181,16 +255,19 @@ def _render_one(loaded, out_dir: Path, workers, threads, force: bool, no_progres
     with _stopped_runs():
         result = render_job.run(loaded, out_dir, workers, force, show_progress=not no_progress, threads=threads)
     t = result.timings
-    click.echo(f"{result.out_dir}: {result.frames_total} frames ({result.frames_rendered} rendered, "
-               f"{result.frames_skipped} reused) with {result.variant} in {t['total_s']:.1f} s")
+    click.echo(
+        f"{result.out_dir}: {result.frames_total} frames ({result.frames_rendered} rendered, "
+        f"{result.frames_skipped} reused) with {result.variant} in {t['total_s']:.1f} s"
+    )
     for p in result.outputs:
         click.echo(f"  {p}")
     click.echo(f"  {result.out_dir / 'manifest.json'}")
     click.echo(f"  {result.out_dir / 'report.html'}   (open it in a browser; every run: {out_dir / 'index.html'})")
 
 
-def _render_batch(clips, out_dir: Path, workers, threads, force: bool, no_progress: bool, fail_fast: bool,
-                  backend: dict) -> None:
+def _render_batch(
+    clips, out_dir: Path, workers, threads, force: bool, no_progress: bool, fail_fast: bool, backend: dict
+) -> None:
     from pipeline.jobs.batch import run_batch  # a stage's imports wait until its command runs (fast --help)
 
     if backend["backend"] == "ray" and importlib.util.find_spec("ray") is None:
@@ -199,10 +276,14 @@ def _render_batch(clips, out_dir: Path, workers, threads, force: bool, no_progre
         result = run_batch(clips, out_dir, workers, force, not no_progress, threads, fail_fast, **backend)
     for c in result.clips:
         frames = c.frames
-        what = f"{frames.get('total', 0)} frames ({frames.get('rendered', 0)} rendered, {frames.get('reused', 0)} reused)"
+        what = (
+            f"{frames.get('total', 0)} frames ({frames.get('rendered', 0)} rendered, {frames.get('reused', 0)} reused)"
+        )
         click.echo(f"{c.status:7s} {c.name}: {c.error if c.error else what}")
-    click.echo(f"{len(result.clips) - len(result.failed)} of {len(result.clips)} clips in {result.seconds:.1f} s "
-               f"with {result.variant or 'no renders'}; {result.index}, {result.index.with_suffix('.html')}")
+    click.echo(
+        f"{len(result.clips) - len(result.failed)} of {len(result.clips)} clips in {result.seconds:.1f} s "
+        f"with {result.variant or 'no renders'}; {result.index}, {result.index.with_suffix('.html')}"
+    )
     if result.failed:
         click.echo(f"error: {len(result.failed)} clip(s) failed: {', '.join(c.name for c in result.failed)}", err=True)
         raise click.exceptions.Exit(2)
@@ -217,25 +298,31 @@ def _stopped_runs():
         yield
     except render_job.Interrupted as exc:
         how = "interrupted" if exc.signum == signal.SIGINT else f"stopped by {signal.Signals(exc.signum).name}"
-        click.echo(f"{how}: {exc.done} of {exc.total} frames are in {exc.out_dir}; "
-                   "run the same command again to resume", err=True)
+        click.echo(
+            f"{how}: {exc.done} of {exc.total} frames are in {exc.out_dir}; run the same command again to resume",
+            err=True,
+        )
         raise click.exceptions.Exit(128 + exc.signum) from None
     except render_job.RunFailed as exc:
-        click.echo(f"error: {exc.why}. {exc.done} of {exc.total} frames are in {exc.out_dir}; "
-                   "run the same command again to resume", err=True)
+        click.echo(
+            f"error: {exc.why}. {exc.done} of {exc.total} frames are in {exc.out_dir}; "
+            "run the same command again to resume",
+            err=True,
+        )
         raise click.exceptions.Exit(ExitStatus.RUN_FAILED) from None
 
 
 def _dry_run(loaded, out_dir: Path, workers, force) -> None:
-
     from ruamel.yaml import YAML  # only --dry-run prints YAML
 
     from pipeline.jobs import render_job  # a stage's imports wait until its command runs (fast --help)
-    from pipeline.jobs.plan import make_plan  # a stage's imports wait until its command runs (fast --help)
+    from pipeline.jobs.plan import (
+        choose_variant_of,
+        make_plan,  # a stage's imports wait until its command runs (fast --help)
+    )
     from pipeline.jobs.prepare import done_frames, frame_key, plate_to_match
     from pipeline.jobs.sink import GIF_MEMORY_WARNING, gif_frames_bytes
     from pipeline.jobs.workers import FrameFiles
-    from pipeline.jobs.plan import choose_variant_of
 
     plan = make_plan(loaded)
     choice = choose_variant_of(loaded)
@@ -254,19 +341,35 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
     est = plan.estimate_seconds(rate) * todo / max(len(plan.frames), 1) if rate else None
     n_workers = workers or render_job.default_workers()
     o = loaded.config.outputs
-    wanted = [n for n, on in (("mp4", o.video.enabled), ("gif", o.gif.enabled), ("contact sheet", o.contact_sheet.enabled),
-                              ("onion skin", o.onion_skin.enabled), ("warp curve", o.warp_curve.enabled),
-                              ("joint speed", o.joint_speed.enabled)) if on]
+    wanted = [
+        n
+        for n, on in (
+            ("mp4", o.video.enabled),
+            ("gif", o.gif.enabled),
+            ("contact sheet", o.contact_sheet.enabled),
+            ("onion skin", o.onion_skin.enabled),
+            ("warp curve", o.warp_curve.enabled),
+            ("joint speed", o.joint_speed.enabled),
+        )
+        if on
+    ]
     click.echo("# work plan")
     click.echo(f"output:     {out_dir / plan.name}/")
-    click.echo(f"motion:     {plan.original.n_frames} frames at {plan.original.fps:g} fps -> {plan.n_output} output "
-               f"frames at {plan.fps:g} fps ({plan.timemap.curve} warp)")
+    click.echo(
+        f"motion:     {plan.original.n_frames} frames at {plan.original.fps:g} fps -> {plan.n_output} output "
+        f"frames at {plan.fps:g} fps ({plan.timemap.curve} warp)"
+    )
     click.echo(f"frames:     {len(plan.frames)} selected, {len(done)} already rendered, {todo} to render")
-    click.echo(f"render:     {plan.resolution[0]}x{plan.resolution[1]}, {plan.config.view.layout}, {plan.settings.spp} spp "
-               f"{plan.settings.sampler}, {choice.variant} ({choice.reason}), {n_workers} worker(s)")
+    click.echo(
+        f"render:     {plan.resolution[0]}x{plan.resolution[1]}, {plan.config.view.layout}, {plan.settings.spp} spp "
+        f"{plan.settings.sampler}, {choice.variant} ({choice.reason}), {n_workers} worker(s)"
+    )
     p = plan.job.plate
-    click.echo(f"background: a plate at {p.spp} spp ({p.reason}; rendered once per machine), frames in windows"
-               if p is not None and p.used else f"background: full frames ({p.reason if p else 'no plate'})")
+    click.echo(
+        f"background: a plate at {p.spp} spp ({p.reason}; rendered once per machine), frames in windows"
+        if p is not None and p.used
+        else f"background: full frames ({p.reason if p else 'no plate'})"
+    )
     if not todo:
         click.echo("estimate:   nothing to render (every frame is there; --force renders them again)")
     elif est is not None:
@@ -275,7 +378,9 @@ def _dry_run(loaded, out_dir: Path, workers, force) -> None:
     n_gif, gif_bytes = gif_frames_bytes(plan)
     if n_gif:
         note = "  (large: see outputs.gif)" if gif_bytes > GIF_MEMORY_WARNING else ""
-        click.echo(f"memory:     the GIF holds {n_gif} frames, at most {gif_bytes / 1e6:.0f} MB, until it is written{note}")
+        click.echo(
+            f"memory:     the GIF holds {n_gif} frames, at most {gif_bytes / 1e6:.0f} MB, until it is written{note}"
+        )
 
 
 @click.command()
@@ -313,12 +418,16 @@ def _validate_one(config, sets, data_root, check_config) -> None:
             raise InputError(f"sweep point {loaded.name}: {exc.message}", exc.path, exc.line, exc.key) from None
         name = f"{clip.folder}/{loaded.name}" if clip.folder else loaded.name
         w, h = cfg.render.resolution
-        click.echo(f"ok: {loaded.path or 'built-in demo'}: {name}, {len(checked.frames)} frames of "
-                   f"{checked.n_output} at {checked.fps:g} fps, {cfg.view.layout} {w}x{h}")
+        click.echo(
+            f"ok: {loaded.path or 'built-in demo'}: {name}, {len(checked.frames)} frames of "
+            f"{checked.n_output} at {checked.fps:g} fps, {cfg.view.layout} {w}x{h}"
+        )
 
 
 @click.command()
-@click.option("--markdown", is_flag=True, help="A Markdown table of every key instead (the config reference in docs/configs.md).")
+@click.option(
+    "--markdown", is_flag=True, help="A Markdown table of every key instead (the config reference in docs/configs.md)."
+)
 def schema(markdown: bool):
     """Print the JSON Schema of run configs (point your editor's YAML support at it)."""
 

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import typing
+from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
@@ -32,6 +31,7 @@ def _wants_number(annotation) -> bool:
     args = set(typing.get_args(annotation)) or {annotation}
     return bool(args & {int, float}) and bool not in args
 
+
 def _message(err: dict) -> str:
     kind = err.get("type", "")
     msg = err.get("msg", "invalid value")
@@ -40,7 +40,7 @@ def _message(err: dict) -> str:
     if kind == "missing":
         return "required key is missing"
     if msg.startswith("Value error, "):
-        msg = msg[len("Value error, "):]
+        msg = msg[len("Value error, ") :]
     given = err.get("input")
     if kind != "missing" and not isinstance(given, (dict, list)) and given is not None and ", got " not in msg:
         return f"{msg}, got {given!r}"
@@ -68,9 +68,15 @@ def validation_error(exc: ValidationError, doc: YamlDoc | None, prefix: KeyPath 
     problems = []
     first_key, first_line = None, None
     for err in exc.errors():
-        loc = prefix + tuple(p for p in err["loc"] if not (isinstance(p, str) and p.startswith(("function-", "tagged-"))))
+        loc = prefix + tuple(
+            p for p in err["loc"] if not (isinstance(p, str) and p.startswith(("function-", "tagged-")))
+        )
         # pydantic names union members ("str", "AlignTo"): keep only real keys
-        loc = tuple(p for p in loc if isinstance(p, int) or not p[:1].isupper() and p not in ("str", "int", "float", "list", "tuple"))
+        loc = tuple(
+            p
+            for p in loc
+            if isinstance(p, int) or not p[:1].isupper() and p not in ("str", "int", "float", "list", "tuple")
+        )
         line = doc.line_of(loc) if doc else None
         key = format_key(loc) or "(top level)"
         where = f"line {line}: " if line else ""
@@ -81,5 +87,3 @@ def validation_error(exc: ValidationError, doc: YamlDoc | None, prefix: KeyPath 
     if len(problems) == 1:
         return InputError(_message(exc.errors()[0]), path, first_line, first_key)
     return ConfigProblems(problems, path, first_line, first_key)
-
-

@@ -89,13 +89,15 @@ def set_value(data: dict, parts: list[str], value, doc: YamlDoc, line: int) -> N
         node = node.setdefault(p, {})
     node[parts[-1]] = value
     key = tuple(parts)
-    for stale in [k for k in doc.lines if len(k) > len(key) and k[:len(key)] == key]:
+    for stale in [k for k in doc.lines if len(k) > len(key) and k[: len(key)] == key]:
         del doc.lines[stale]  # the lines of the value it replaces
     for i in range(1, len(parts) + 1):
         doc.lines[tuple(parts[:i])] = line
 
 
-def load_config(path: str | Path | None = None, sets: list[str] | tuple[str, ...] = (), root: str | Path | None = None) -> LoadedConfig:
+def load_config(
+    path: str | Path | None = None, sets: list[str] | tuple[str, ...] = (), root: str | Path | None = None
+) -> LoadedConfig:
     """Read, override and validate a run config; ``path=None`` is the built-in demo config."""
     path = Path(path) if path is not None else default_config()
     doc = read_yaml(path)
@@ -104,20 +106,29 @@ def load_config(path: str | Path | None = None, sets: list[str] | tuple[str, ...
     return validate_doc(doc, path, apply_sets(doc.data, list(sets), doc), sets, root)
 
 
-def config_from_data(data: dict, sets: list[str] | tuple[str, ...] = (), root: str | Path | None = None,
-                     base: str | Path | None = None) -> LoadedConfig:
+def config_from_data(
+    data: dict, sets: list[str] | tuple[str, ...] = (), root: str | Path | None = None, base: str | Path | None = None
+) -> LoadedConfig:
     """A config given as data (the dict a YAML file would hold) instead of a file, overridden by
     ``sets`` and validated; relative paths in it are relative to ``base`` (default: the current
     folder). Without a ``name`` it renders as ``run``."""
     if not isinstance(data, dict):
-        raise InputError(f"expected a config as a mapping of sections (motion, warp, view, ...), got {type(data).__name__}")
+        raise InputError(
+            f"expected a config as a mapping of sections (motion, warp, view, ...), got {type(data).__name__}"
+        )
     doc = YamlDoc(copy.deepcopy(data), None, {})
     apply_sets(doc.data, list(sets), doc)
     return validate_doc(doc, None, doc.data, tuple(sets), root, Path(base) if base is not None else Path.cwd())
 
 
-def validate_doc(doc: YamlDoc, path: Path | None, data: dict, sets: list[str] | tuple[str, ...] = (),
-                 root: str | Path | None = None, base: Path | None = None) -> LoadedConfig:
+def validate_doc(
+    doc: YamlDoc,
+    path: Path | None,
+    data: dict,
+    sets: list[str] | tuple[str, ...] = (),
+    root: str | Path | None = None,
+    base: Path | None = None,
+) -> LoadedConfig:
     """``data`` (``doc``'s, overridden) validated as the config at ``path`` (None: given as data,
     its relative paths under ``base``)."""
     base = path.resolve().parent if path is not None else (base or Path.cwd()).resolve()

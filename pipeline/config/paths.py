@@ -32,19 +32,20 @@ def resolve_input(value: str, kind: str, base: Path | None, root: Path | None, w
     when it does not exist. ``kind`` is ``"asf"``, ``"amc"`` or ``"bvh"`` (for ``builtin:``)."""
     text = str(value)
     if text.startswith(BUILTIN_PREFIX):
-        name = text[len(BUILTIN_PREFIX):]
+        name = text[len(BUILTIN_PREFIX) :]
         if name != "demo":
             raise InputError(f"unknown built-in motion {name!r}; expected builtin:demo", **where)
 
         if kind not in ("asf", "amc"):
-            raise InputError(f"builtin:demo is an ASF/AMC pair: expected it as motion.asf and motion.amc, not {kind}",
-                             **where)
+            raise InputError(
+                f"builtin:demo is an ASF/AMC pair: expected it as motion.asf and motion.amc, not {kind}", **where
+            )
         asf, amc = demo_paths()
         return asf if kind == "asf" else amc
     if text.startswith(DATA_PREFIX):
         if root is None:
             raise InputError(f"{text!r} needs a data root: pass --data-root or set MOCAP_DATA", **where)
-        path = root / text[len(DATA_PREFIX):]
+        path = root / text[len(DATA_PREFIX) :]
     else:
         path = Path(text).expanduser()
         if not path.is_absolute():

@@ -28,7 +28,8 @@ def type_name(annotation: Any) -> str:
         return " \\| ".join(f"`{a}`" for a in args)
     if origin in (typing.Union, types.UnionType):
         return " \\| ".join(type_name(a) for a in args if a is not type(None)) + (
-            " \\| null" if type(None) in args else "")
+            " \\| null" if type(None) in args else ""
+        )
     if origin is tuple:
         return "[" + ", ".join(type_name(a) for a in args) + "]"
     if origin is list:
@@ -96,8 +97,10 @@ def markdown_reference(model: type[BaseModel] = Config) -> str:
     for name, field in model.model_fields.items():
         subs = _section_models(field.annotation)
         if not subs:
-            lines += [f"`{name}` ({type_name(field.annotation)}, default {default_text(field)}): "
-                      f"{field.description or ''}", ""]
+            lines += [
+                f"`{name}` ({type_name(field.annotation)}, default {default_text(field)}): {field.description or ''}",
+                "",
+            ]
             continue
         doc = " ".join((subs[0].__doc__ or "").split())
         lines += [f"#### `{name}`", "", doc, "", "| key | type | default | meaning |", "|---|---|---|---|"]

@@ -42,7 +42,9 @@ class Sun(Model):
 
     azimuth: float = Field(35.0, description="Degrees around the up axis from +Z towards +X.")
     elevation: float = Field(50.0, gt=0, le=90, description="Degrees above the horizon.")
-    irradiance: float = Field(2.5, ge=0, description="Light it sends to a surface facing it, relative to a sky of radiance 1.")
+    irradiance: float = Field(
+        2.5, ge=0, description="Light it sends to a surface facing it, relative to a sky of radiance 1."
+    )
     color: RGB = (1.0, 0.97, 0.92)
     lights: int = Field(1, ge=1, le=16, description="Directional lights the sun is split into (1: crisp shadows).")
     spread: float = Field(0.0, ge=0, le=60, description="Angular diameter they cover, degrees.")
@@ -63,8 +65,10 @@ class Ground(Model):
     """An (effectively) endless floor under the lowest point of the motion."""
 
     pattern: Literal["checker", "grid", "plain"] = "checker"
-    colors: list[RGB] = Field(default_factory=lambda: [(0.55, 0.55, 0.53), (0.48, 0.48, 0.47)],
-                              description="checker: the two tiles; grid: background and lines; plain: one colour.")
+    colors: list[RGB] = Field(
+        default_factory=lambda: [(0.55, 0.55, 0.53), (0.48, 0.48, 0.47)],
+        description="checker: the two tiles; grid: background and lines; plain: one colour.",
+    )
     tile: float = Field(0.5, gt=0, description="Checker tile or grid cell size, metres.")
     line_width: float = Field(0.02, gt=0, lt=0.5, description="Grid line width as a fraction of a cell.")
     size: float = Field(400.0, gt=0, description="Edge length, metres (large, so its edge is not seen).")
@@ -90,8 +94,10 @@ class SceneTemplate(Model):
     ground: Ground = Field(default_factory=Ground)
     material: Material = Field(default_factory=Material)
     background: Literal["auto", "sky"] | RGB = Field(
-        "auto", description="Behind the floor's horizon: 'auto' continues the lit floor's colour (a seamless "
-        "backdrop), 'sky' shows the sky light, or a linear RGB colour.")
+        "auto",
+        description="Behind the floor's horizon: 'auto' continues the lit floor's colour (a seamless "
+        "backdrop), 'sky' shows the sky light, or a linear RGB colour.",
+    )
 
     @field_validator("background", mode="before")
     @classmethod
@@ -121,8 +127,11 @@ def template_path(name: str, base: Path | None = None) -> Path:
     for c in candidates:
         if c.is_file():
             return c
-    raise InputError(f"unknown scene template {name!r}; expected one of {', '.join(available_templates())} "
-                     "or a path to a .yaml file", key="scene.template")
+    raise InputError(
+        f"unknown scene template {name!r}; expected one of {', '.join(available_templates())} "
+        "or a path to a .yaml file",
+        key="scene.template",
+    )
 
 
 _read_template = per_file(read_yaml)  # a batch's clips mostly share a template; its doc is only read

@@ -47,12 +47,14 @@ class ClipError:
 def point_name(values: dict[str, object]) -> str:
     """A folder name from a point's values: ``warp.keys-175-135_camera.preset-side``. Too long
     a name keeps its start and gets a hash of the whole, so that it stays unique."""
-    parts = [f"{key}-{_UNSAFE.sub('-', json.dumps(v) if not isinstance(v, str) else v).strip('-')}"
-             for key, v in values.items()]
+    parts = [
+        f"{key}-{_UNSAFE.sub('-', json.dumps(v) if not isinstance(v, str) else v).strip('-')}"
+        for key, v in values.items()
+    ]
     name = "_".join(parts).strip("._-") or "point"
     if len(name) > MAX_LENGTH:
         digest = hashlib.sha256(name.encode()).hexdigest()[:10]
-        name = f"{name[:MAX_LENGTH - 11].rstrip('._-')}-{digest}"
+        name = f"{name[: MAX_LENGTH - 11].rstrip('._-')}-{digest}"
     return name if name[0].isalnum() else f"p{name}"[:MAX_LENGTH]
 
 
@@ -72,12 +74,14 @@ def point_names(values: list[dict[str, object]]) -> list[str]:
     for name, v in zip(names, values):
         if counts[name] > 1:
             tag = hashlib.sha256(json.dumps(v, sort_keys=True).encode()).hexdigest()[:6]
-            name = f"{name[:MAX_LENGTH - 7]}-{tag}"
+            name = f"{name[: MAX_LENGTH - 7]}-{tag}"
         out.append(name)
     return out
 
 
-def expand(path: str | Path | None, sets: list[str] | tuple[str, ...] = (), root: str | Path | None = None) -> list[Clip]:
+def expand(
+    path: str | Path | None, sets: list[str] | tuple[str, ...] = (), root: str | Path | None = None
+) -> list[Clip]:
     """The clips of a config: itself, or one per point of its sweep (each validated here, so a
     bad point stops the batch before anything renders). The file is read once; each point is
     the config's data with its values set, said to come from the sweep's lines."""
@@ -107,5 +111,9 @@ def _point(base: LoadedConfig, template: dict, values: dict[str, object], name: 
         return validate_doc(doc, base.path, doc.data, sets, base.data_root)
     except InputError as exc:
         swept = next((k for k in values if (exc.key or "").startswith(k.split("[")[0])), None)
-        raise InputError(f"sweep point {name}: {exc.message.removesuffix(' (from --set)')}", exc.path or base.path,
-                         exc.line or sweep_line, f"sweep.{swept}" if swept else exc.key) from None
+        raise InputError(
+            f"sweep point {name}: {exc.message.removesuffix(' (from --set)')}",
+            exc.path or base.path,
+            exc.line or sweep_line,
+            f"sweep.{swept}" if swept else exc.key,
+        ) from None

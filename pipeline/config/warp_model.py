@@ -46,10 +46,16 @@ class AlignTo(Model):
 class Dtw(Model):
     """Options of the DTW alignment."""
 
-    band: int | None = Field(None, ge=1, description="Sakoe-Chiba radius in frames; default: 10 % of the longer "
-                             "motion, widened automatically while the path presses against it.")
+    band: int | None = Field(
+        None,
+        ge=1,
+        description="Sakoe-Chiba radius in frames; default: 10 % of the longer "
+        "motion, widened automatically while the path presses against it.",
+    )
     max_slope: int = Field(2, ge=2, le=8, description="Largest local speed ratio either way.")
-    weights: dict[str, float] = Field(default_factory=dict, description="Bone name -> weight of its position in the pose feature.")
+    weights: dict[str, float] = Field(
+        default_factory=dict, description="Bone name -> weight of its position in the pose feature."
+    )
     heading_invariant: bool = Field(False, description="Compare poses in the root's heading frame.")
 
 
@@ -60,14 +66,26 @@ class WarpConfig(Model):
     pinned. ``align_to`` instead finds the map by DTW against another motion.
     """
 
-    keys: list[WarpKey] = Field(default_factory=list, max_length=limits.WARP_KEYS, description="OLD:NEW pairs, e.g. ['160:150', '300:320'].")
-    curve: Literal["linear", "smooth"] = Field("linear", description="Between keys: piecewise linear, or a monotone cubic (PCHIP).")
-    frames: int | None = Field(None, ge=2, le=limits.FRAMES, description="Output length in frames at the input rate (default: the input's).")
+    keys: list[WarpKey] = Field(
+        default_factory=list, max_length=limits.WARP_KEYS, description="OLD:NEW pairs, e.g. ['160:150', '300:320']."
+    )
+    curve: Literal["linear", "smooth"] = Field(
+        "linear", description="Between keys: piecewise linear, or a monotone cubic (PCHIP)."
+    )
+    frames: int | None = Field(
+        None, ge=2, le=limits.FRAMES, description="Output length in frames at the input rate (default: the input's)."
+    )
     speed: PositiveFloat = Field(1.0, description="Global playback speed (2: twice as fast, half the frames).")
-    fps: PositiveFloat | None = Field(None, description="Output frame rate (default: the input's); with pinned ends the first and last input frames are shown exactly.")
+    fps: PositiveFloat | None = Field(
+        None,
+        description="Output frame rate (default: the input's); with pinned ends the first and last input frames are "
+        "shown exactly.",
+    )
     pin_ends: bool = Field(True, description="Keep first -> first and last -> last.")
     interpolation: Literal["linear", "cubic"] = Field("linear", description="slerp + lerp, or squad + Catmull-Rom.")
-    align_to: AlignTo | str | None = Field(None, description="Reference motion (AMC path, or {amc, asf, fps}) to align to by DTW.")
+    align_to: AlignTo | str | None = Field(
+        None, description="Reference motion (AMC path, or {amc, asf, fps}) to align to by DTW."
+    )
     dtw: Dtw = Field(default_factory=Dtw, description="DTW options (with align_to).")
 
     @model_validator(mode="after")
@@ -113,8 +131,17 @@ def to_spec(cfg: WarpConfig, reference: Motion | None, up_axis: int = 1) -> Warp
     if (cfg.align is None) != (reference is None):
         raise ValueError("a reference motion goes with align_to, and only with it")
     return WarpSpec(
-        keys=tuple(cfg.keys), curve=cfg.curve, frames=cfg.frames, speed=cfg.speed, fps=cfg.fps,
-        pin_ends=cfg.pin_ends, interpolation=cfg.interpolation, align_to=reference, band=cfg.dtw.band,
-        max_slope=cfg.dtw.max_slope, weights=dict(cfg.dtw.weights), heading_invariant=cfg.dtw.heading_invariant,
+        keys=tuple(cfg.keys),
+        curve=cfg.curve,
+        frames=cfg.frames,
+        speed=cfg.speed,
+        fps=cfg.fps,
+        pin_ends=cfg.pin_ends,
+        interpolation=cfg.interpolation,
+        align_to=reference,
+        band=cfg.dtw.band,
+        max_slope=cfg.dtw.max_slope,
+        weights=dict(cfg.dtw.weights),
+        heading_invariant=cfg.dtw.heading_invariant,
         up_axis=up_axis,
     )

@@ -51,8 +51,12 @@ class _Budget:
     def take(self, depth: int, line: int | None) -> None:
         self.left -= 1
         if self.left < 0:
-            raise InputError(f"the config expands to more than {limits.YAML_NODES} values (YAML aliases?); "
-                             "expected a small file of settings", self.path, line)
+            raise InputError(
+                f"the config expands to more than {limits.YAML_NODES} values (YAML aliases?); "
+                "expected a small file of settings",
+                self.path,
+                line,
+            )
         if depth > limits.YAML_DEPTH:
             raise InputError(f"the config nests deeper than {limits.YAML_DEPTH} levels", self.path, line)
 
@@ -95,8 +99,10 @@ def _refuse_huge(text: str, path: str | Path | None) -> None:
         if stripped and not stripped.startswith("#"):
             items += 1 + stripped.count(",")
     if items > 2 * limits.YAML_NODES:
-        raise InputError(f"the config has more than {2 * limits.YAML_NODES} lines and list items; "
-                         "expected a small file of settings", path)
+        raise InputError(
+            f"the config has more than {2 * limits.YAML_NODES} lines and list items; expected a small file of settings",
+            path,
+        )
     opened = np.frombuffer(text.encode("utf-8", "replace"), dtype=np.uint8)
     step = np.isin(opened, _OPEN).astype(np.int32) - np.isin(opened, _CLOSE).astype(np.int32)
     if step.size and np.cumsum(step).max() > 16 * limits.YAML_DEPTH:

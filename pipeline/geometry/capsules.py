@@ -49,8 +49,9 @@ class Template:
         return len(self.normal)
 
 
-def capsule_template(segments: int = 24, rings: int = 8, cylinder: bool = True,
-                     caps: tuple[bool, bool] = (True, True)) -> Template:
+def capsule_template(
+    segments: int = 24, rings: int = 8, cylinder: bool = True, caps: tuple[bool, bool] = (True, True)
+) -> Template:
     """A unit capsule along +z (from end 0 to end 1); ``cylinder=False`` gives a unit sphere.
 
     ``caps`` says which ends of a capsule get their hemisphere; an end without one is an open rim
@@ -182,8 +183,17 @@ class CapsuleRig:
         """The same rig with every capsule end closed (for see-through figures)."""
         if self.see_through:
             return self
-        return _assemble(self.bones, self.radii, self.rest_u, self.rest_v, np.ones_like(self.caps), self.joints,
-                         self.joint_radii, self.segments, self.rings)
+        return _assemble(
+            self.bones,
+            self.radii,
+            self.rest_u,
+            self.rest_v,
+            np.ones_like(self.caps),
+            self.joints,
+            self.joint_radii,
+            self.segments,
+            self.rings,
+        )
 
 
 def build_rig(
@@ -227,8 +237,9 @@ def build_rig(
                     caps[slot[k], 0] = radii[k] >= r * inner
                 if j > 0:
                     caps[slot[j], 1] = radii[j] >= r * inner
-    return _assemble(bones, radii[bones], u, v, caps, np.array(joints, dtype=np.int64), np.array(joint_r),
-                     segments, rings)
+    return _assemble(
+        bones, radii[bones], u, v, caps, np.array(joints, dtype=np.int64), np.array(joint_r), segments, rings
+    )
 
 
 def _assemble(bones, radii, u, v, caps, joints, joint_r, segments: int, rings: int) -> CapsuleRig:
@@ -236,8 +247,7 @@ def _assemble(bones, radii, u, v, caps, joints, joint_r, segments: int, rings: i
     kinds = [(True, True), (False, True), (True, False), (False, False)]
     code = [kinds.index((bool(a), bool(b))) for a, b in caps]
     order = np.argsort(code, kind="stable").astype(np.int64)
-    shapes = tuple((capsule_template(segments, rings, caps=k), code.count(i)) for i, k in enumerate(kinds)
-                   if i in code)
+    shapes = tuple((capsule_template(segments, rings, caps=k), code.count(i)) for i, k in enumerate(kinds) if i in code)
     sphere = capsule_template(segments, rings, cylinder=False)
     faces, base = [], 0
     for t, n in shapes:
@@ -245,8 +255,20 @@ def _assemble(bones, radii, u, v, caps, joints, joint_r, segments: int, rings: i
         base += n * t.n_vertices
     faces += [sphere.faces + base + i * sphere.n_vertices for i in range(len(joints))]
     faces = np.concatenate(faces).astype(np.uint32) if faces else np.zeros((0, 3), np.uint32)
-    return CapsuleRig(np.asarray(bones)[order], np.asarray(radii)[order], u[order], v[order], caps[order], joints,
-                      joint_r, segments, rings, shapes, sphere, faces)
+    return CapsuleRig(
+        np.asarray(bones)[order],
+        np.asarray(radii)[order],
+        u[order],
+        v[order],
+        caps[order],
+        joints,
+        joint_r,
+        segments,
+        rings,
+        shapes,
+        sphere,
+        faces,
+    )
 
 
 def _visible_children(skeleton: Skeleton, j: int) -> list[int]:
@@ -269,15 +291,25 @@ def rig_mesh(rig: CapsuleRig, poses: Poses) -> tuple[NDArray[np.float32], NDArra
     rot = poses.rotation[:, rig.bones]  # (F, B, 3, 3)
     u = np.einsum("fbij,bj->fbi", rot, rig.rest_u)
     v = np.einsum("fbij,bj->fbi", rot, rig.rest_v)
-    d = np.where(length > 1e-12, axis / np.maximum(length, 1e-300), np.einsum("fbij,bj->fbi", rot, np.cross(rig.rest_u, rig.rest_v)))
+    d = np.where(
+        length > 1e-12,
+        axis / np.maximum(length, 1e-300),
+        np.einsum("fbij,bj->fbi", rot, np.cross(rig.rest_u, rig.rest_v)),
+    )
     parts, normals, b = [], [], 0
     for t, count in rig.shapes:
         g = slice(b, b + count)
         b += count
-        n = (t.normal[None, None, :, 0, None] * u[:, g, None] + t.normal[None, None, :, 1, None] * v[:, g, None]
-             + t.normal[None, None, :, 2, None] * d[:, g, None])  # (F, count, Vt, 3)
-        parts.append(start[:, g, None] + rig.radii[None, g, None, None] * n
-                     + (t.end[None, None, :, None] * length[:, g, None]) * d[:, g, None])
+        n = (
+            t.normal[None, None, :, 0, None] * u[:, g, None]
+            + t.normal[None, None, :, 1, None] * v[:, g, None]
+            + t.normal[None, None, :, 2, None] * d[:, g, None]
+        )  # (F, count, Vt, 3)
+        parts.append(
+            start[:, g, None]
+            + rig.radii[None, g, None, None] * n
+            + (t.end[None, None, :, None] * length[:, g, None]) * d[:, g, None]
+        )
         normals.append(n)
 
     s = rig.sphere

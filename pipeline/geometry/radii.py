@@ -75,8 +75,9 @@ def bone_radii(
             raise InputError(f"expected a positive radius in metres for {key!r}, got {value}", key=f"view.radii.{key}")
         hits = [j for j, n in enumerate(skeleton.bone_names) if fnmatch.fnmatchcase(n, key)]
         if not hits:
-            raise InputError(f"no bone matches {key!r} (bones: {', '.join(skeleton.bone_names[1:6])}, ...)",
-                             key=f"view.radii.{key}")
+            raise InputError(
+                f"no bone matches {key!r} (bones: {', '.join(skeleton.bone_names[1:6])}, ...)", key=f"view.radii.{key}"
+            )
         if not any(c in key for c in "*?["):
             continue  # exact names last, below
         radii[hits] = value

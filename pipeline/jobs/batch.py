@@ -93,9 +93,18 @@ class _Active:
         atomic.remove_partials(*run_folders(self.prep.out_dir))
 
 
-def run_batch(items: list[Clip | ClipError], out_root: Path, n_workers: int | None = None, force: bool = False,
-              show_progress: bool = True, threads: int | None = None, fail_fast: bool = False,
-              backend: str = "local", ray_address: str | None = None, segment_frames: int | None = None) -> BatchResult:
+def run_batch(
+    items: list[Clip | ClipError],
+    out_root: Path,
+    n_workers: int | None = None,
+    force: bool = False,
+    show_progress: bool = True,
+    threads: int | None = None,
+    fail_fast: bool = False,
+    backend: str = "local",
+    ray_address: str | None = None,
+    segment_frames: int | None = None,
+) -> BatchResult:
     """Render every clip of ``items`` into ``out_root`` (see the module docstring), with this
     machine's worker processes or, with ``backend="ray"``, as Ray tasks (:mod:`pipeline.jobs.ray_backend`)."""
     t0, out_root = time.perf_counter(), Path(out_root)
@@ -110,8 +119,9 @@ def run_batch(items: list[Clip | ClipError], out_root: Path, n_workers: int | No
             _render_on_ray(active, ray_address, segment_frames, show_progress, force)
         elif active:
             _render_all(active, choice, n_workers, threads, show_progress)
-    result = BatchResult(outcomes, out_root / INDEX, choice.variant if choice else "", n_workers,
-                         time.perf_counter() - t0)
+    result = BatchResult(
+        outcomes, out_root / INDEX, choice.variant if choice else "", n_workers, time.perf_counter() - t0
+    )
     write_index(result, out_root)
     pages.write_index(out_root)
     return result
@@ -134,14 +144,17 @@ def _plan_all(items, out_root: Path, fail_fast: bool) -> tuple[list[ClipOutcome]
             else:
                 first = first or choice
                 if choice.variant != first.variant:
-                    outcome.error = (f"it renders with {choice.variant}, the batch with {first.variant}: "
-                                     "render it on its own")
+                    outcome.error = (
+                        f"it renders with {choice.variant}, the batch with {first.variant}: render it on its own"
+                    )
                 else:
                     out_dir = out_root / item.folder / plan.name
                     clash = next((o for o, _ in planned if o.out_dir == out_dir), None)
                     if clash is not None:
-                        outcome.error = (f"{_source(item)} renders into {out_dir} as {clash.name} does "
-                                         f"({clash.source}): give one of them another name")
+                        outcome.error = (
+                            f"{_source(item)} renders into {out_dir} as {clash.name} does "
+                            f"({clash.source}): give one of them another name"
+                        )
                     else:
                         outcome.out_dir, outcome.source = out_dir, _source(item)
                         outcome.config_hash = item.loaded.hash()
@@ -179,8 +192,9 @@ def _prepare_all(planned, choice: VariantChoice | None, force: bool, locks: cont
     return active
 
 
-def _render_all(active: list[_Active], choice: VariantChoice, n_workers: int, threads: int | None,
-                show_progress: bool) -> None:
+def _render_all(
+    active: list[_Active], choice: VariantChoice, n_workers: int, threads: int | None, show_progress: bool
+) -> None:
     """One pool for every clip's tasks; each clip finishes in a thread as its last result is in."""
     tasks = [(c, t) for c, a in enumerate(active) for t in a.prep.tasks]
     todo = sum(len(a.prep.todo) for a in active)
@@ -190,8 +204,9 @@ def _render_all(active: list[_Active], choice: VariantChoice, n_workers: int, th
         finishing: list[Future] = []
         try:
             if tasks:
-                pool = RenderPool([a.prep.plan for a in active], choice, n_workers, [a.prep.files.exr for a in active],
-                                  tasks, threads)
+                pool = RenderPool(
+                    [a.prep.plan for a in active], choice, n_workers, [a.prep.files.exr for a in active], tasks, threads
+                )
             for a in active:  # clips with nothing to render finish at once
                 if not a.left:
                     finishing.append(finisher.submit(_finish_clip, a.start(progress), a, 0))
@@ -211,8 +226,9 @@ def _render_all(active: list[_Active], choice: VariantChoice, n_workers: int, th
                 pool.close(now=False)
 
 
-def _render_on_ray(active: list[_Active], address: str | None, segment_frames: int | None, show_progress: bool,
-                   force: bool) -> None:
+def _render_on_ray(
+    active: list[_Active], address: str | None, segment_frames: int | None, show_progress: bool, force: bool
+) -> None:
     """The batch as Ray tasks: segments write their frames, each clip's encode follows them. A
     segment skips frames on disk with its key (that is what makes a retry safe), so ``force``
     removes them first."""
@@ -237,8 +253,10 @@ def _render_on_ray(active: list[_Active], address: str | None, segment_frames: i
         a.outcome.status = "done" if a.prep.todo else "reused"
         a.outcome.outputs = [Path(p) for p in done["outputs"]] + [a.prep.out_dir / "manifest.json"]
         a.outcome.timings, a.outcome.frames["scene_builds"] = done["timings"], a.spent.builds
-        progress.note(f"{a.outcome.name}: done, {len(a.prep.order)} frames ({len(a.prep.todo)} rendered, "
-                      f"{len(a.prep.done)} reused) in {a.prep.out_dir}")
+        progress.note(
+            f"{a.outcome.name}: done, {len(a.prep.order)} frames ({len(a.prep.todo)} rendered, "
+            f"{len(a.prep.done)} reused) in {a.prep.out_dir}"
+        )
 
     if force:
         _remove_frames(active)
@@ -267,12 +285,24 @@ def _finish_clip(feed: ClipFeed, a: _Active, workers: int) -> None:
         feed.close()  # the reused frames after the last new one reach the sink; every frame is on disk
         reused = not a.prep.render_onion and plan.config.outputs.onion_skin.enabled
         made = finish.after_frames_with_plots(plan, out_dir, feed.sink, a.prep.onion_path if reused else None)
-        result = RunResult(out_dir, len(a.prep.order), len(a.prep.todo), len(a.prep.done), workers=workers,
-                           outputs=made, variant=a.prep.choice.variant, worker_start="batch",
-                           strips_rendered=a.spent.strips_rendered)
+        result = RunResult(
+            out_dir,
+            len(a.prep.order),
+            len(a.prep.todo),
+            len(a.prep.done),
+            workers=workers,
+            outputs=made,
+            variant=a.prep.choice.variant,
+            worker_start="batch",
+            strips_rendered=a.spent.strips_rendered,
+        )
         now = time.perf_counter()
-        result.timings = {"frames_s": t1 - a.started, "finish_s": now - t1, "total_s": now - a.started,
-                          **a.spent.seconds}
+        result.timings = {
+            "frames_s": t1 - a.started,
+            "finish_s": now - t1,
+            "total_s": now - a.started,
+            **a.spent.seconds,
+        }
         finish.write_run_manifest(plan, out_dir, a.prep.choice, a.prep.key, result)
     except (OSError, InputError) as exc:
         a.outcome.status, a.outcome.error = "failed", str(exc)
@@ -281,8 +311,10 @@ def _finish_clip(feed: ClipFeed, a: _Active, workers: int) -> None:
     a.outcome.status = "done" if a.prep.todo else "reused"
     a.outcome.frames["scene_builds"] = a.spent.builds
     a.outcome.outputs, a.outcome.timings = [*made, out_dir / "manifest.json"], result.timings
-    feed.progress.note(f"{a.outcome.name}: done, {len(a.prep.order)} frames ({len(a.prep.todo)} rendered, "
-                       f"{len(a.prep.done)} reused) in {out_dir}")
+    feed.progress.note(
+        f"{a.outcome.name}: done, {len(a.prep.order)} frames ({len(a.prep.todo)} rendered, "
+        f"{len(a.prep.done)} reused) in {out_dir}"
+    )
 
 
 def _stop(pool, active: list[_Active], finishing: list[Future], exc: BaseException) -> None:
@@ -305,16 +337,27 @@ def _stop(pool, active: list[_Active], finishing: list[Future], exc: BaseExcepti
 
 def write_index(result: BatchResult, out_root: Path) -> Path:
     """``index.json``: every clip of the batch, its status, outputs (sizes) and timings."""
-    def entry(c: ClipOutcome) -> dict:
-        return {"name": c.name, "status": c.status, "error": c.error,
-                "out_dir": None if c.out_dir is None else os.path.relpath(c.out_dir, out_root),
-                "config_hash": c.config_hash, "frames": c.frames,
-                "outputs": [{"path": os.path.relpath(p, out_root), "bytes": p.stat().st_size}
-                            for p in c.outputs if p.is_file()],
-                "timings_s": {k: round(v, 4) for k, v in c.timings.items()}}
 
-    data = {"clips": [entry(c) for c in result.clips], "variant": result.variant, "workers": result.workers,
-            "seconds": round(result.seconds, 3)}
+    def entry(c: ClipOutcome) -> dict:
+        return {
+            "name": c.name,
+            "status": c.status,
+            "error": c.error,
+            "out_dir": None if c.out_dir is None else os.path.relpath(c.out_dir, out_root),
+            "config_hash": c.config_hash,
+            "frames": c.frames,
+            "outputs": [
+                {"path": os.path.relpath(p, out_root), "bytes": p.stat().st_size} for p in c.outputs if p.is_file()
+            ],
+            "timings_s": {k: round(v, 4) for k, v in c.timings.items()},
+        }
+
+    data = {
+        "clips": [entry(c) for c in result.clips],
+        "variant": result.variant,
+        "workers": result.workers,
+        "seconds": round(result.seconds, 3),
+    }
     out_root.mkdir(parents=True, exist_ok=True)
     atomic.write_text(out_root / INDEX, json.dumps(data, indent=1) + "\n")
     return out_root / INDEX

@@ -14,12 +14,12 @@ from pathlib import Path
 from pipeline import atomic
 from pipeline.analysis.summary import CONTACTS, KEYS, SUMMARY, Analysis, analyse, key_rows
 from pipeline.jobs.plan import Plan
-from pipeline.kinematics.up import UP_AXES
 from pipeline.kinematics.fk import Poses, forward_kinematics
+from pipeline.kinematics.up import UP_AXES
 from pipeline.machine import package_versions
 from pipeline.mocap.amc_writer import write_amc
-from pipeline.outputs.bvh import write_bvh
 from pipeline.outputs import pages
+from pipeline.outputs.bvh import write_bvh
 from pipeline.outputs.manifest import file_entry, write_manifest
 from pipeline.outputs.tables import csv_text, write_tables
 from pipeline.rendering.plate import PLATE_STRIPS
@@ -41,8 +41,9 @@ def plots(plan: Plan, fig_dir: Path) -> list[Path]:
     if plan.original.n_frames < 2:  # a still: no time to plot
         return made
     if out.warp_curve.enabled:
-        made += figures.write_figure(figures.warp_curve_figure(plan.timemap, f"{plan.name}: time warp"),
-                                     fig_dir / "warp_curve", formats)
+        made += figures.write_figure(
+            figures.warp_curve_figure(plan.timemap, f"{plan.name}: time warp"), fig_dir / "warp_curve", formats
+        )
     if out.joint_speed.enabled:
         motions, found = analysed(plan)
         po, pw = motions["original"], motions["warped"]
@@ -65,8 +66,9 @@ def _fine_warped(plan: Plan):
     if plan.timemap.fps_out >= plan.original.fps:
         return plan.warped
     spec = dataclasses.replace(plan.warp_spec, fps=None)
-    timemap: TimeMap = (build_timemap(spec, plan.original) if spec.align_to is None
-                        else retime(plan.timemap, 1.0, plan.original.fps))
+    timemap: TimeMap = (
+        build_timemap(spec, plan.original) if spec.align_to is None else retime(plan.timemap, 1.0, plan.original.fps)
+    )
     return resample(plan.original, timemap, spec.interpolation)
 
 
@@ -77,7 +79,9 @@ def warp_files(plan: Plan, out_dir: Path) -> list[Path]:
     if plan.skeleton.bvh is not None:
         motion = write_bvh(plan.warped, warp_dir / "warped.bvh")
     else:
-        motion = write_amc(plan.warped, warp_dir / "warped.amc", comment=f"{plan.name}: the warped motion (mocap-pipeline)")
+        motion = write_amc(
+            plan.warped, warp_dir / "warped.amc", comment=f"{plan.name}: the warped motion (mocap-pipeline)"
+        )
     return [warp_dir / "timemap.csv", motion]
 
 
@@ -88,8 +92,11 @@ def analysis_files(plan: Plan, out_dir: Path) -> list[Path]:
         return []
     motions, found = analysed(plan)
     if not found.feet:
-        log.warning("%s: no foot bones found by name (foot, toe, ankle with a side); "
-                    "name them in outputs.analysis.feet for contacts", plan.name)
+        log.warning(
+            "%s: no foot bones found by name (foot, toe, ankle with a side); "
+            "name them in outputs.analysis.feet for contacts",
+            plan.name,
+        )
     folder = out_dir / "analysis"
     atomic.write_text(folder / "contacts.csv", csv_text(found.contact_rows, CONTACTS))
     made = [folder / "contacts.csv", *write_tables(found.summary_rows, SUMMARY, folder / "summary")]
@@ -103,8 +110,12 @@ def _gait(plan: Plan, motions: dict[str, Poses], found: Analysis, fig_dir: Path)
 
     if plan.original.n_frames < 2:
         return []
-    fig = figures.gait_figure(found, {k: p.fps for k, p in motions.items()},
-                              {k: p.n_frames / p.fps for k, p in motions.items()}, f"{plan.name}: foot contacts")
+    fig = figures.gait_figure(
+        found,
+        {k: p.fps for k, p in motions.items()},
+        {k: p.n_frames / p.fps for k, p in motions.items()},
+        f"{plan.name}: foot contacts",
+    )
     return figures.write_figure(fig, fig_dir / "gait", list(dict.fromkeys(plan.config.outputs.figure_formats)))
 
 
@@ -129,8 +140,11 @@ def _plate_entry(plan: Plan, result) -> dict | None:
         return None
     out = plan.job.plate.as_dict()
     if out["used"] and result.strips_rendered is not None:
-        out.update(strips=PLATE_STRIPS, strips_rendered=result.strips_rendered,
-                   seconds=round(result.timings.get("plate_s", 0.0), 3))
+        out.update(
+            strips=PLATE_STRIPS,
+            strips_rendered=result.strips_rendered,
+            seconds=round(result.timings.get("plate_s", 0.0), 3),
+        )
     return out
 
 
@@ -152,8 +166,12 @@ def write_run_manifest(plan: Plan, out_dir: Path, choice: VariantChoice, key: st
         "worker_start": result.worker_start,
         "motion": _motion_entry(plan),
         "frames": _frames_entry(plan, out_dir, result),
-        "timemap": {"n_input": plan.timemap.n_input, "n_output": plan.timemap.n_output, "curve": plan.timemap.curve,
-                    "keys": plan.timemap.keys.tolist()},
+        "timemap": {
+            "n_input": plan.timemap.n_input,
+            "n_output": plan.timemap.n_output,
+            "curve": plan.timemap.curve,
+            "keys": plan.timemap.keys.tolist(),
+        },
         "timings_s": {k: round(v, 4) for k, v in t.items()},
         "seconds_per_frame": round(t["frames_s"] / result.frames_rendered, 4) if result.frames_rendered else None,
         "outputs": [file_entry(p, out_dir) for p in result.outputs],
@@ -164,12 +182,25 @@ def write_run_manifest(plan: Plan, out_dir: Path, choice: VariantChoice, key: st
 
 def _motion_entry(plan: Plan) -> dict:
     skel = plan.skeleton
-    return {"format": "bvh" if skel.bvh is not None else "asf/amc", "frames": plan.original.n_frames,
-            "fps": plan.original.fps, "metres_per_unit": skel.unit_m, "up": plan.up, "notes": list(plan.motion_notes)}
+    return {
+        "format": "bvh" if skel.bvh is not None else "asf/amc",
+        "frames": plan.original.n_frames,
+        "fps": plan.original.fps,
+        "metres_per_unit": skel.unit_m,
+        "up": plan.up,
+        "notes": list(plan.motion_notes),
+    }
 
 
 def _frames_entry(plan: Plan, out_dir: Path, result) -> dict:
-    return {"count": len(plan.frames), "rendered": result.frames_rendered, "reused": result.frames_skipped,
-            "output_length": plan.n_output, "fps": plan.fps, "video_fps": plan.video_fps,
-            "resolution": list(plan.resolution), "spp": plan.settings.spp,
-            "files": [file_entry(out_dir / "frames" / f"frame_{int(j):05d}.png", out_dir) for j in plan.frames]}
+    return {
+        "count": len(plan.frames),
+        "rendered": result.frames_rendered,
+        "reused": result.frames_skipped,
+        "output_length": plan.n_output,
+        "fps": plan.fps,
+        "video_fps": plan.video_fps,
+        "resolution": list(plan.resolution),
+        "spp": plan.settings.spp,
+        "files": [file_entry(out_dir / "frames" / f"frame_{int(j):05d}.png", out_dir) for j in plan.frames],
+    }

@@ -24,8 +24,11 @@ WORKER_PARTS = ("mitsuba_render", "mitsuba_update", "worker_setup", "plate")
 class WorkerTime:
     """Wall and CPU seconds the workers spent, summed over their tasks, by part."""
 
-    seconds: dict[str, float] = field(default_factory=lambda: dict.fromkeys(
-        [f"{p}{s}" for p in WORKER_PARTS for s in ("_s", "_cpu_s")] + ["worker_busy_s"], 0.0))
+    seconds: dict[str, float] = field(
+        default_factory=lambda: dict.fromkeys(
+            [f"{p}{s}" for p in WORKER_PARTS for s in ("_s", "_cpu_s")] + ["worker_busy_s"], 0.0
+        )
+    )
 
     builds: int = 0  # scenes built for these tasks (one per worker process and clip)
     strips_rendered: int = 0  # background plate strips rendered, not read from the store
@@ -43,8 +46,9 @@ class ClipFeed:
     """One clip's results as they come (in any order): each is saved at once, and the clip's
     frames (reused ones read back from disk) reach its sink in output order."""
 
-    def __init__(self, prep: Prepared, writer: FrameWriter, sink: FrameSink, progress: Progress,
-                 spent: WorkerTime) -> None:
+    def __init__(
+        self, prep: Prepared, writer: FrameWriter, sink: FrameSink, progress: Progress, spent: WorkerTime
+    ) -> None:
         self.prep, self.writer, self.sink, self.progress, self.spent = prep, writer, sink, progress, spent
         self.pending: dict[int, np.ndarray] = {}  # written, waiting for an earlier frame
         self.k = 0  # the next frame (in output order) the sink wants
@@ -72,8 +76,9 @@ class ClipFeed:
         self.writer.close()
 
 
-def render_frames(prep: Prepared, results, writer: FrameWriter, sink: FrameSink, progress: Progress,
-                  spent: WorkerTime) -> None:
+def render_frames(
+    prep: Prepared, results, writer: FrameWriter, sink: FrameSink, progress: Progress, spent: WorkerTime
+) -> None:
     """Take every result of a one-clip run (see :class:`ClipFeed`), then close the writer."""
     feed = ClipFeed(prep, writer, sink, progress, spent)
     for r in results:

@@ -1,6 +1,7 @@
 """Reading the motion files a config or a warp spec names: the motion (BVH, or ASF and AMC),
-its units and up axis, and the reference a DTW warp aligns to. Config models only describe them; this module reads them, and records the
-SHA-256 of every file read (they are part of the render key)."""
+its units and up axis, and the reference a DTW warp aligns to. Config models only describe them;
+this module reads them, and records the SHA-256 of every file read (they are part of the render
+key)."""
 
 from __future__ import annotations
 
@@ -10,11 +11,11 @@ from pipeline.config.load import LoadedConfig, where
 from pipeline.config.paths import resolve_input
 from pipeline.config.warp_model import AlignTo, read_warp_file, to_spec
 from pipeline.errors import InputError
+from pipeline.kinematics.fk import forward_kinematics
+from pipeline.kinematics.up import guess_up
 from pipeline.memo import per_file
 from pipeline.mocap.amc import read_amc
 from pipeline.mocap.asf import read_asf
-from pipeline.kinematics.fk import forward_kinematics
-from pipeline.kinematics.up import guess_up
 from pipeline.mocap.bvh import UNITS_M, read_bvh
 from pipeline.mocap.motion import DEFAULT_FPS, Motion
 from pipeline.mocap.skeleton import Skeleton
@@ -69,8 +70,9 @@ def up_axis(loaded: LoadedConfig, motion: Motion) -> tuple[str, str]:
     return guess_up(forward_kinematics(motion))
 
 
-def read_reference(align: AlignTo, motion: Motion, base: Path | None, root: Path | None,
-                   located: dict) -> tuple[Motion, dict[str, str]]:
+def read_reference(
+    align: AlignTo, motion: Motion, base: Path | None, root: Path | None, located: dict
+) -> tuple[Motion, dict[str, str]]:
     """The motion ``align_to`` names (with ``motion``'s skeleton and rate unless it names its
     own) and the SHA-256 of its files; ``located``: where an error about it points."""
     skel, hashes = motion.skeleton, {}

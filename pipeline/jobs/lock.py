@@ -88,8 +88,12 @@ def run_lock(folder: Path) -> Iterator[Fence | None]:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             other = (os.pread(fd, 128, 0).decode(errors="replace").split() or ["unknown"])[0]
-            raise FolderInUse(errno.EBUSY, f"another run (PID {other}) is rendering into this folder: wait for it "
-                                           "to finish, or choose another --out-dir or name", str(folder)) from None
+            raise FolderInUse(
+                errno.EBUSY,
+                f"another run (PID {other}) is rendering into this folder: wait for it "
+                "to finish, or choose another --out-dir or name",
+                str(folder),
+            ) from None
         token = secrets.token_hex(8)
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()} {token}\n".encode(), 0)

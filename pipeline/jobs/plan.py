@@ -23,27 +23,27 @@ from numpy.typing import NDArray
 
 from pipeline.config.load import LoadedConfig, config_hash, where
 from pipeline.config.models import Camera
+from pipeline.config.scene_template import SceneTemplate, camera_presets, load_template
 from pipeline.errors import InputError
 from pipeline.geometry.capsules import CapsuleRig, build_rig, mesh_bounds
 from pipeline.geometry.radii import bone_radii
 from pipeline.jobs.inputs import display_scale, load_motions, up_axis, warp_of
-from pipeline.kinematics.up import UP_AXES
 from pipeline.kinematics.fk import Poses, forward_kinematics
+from pipeline.kinematics.up import UP_AXES
+from pipeline.machine import package_versions
 from pipeline.mocap.motion import Motion
 from pipeline.mocap.skeleton import Skeleton
-from pipeline.machine import package_versions
+from pipeline.rendering import look
 from pipeline.rendering.camera import CameraPath, CameraSpec, camera_paths
+from pipeline.rendering.denoise import NO_DENOISER, denoiser_installed
 from pipeline.rendering.job import Figure, RenderJob
 from pipeline.rendering.plate import plan_plates
-from pipeline.rendering.denoise import NO_DENOISER, denoiser_installed
 from pipeline.rendering.settings import RenderSettings
 from pipeline.rendering.variant import VariantChoice, choose_variant
-from pipeline.config.scene_template import SceneTemplate, camera_presets, load_template
-from pipeline.rendering import look
+from pipeline.rotations import matrix_to_quat, quat_multiply
 from pipeline.timewarp.resample import resample
 from pipeline.timewarp.spec import WarpSpec, warp_motion
 from pipeline.timewarp.timemap import TimeMap, from_keys, identity
-from pipeline.rotations import matrix_to_quat, quat_multiply
 
 log = logging.getLogger(__name__)
 
@@ -134,8 +134,10 @@ def camera_spec(loaded: LoadedConfig) -> CameraSpec:
     cam = loaded.config.camera
     presets = camera_presets()
     if cam.preset not in presets:
-        raise InputError(f"unknown camera preset {cam.preset!r}; expected one of {', '.join(presets)}",
-                         **where(loaded, "camera", "preset"))
+        raise InputError(
+            f"unknown camera preset {cam.preset!r}; expected one of {', '.join(presets)}",
+            **where(loaded, "camera", "preset"),
+        )
     values = presets[cam.preset] | cam.model_dump(exclude={"preset"}, exclude_none=True)
     return CameraSpec(**Camera.model_validate(values).model_dump())
 
@@ -182,8 +184,12 @@ def check_config(loaded: LoadedConfig) -> Checked:
     spec, extra = warp_of(loaded, original, UP_AXES[up])
     inputs.update(extra)
     warped, tm = _warp(loaded, original, spec)
-    played = {"original": tm if original.n_frames == 1 else from_keys([], original.n_frames, fps_in=original.fps,
-                                                                        fps_out=tm.fps_out), "warped": tm}
+    played = {
+        "original": tm
+        if original.n_frames == 1
+        else from_keys([], original.n_frames, fps_in=original.fps, fps_out=tm.fps_out),
+        "warped": tm,
+    }
     n_output = _output_length(cfg.view, played)
     frames = _frame_selection(loaded, n_output)
     _check_references(loaded, skel, n_output)
@@ -191,8 +197,21 @@ def check_config(loaded: LoadedConfig) -> Checked:
         raise InputError(NO_DENOISER, **where(loaded, "render", "denoise"))
     bone_radii(skel, cfg.view.radii, cfg.view.radius_scale, up_axis=UP_AXES[up])  # names every bone it sets
     _settings(loaded, 1 if cfg.view.layout in ("overlay", "single") else 2)
-    return Checked(skel, original, inputs, up, up_note, spec, warped, tm, played, n_output, frames, _look(loaded),
-                   camera_spec(loaded))
+    return Checked(
+        skel,
+        original,
+        inputs,
+        up,
+        up_note,
+        spec,
+        warped,
+        tm,
+        played,
+        n_output,
+        frames,
+        _look(loaded),
+        camera_spec(loaded),
+    )
 
 
 def make_plan(loaded: LoadedConfig, checked: Checked | None = None) -> Plan:
@@ -203,20 +222,49 @@ def make_plan(loaded: LoadedConfig, checked: Checked | None = None) -> Plan:
     skel, up, fps, n_output, played = c.skeleton, c.up, c.fps, c.n_output, c.played
     shown_original = resample(c.original, played["original"])
     scale = display_scale(loaded, skel)
-    poses = {"original": _hold(_to_display(forward_kinematics(shown_original), scale, up), n_output),
-             "warped": _hold(_to_display(forward_kinematics(c.warped), scale, up), n_output)}
+    poses = {
+        "original": _hold(_to_display(forward_kinematics(shown_original), scale, up), n_output),
+        "warped": _hold(_to_display(forward_kinematics(c.warped), scale, up), n_output),
+    }
     scenes = _scenes(cfg.view, poses, played, n_output)
     radii = bone_radii(skel, cfg.view.radii, cfg.view.radius_scale, up_axis=UP_AXES[up]) * scale
     # capsule ends buried in joints are left open unless a figure is drawn see-through
     rig = build_rig(skel, radii, cfg.view.joint_scale, see_through=any(p.opacity < 1.0 for sc in scenes for p in sc))
     settings = _settings(loaded, len(scenes))
     ground, cameras = _cameras(loaded, poses, scenes, rig, fps, settings, take_bounds(c.original, rig, scale, up))
-    job = RenderJob(scenes, rig, ground, cameras, c.look, settings, fps, n_output, c.frames,
-                    tuple(float(at) for _, at in c.timemap.key_frames()), cfg.render.seed, cfg.render.denoise,
-                    cfg.view.labels.counter)
+    job = RenderJob(
+        scenes,
+        rig,
+        ground,
+        cameras,
+        c.look,
+        settings,
+        fps,
+        n_output,
+        c.frames,
+        tuple(float(at) for _, at in c.timemap.key_frames()),
+        cfg.render.seed,
+        cfg.render.denoise,
+        cfg.view.labels.counter,
+    )
     job = dataclasses.replace(job, plate=plan_plates(job, cfg.render.plate))
-    return Plan(loaded, skel, c.original, c.warped, c.timemap, c.spec, fps, n_output, c.frames, job,
-                tuple(cfg.render.resolution), c.inputs, _render_key(loaded, c.inputs), up, _notes(skel, c.up_note))
+    return Plan(
+        loaded,
+        skel,
+        c.original,
+        c.warped,
+        c.timemap,
+        c.spec,
+        fps,
+        n_output,
+        c.frames,
+        job,
+        tuple(cfg.render.resolution),
+        c.inputs,
+        _render_key(loaded, c.inputs),
+        up,
+        _notes(skel, c.up_note),
+    )
 
 
 def _warp(loaded: LoadedConfig, original: Motion, spec: WarpSpec) -> tuple[Motion, TimeMap]:
@@ -230,7 +278,9 @@ def _warp(loaded: LoadedConfig, original: Motion, spec: WarpSpec) -> tuple[Motio
         return warp_motion(original, spec)
     except InputError as exc:
         if exc.path is None:
-            raise InputError(exc.message, **where(loaded, *_warp_key_of(exc.message, loaded.config.warp.keys))) from None
+            raise InputError(
+                exc.message, **where(loaded, *_warp_key_of(exc.message, loaded.config.warp.keys))
+            ) from None
         raise
 
 
@@ -239,9 +289,13 @@ def _frame_selection(loaded: LoadedConfig, n_output: int) -> NDArray[np.int64]:
     f = loaded.config.frames
     stop = n_output if f.stop is None else f.stop
     if f.start >= n_output:
-        raise InputError(f"frames.start {f.start} is past the last output frame ({n_output - 1})", **where(loaded, "frames", "start"))
+        raise InputError(
+            f"frames.start {f.start} is past the last output frame ({n_output - 1})", **where(loaded, "frames", "start")
+        )
     if stop > n_output:
-        raise InputError(f"frames.stop {stop} is past the end of the output ({n_output} frames)", **where(loaded, "frames", "stop"))
+        raise InputError(
+            f"frames.stop {stop} is past the end of the output ({n_output} frames)", **where(loaded, "frames", "stop")
+        )
     return np.arange(f.start, stop, f.stride, dtype=np.int64)
 
 
@@ -259,8 +313,15 @@ def _scenes(view, poses: dict[str, Poses], played: dict[str, TimeMap], n_output:
 
     def figure(key: str, opacity: float = 1.0) -> Figure:
         tm = played[key]
-        return Figure(key, getattr(view.labels, key), getattr(view.colors, key), opacity, poses[key],
-                      tm.times[np.minimum(j, tm.n_output - 1)], j >= tm.n_output)
+        return Figure(
+            key,
+            getattr(view.labels, key),
+            getattr(view.colors, key),
+            opacity,
+            poses[key],
+            tm.times[np.minimum(j, tm.n_output - 1)],
+            j >= tm.n_output,
+        )
 
     if view.layout == "side_by_side":
         return [[figure("original")], [figure("warped")]]
@@ -275,16 +336,25 @@ def _settings(loaded: LoadedConfig, n_scenes: int) -> RenderSettings:
     w, h = r.resolution
     panel_w = w // n_scenes
     if panel_w % 2:
-        raise InputError(f"render.resolution width {w} splits into panels of odd width {panel_w}; use a multiple of 4",
-                         **where(loaded, "render", "resolution"))
+        raise InputError(
+            f"render.resolution width {w} splits into panels of odd width {panel_w}; use a multiple of 4",
+            **where(loaded, "render", "resolution"),
+        )
     return RenderSettings(panel_w, h, r.spp, r.integrator, r.max_depth, r.sampler)
 
 
 Box = tuple[NDArray[np.float64], NDArray[np.float64]]  # (lo, hi) corners, (3,) each
 
 
-def _cameras(loaded: LoadedConfig, poses: dict[str, Poses], scenes: list[list[Figure]], rig: CapsuleRig, fps: float,
-             settings: RenderSettings, take: Box) -> tuple[float, list[CameraPath]]:
+def _cameras(
+    loaded: LoadedConfig,
+    poses: dict[str, Poses],
+    scenes: list[list[Figure]],
+    rig: CapsuleRig,
+    fps: float,
+    settings: RenderSettings,
+    take: Box,
+) -> tuple[float, list[CameraPath]]:
     """The floor's height and a camera path per scene.
 
     A camera that stays put (``fixed``, ``orbit``) frames ``take``, the box of the whole input
@@ -295,14 +365,17 @@ def _cameras(loaded: LoadedConfig, poses: dict[str, Poses], scenes: list[list[Fi
     bounds_of = {k: mesh_bounds(rig, p) for k, p in poses.items()}
     ground = float(min(take[0][1], *(b[0][1] for b in bounds_of.values())))  # the display is Y-up (_to_display)
     roots = [np.mean([p.poses.root_position for p in sc], axis=0) for sc in scenes]
-    bounds = [(np.min([bounds_of[p.key][0] for p in sc], axis=0), np.max([bounds_of[p.key][1] for p in sc], axis=0))
-              for sc in scenes]
+    bounds = [
+        (np.min([bounds_of[p.key][0] for p in sc], axis=0), np.max([bounds_of[p.key][1] for p in sc], axis=0))
+        for sc in scenes
+    ]
     spec = camera_spec(loaded)
     if spec.mode in ("fixed", "orbit"):
         bounds = [take] * len(scenes)
     reach = max(_reach(p.poses, rig) for sc in scenes for p in sc)
-    return ground, camera_paths(spec, roots, bounds, reach, fps, settings.width / settings.height,
-                                shared=len(scenes) > 1)
+    return ground, camera_paths(
+        spec, roots, bounds, reach, fps, settings.width / settings.height, shared=len(scenes) > 1
+    )
 
 
 def take_bounds(original: Motion, rig: CapsuleRig, scale: float, up: str, chunk: int = 4096) -> Box:
@@ -310,9 +383,11 @@ def take_bounds(original: Motion, rig: CapsuleRig, scale: float, up: str, chunk:
     ``chunk`` frames at a time (a long take's poses would not fit in memory at once)."""
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for a in range(0, original.n_frames, chunk):
-        channels = original.channels[a:a + chunk].copy()
+        channels = original.channels[a : a + chunk].copy()
         channels.setflags(write=False)
-        part = Motion(original.skeleton, channels, original.frame_ids[a:a + chunk].copy(), original.fps, original.source)
+        part = Motion(
+            original.skeleton, channels, original.frame_ids[a : a + chunk].copy(), original.fps, original.source
+        )
         b = mesh_bounds(rig, _to_display(forward_kinematics(part), scale, up))
         lo, hi = np.minimum(lo, b[0]), np.maximum(hi, b[1])
     return lo, hi
@@ -362,7 +437,8 @@ def to_look(t: SceneTemplate) -> look.Look:
         environment=look.Environment(look.Sky(**env.sky.model_dump()), look.Sun(**env.sun.model_dump()), env.exposure),
         ground=look.Ground(g.pattern, tuple(g.colors), g.tile, g.line_width, g.size),
         material=look.Material(**t.material.model_dump()),
-        background=t.background)
+        background=t.background,
+    )
 
 
 def _key_path(dotted: str) -> tuple:
@@ -375,18 +451,25 @@ def _check_references(loaded: LoadedConfig, skel, n_output: int) -> None:
     ``validate`` says so, not a render minutes later."""
     joint = loaded.config.outputs.joint_speed.joint
     if joint is not None and joint not in skel.bone_names:
-        raise InputError(f"unknown bone {joint!r}; expected one of the skeleton's: {', '.join(skel.bone_names[:12])}"
-                         f"{' ...' if len(skel.bone_names) > 12 else ''}", **where(loaded, "outputs", "joint_speed", "joint"))
+        raise InputError(
+            f"unknown bone {joint!r}; expected one of the skeleton's: {', '.join(skel.bone_names[:12])}"
+            f"{' ...' if len(skel.bone_names) > 12 else ''}",
+            **where(loaded, "outputs", "joint_speed", "joint"),
+        )
     for foot, bones in (loaded.config.outputs.analysis.feet or {}).items():
         for i, bone in enumerate(bones):
             if bone not in skel.bone_names:
-                raise InputError(f"unknown bone {bone!r} for foot {foot!r}; expected one of the skeleton's: "
-                                 f"{', '.join(skel.bone_names[:12])}{' ...' if len(skel.bone_names) > 12 else ''}",
-                                 **where(loaded, "outputs", "analysis", "feet", foot, i))
+                raise InputError(
+                    f"unknown bone {bone!r} for foot {foot!r}; expected one of the skeleton's: "
+                    f"{', '.join(skel.bone_names[:12])}{' ...' if len(skel.bone_names) > 12 else ''}",
+                    **where(loaded, "outputs", "analysis", "feet", foot, i),
+                )
     for i, j in enumerate(loaded.config.check.frames or ()):
         if j >= n_output:
-            raise InputError(f"check frame {j} is outside the output (frames 0..{n_output - 1})",
-                             **where(loaded, "check", "frames", i))
+            raise InputError(
+                f"check frame {j} is outside the output (frames 0..{n_output - 1})",
+                **where(loaded, "check", "frames", i),
+            )
 
 
 def _reach(poses: Poses, rig: CapsuleRig) -> float:

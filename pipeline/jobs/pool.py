@@ -54,8 +54,11 @@ def start_method() -> str:
     Dr.Jit (a fork then copies nothing that needs its threads), ``"spawn"`` otherwise (Dr.Jit's
     thread pool and LLVM state do not survive a fork, and macOS's system libraries are not
     fork-safe)."""
-    if sys.platform.startswith("linux") and "drjit" not in sys.modules \
-            and "fork" in multiprocessing.get_all_start_methods():
+    if (
+        sys.platform.startswith("linux")
+        and "drjit" not in sys.modules
+        and "fork" in multiprocessing.get_all_start_methods()
+    ):
         return "fork"
     return "spawn"
 
@@ -94,8 +97,15 @@ def _portable(exc: BaseException) -> BaseException:
         return RuntimeError(f"{type(exc).__name__}: {exc}")
 
 
-def _worker_main(conn: Connection, lifeline: Connection, parent: int, work: Callable, initializer: Callable | None,
-                 initargs: tuple | None, inherited: tuple[Connection, ...]) -> None:
+def _worker_main(
+    conn: Connection,
+    lifeline: Connection,
+    parent: int,
+    work: Callable,
+    initializer: Callable | None,
+    initargs: tuple | None,
+    inherited: tuple[Connection, ...],
+) -> None:
     """A worker: set up, then answer each task number from ``conn`` until :data:`STOP` or end of
     file. ``inherited``: the parent's pipe ends a fork copied here, closed so that only the parent
     holds them (the lifeline's writing end among them)."""
@@ -163,8 +173,17 @@ class WorkerPool:
     in the order the tasks finish, and raises what a task raised; :meth:`close` (or leaving a
     ``with`` block) stops the workers."""
 
-    def __init__(self, work: Callable, tasks, n: int, initializer: Callable | None = None,
-                 initargs: tuple = (), method: str | None = None, depth: int = 2, name: str = "worker") -> None:
+    def __init__(
+        self,
+        work: Callable,
+        tasks,
+        n: int,
+        initializer: Callable | None = None,
+        initargs: tuple = (),
+        method: str | None = None,
+        depth: int = 2,
+        name: str = "worker",
+    ) -> None:
         self.method = method or start_method()
         self.name = name  # what the processes are called, here and in messages
         self.todo = deque(tasks)
@@ -198,8 +217,12 @@ class WorkerPool:
             for _ in range(n):
                 mine, theirs = ctx.Pipe()
                 inherited = tuple(parent_ends + [mine]) if self.method == "fork" else ()
-                p = ctx.Process(target=_worker_main, args=(theirs, lifeline_in, os.getpid(), *code, inherited),
-                                daemon=True, name=self.name)
+                p = ctx.Process(
+                    target=_worker_main,
+                    args=(theirs, lifeline_in, os.getpid(), *code, inherited),
+                    daemon=True,
+                    name=self.name,
+                )
                 p.start()
                 self.workers.append(_Worker(p, mine))
                 theirs.close()

@@ -82,12 +82,18 @@ def onion_key(plan: Plan, frame_key_: str) -> str:
     """What the onion-skin still must carry to be reused: the frames' key (motion, warp, view,
     camera, scene, render settings, variant), its own settings and the frame range it spans."""
     o = plan.config.outputs.onion_skin
-    return config_hash({"frames": frame_key_, "onion": o.model_dump(mode="json", exclude={"enabled"}),
-                        "range": [int(plan.frames[0]), int(plan.frames[-1])]})
+    return config_hash(
+        {
+            "frames": frame_key_,
+            "onion": o.model_dump(mode="json", exclude={"enabled"}),
+            "range": [int(plan.frames[0]), int(plan.frames[-1])],
+        }
+    )
 
 
-def done_frames(plan: Plan, files: FrameFiles, key: str, plate: str | None = None,
-                among: set[int] | None = None) -> set[int]:
+def done_frames(
+    plan: Plan, files: FrameFiles, key: str, plate: str | None = None, among: set[int] | None = None
+) -> set[int]:
     """Frames (of ``among``, default all) whose files exist and carry ``key`` (and ``plate``;
     complete by construction: writes are atomic)."""
     if plate == UNPROVEN:
@@ -150,5 +156,9 @@ def forget_other_run(plan: Plan, out_dir: Path) -> None:
 def warn_gif_memory(plan: Plan) -> None:
     n_gif, gif_bytes = gif_frames_bytes(plan)
     if gif_bytes > GIF_MEMORY_WARNING:
-        log.warning("the GIF keeps its %d frames in memory until the end (up to %.1f GB); lower outputs.gif.fps or "
-                    "outputs.gif.width, render fewer frames, or set outputs.gif: false", n_gif, gif_bytes / 1e9)
+        log.warning(
+            "the GIF keeps its %d frames in memory until the end (up to %.1f GB); lower outputs.gif.fps or "
+            "outputs.gif.width, render fewer frames, or set outputs.gif: false",
+            n_gif,
+            gif_bytes / 1e9,
+        )

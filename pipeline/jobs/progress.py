@@ -25,12 +25,19 @@ class Progress:
     def __enter__(self) -> Progress:
         if self.tty:
             from rich.console import Console  # rich takes a twentieth of a second; only a terminal shows a bar
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress as RichProgress, TextColumn, \
-                TimeElapsedColumn, TimeRemainingColumn
+            from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+            from rich.progress import Progress as RichProgress
 
-            self._bar = RichProgress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                                     TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
-                                     console=Console(file=self.stream), transient=False)
+            self._bar = RichProgress(
+                TextColumn("{task.description}"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TimeElapsedColumn(),
+                TextColumn("ETA"),
+                TimeRemainingColumn(),
+                console=Console(file=self.stream),
+                transient=False,
+            )
             self._bar.start()
             self._task = self._bar.add_task(self.description, total=self.total)
         return self
@@ -47,8 +54,9 @@ class Progress:
         if pct >= self._next_pct or now - self._last > 15 or self.done == self.total:
             elapsed = now - self._t0
             eta = elapsed / self.done * (self.total - self.done) if self.done else float("nan")
-            self.stream.write(f"{self.description}: {self.done}/{self.total} ({pct:.0f}%), {elapsed:.1f} s elapsed, "
-                              f"ETA {eta:.1f} s\n")
+            self.stream.write(
+                f"{self.description}: {self.done}/{self.total} ({pct:.0f}%), {elapsed:.1f} s elapsed, ETA {eta:.1f} s\n"
+            )
             self.stream.flush()
             self._last = now
             while self._next_pct <= pct:

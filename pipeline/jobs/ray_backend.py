@@ -63,8 +63,12 @@ def connect(address: str | None) -> None:
         return
     # short, under /tmp: Ray's socket paths must fit in 107 bytes
     folder = tempfile.mkdtemp(prefix=f"mocap-ray-{os.getpid()}-", dir="/tmp" if os.path.isdir("/tmp") else None)
-    reaper = subprocess.Popen([sys.executable, "-m", "pipeline.jobs.ray_reaper", folder], stdin=subprocess.PIPE,
-                              env={k: v for k, v in os.environ.items() if k != "RAY_TMPDIR"}, start_new_session=True)
+    reaper = subprocess.Popen(
+        [sys.executable, "-m", "pipeline.jobs.ray_reaper", folder],
+        stdin=subprocess.PIPE,
+        env={k: v for k, v in os.environ.items() if k != "RAY_TMPDIR"},
+        start_new_session=True,
+    )
     _process["reaper"] = reaper  # its pipe stays open as long as this process lives
     os.environ["RAY_TMPDIR"] = folder  # Ray's public setting for its temp folder; every cluster process inherits it
     ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False)
@@ -79,7 +83,7 @@ def segments(frames: list[int], slots: int, size: int | None = None) -> list[lis
     if not frames:
         return []
     size = size or max(SEGMENT_MIN, math.ceil(len(frames) / (SEGMENTS_PER_SLOT * max(slots, 1))))
-    return [frames[i:i + size] for i in range(0, len(frames), size)]
+    return [frames[i : i + size] for i in range(0, len(frames), size)]
 
 
 def _set_up(choice: VariantChoice) -> None:
@@ -129,8 +133,13 @@ def render_segment(prep: Prepared, frames: list[int]) -> dict:
             rendered.append(j)
     finally:
         writer.close()
-    return {"frames": list(frames), "rendered": rendered, "built": built, "pid": os.getpid(),
-            "seconds": time.perf_counter() - t0}
+    return {
+        "frames": list(frames),
+        "rendered": rendered,
+        "built": built,
+        "pid": os.getpid(),
+        "seconds": time.perf_counter() - t0,
+    }
 
 
 @ray.remote(max_retries=3)
@@ -167,10 +176,21 @@ def encode_clip(prep: Prepared, *done: dict) -> dict:
     onion = prep.onion_path if prep.plan.config.outputs.onion_skin.enabled else None  # a task of its own wrote it
     made = finish.after_frames_with_plots(prep.plan, prep.out_dir, sink, onion)
     pids = {d["pid"] for d in done}
-    result = RunResult(prep.out_dir, len(prep.order), len(prep.todo), len(prep.done), workers=len(pids),
-                       outputs=made, variant=prep.choice.variant, worker_start="ray")
-    result.timings = {"frames_s": sum(d["seconds"] for d in done), "finish_s": time.perf_counter() - t0,
-                      "total_s": time.perf_counter() - t0 + sum(d["seconds"] for d in done)}
+    result = RunResult(
+        prep.out_dir,
+        len(prep.order),
+        len(prep.todo),
+        len(prep.done),
+        workers=len(pids),
+        outputs=made,
+        variant=prep.choice.variant,
+        worker_start="ray",
+    )
+    result.timings = {
+        "frames_s": sum(d["seconds"] for d in done),
+        "finish_s": time.perf_counter() - t0,
+        "total_s": time.perf_counter() - t0 + sum(d["seconds"] for d in done),
+    }
     finish.write_run_manifest(prep.plan, prep.out_dir, prep.choice, prep.key, result)
     return {"outputs": [str(p) for p in made], "timings": result.timings}
 
@@ -182,8 +202,10 @@ def submit(preps: list[Prepared], segment_frames: int | None = None):
     plans = []
     for prep in preps:
         shared = ray.put(prep)
-        parts = [render_segment.options(num_cpus=per_task).remote(shared, seg)
-                 for seg in segments(prep.todo, slots, segment_frames)]
+        parts = [
+            render_segment.options(num_cpus=per_task).remote(shared, seg)
+            for seg in segments(prep.todo, slots, segment_frames)
+        ]
         if prep.render_onion:
             parts.append(render_onion.options(num_cpus=per_task).remote(shared))
         # no CPU reserved: the encode overlaps the next clip's segments, as the local backend's does

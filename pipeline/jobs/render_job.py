@@ -37,7 +37,6 @@ from pipeline.jobs.writer import FrameWriter
 from pipeline.outputs import pages
 from pipeline.outputs.manifest import MANIFEST
 
-
 log = logging.getLogger(__name__)
 
 
@@ -52,7 +51,9 @@ class RunResult:
     timings: dict[str, float] = field(default_factory=dict)
     variant: str = ""
     worker_start: str = "none"  # how worker processes started: fork, spawn, or none (this process rendered)
-    strips_rendered: int | None = None  # plate strips this run rendered (others: read from the store); None: not counted (Ray)
+    strips_rendered: int | None = (
+        None  # plate strips this run rendered (others: read from the store); None: not counted (Ray)
+    )
 
     @property
     def manifest(self) -> Path:
@@ -109,8 +110,14 @@ class _Run:
         atomic.remove_partials(*run_folders(self.prep.out_dir))
 
 
-def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, force: bool = False,
-        show_progress: bool = True, threads: int | None = None) -> RunResult:
+def run(
+    loaded: LoadedConfig,
+    out_root: Path,
+    n_workers: int | None = None,
+    force: bool = False,
+    show_progress: bool = True,
+    threads: int | None = None,
+) -> RunResult:
     """Render ``loaded`` into ``out_root/<name>/``; see the module docstring."""
     t_start, cpu_start = time.perf_counter(), cpu_seconds()
     plan = make_plan(loaded)
@@ -122,10 +129,21 @@ def run(loaded: LoadedConfig, out_root: Path, n_workers: int | None = None, forc
             (log.warning if " guessed: " in note else log.info)("%s: %s", plan.name, note)
         prep = prepare(plan, choice, out_dir, force, fence)
         n_workers = default_workers() if n_workers is None else n_workers
-        log.info("%s: %d frames, %d already rendered, %d to render with %d worker(s), %s", plan.name, len(prep.order),
-                 len(prep.done), len(prep.todo), n_workers, choice.variant)
-        state = _Run(prep, t_start, cpu_start, RunResult(out_dir, len(prep.order), len(prep.todo), len(prep.done),
-                                                         workers=0, variant=choice.variant))
+        log.info(
+            "%s: %d frames, %d already rendered, %d to render with %d worker(s), %s",
+            plan.name,
+            len(prep.order),
+            len(prep.done),
+            len(prep.todo),
+            n_workers,
+            choice.variant,
+        )
+        state = _Run(
+            prep,
+            t_start,
+            cpu_start,
+            RunResult(out_dir, len(prep.order), len(prep.todo), len(prep.done), workers=0, variant=choice.variant),
+        )
         state.timings["startup_s"] = time.perf_counter() - t_start
         if not prep.render_onion and plan.config.outputs.onion_skin.enabled:
             state.made.append(prep.onion_path)  # the same still as last time

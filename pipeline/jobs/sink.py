@@ -68,11 +68,23 @@ class FrameSink:
         moving = len(plan.frames) > 1  # one frame (a still) makes no video
         if not moving and (out.video.enabled or out.gif.enabled):
             log.warning("%s: one frame, so no MP4 or GIF: the frame and the figures are the outputs", plan.name)
-        self.mp4 = Mp4Writer(out_dir / f"{plan.name}.mp4", plan.video_fps, out.video.crf, out.video.preset) \
-            if out.video.enabled and moving else None
+        self.mp4 = (
+            Mp4Writer(out_dir / f"{plan.name}.mp4", plan.video_fps, out.video.crf, out.video.preset)
+            if out.video.enabled and moving
+            else None
+        )
         self.gif_step = gif_step(plan)
-        self.gif = GifWriter(out_dir / f"{plan.name}.gif", plan.video_fps / self.gif_step, out.gif.width, out.gif.hold,
-                             gif_palette_frames(plan)) if out.gif.enabled and moving else None
+        self.gif = (
+            GifWriter(
+                out_dir / f"{plan.name}.gif",
+                plan.video_fps / self.gif_step,
+                out.gif.width,
+                out.gif.hold,
+                gif_palette_frames(plan),
+            )
+            if out.gif.enabled and moving
+            else None
+        )
         cs = out.contact_sheet
         n = len(plan.frames)
         self.every = cs.every or max(1, math.ceil(n / cs.columns))

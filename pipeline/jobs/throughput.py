@@ -17,9 +17,8 @@ import subprocess
 import sys
 
 from pipeline import atomic
-from pipeline.machine import pixel_identity
+from pipeline.machine import package_versions, pixel_identity
 from pipeline.rendering.variant import VariantChoice, cache_dir
-from pipeline.machine import package_versions
 
 log = logging.getLogger(__name__)
 
@@ -41,7 +40,6 @@ print(320 * 96 * 8 / best)
 
 
 def _key(choice: VariantChoice) -> str:
-
     who = pixel_identity(choice.variant, choice.llvm_version, package_versions())
     return json.dumps({**who, "cores": os.cpu_count(), "calibration": CALIBRATION}, sort_keys=True)
 
@@ -58,8 +56,12 @@ def samples_per_second(choice: VariantChoice, timeout: float = 120.0) -> float |
     if isinstance(known, dict) and isinstance(known.get(key), (int, float)):
         return float(known[key])
     try:
-        r = subprocess.run([sys.executable, "-c", CALIBRATE, json.dumps(choice.as_dict())], capture_output=True,
-                           text=True, timeout=timeout)
+        r = subprocess.run(
+            [sys.executable, "-c", CALIBRATE, json.dumps(choice.as_dict())],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
         rate = float(r.stdout.strip().splitlines()[-1]) if r.returncode == 0 else None
     except (subprocess.TimeoutExpired, ValueError, IndexError):
         rate = None

@@ -12,8 +12,8 @@ end with the parent, however it ends.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
 from collections import OrderedDict
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,16 +21,27 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.clock import Spent, now
+from pipeline.jobs.plan import camera_spec
 from pipeline.jobs.pool import WorkerDied, WorkerPool, start_method
 from pipeline.outputs.images import read_attributes
 from pipeline.outputs.integrity import is_whole
 from pipeline.rendering.plate_source import PlateSource
 from pipeline.rendering.plate_store import PlateStore, where_made
 from pipeline.rendering.variant import VariantChoice, apply_variant
-from pipeline.jobs.plan import camera_spec
 
-__all__ = ["ONION", "PLATE_ATTR", "RENDER_KEY_ATTR", "FrameFiles", "RenderPool", "Rendered", "WorkerDied", "carries_key", "init",
-           "start_method", "work"]
+__all__ = [
+    "ONION",
+    "PLATE_ATTR",
+    "RENDER_KEY_ATTR",
+    "FrameFiles",
+    "RenderPool",
+    "Rendered",
+    "WorkerDied",
+    "carries_key",
+    "init",
+    "start_method",
+    "work",
+]
 
 RENDER_KEY_ATTR = "mocap:render_key"
 PLATE_ATTR = "mocap:plate"  # the checksum of the background plates a frame was composited on
@@ -127,8 +138,20 @@ def work(task) -> Rendered:
     renderer, setup, built = _renderer(clip)
     frame = renderer.frame(int(j))
     linear = frame.linear if _worker["want_linear"][clip] else None
-    return Rendered(int(j), frame.image, linear, frame.render, frame.update, Spent.since(mark), setup, clip, built,
-                    frame.plate, frame.strips_rendered, frame.plate_checksum)
+    return Rendered(
+        int(j),
+        frame.image,
+        linear,
+        frame.render,
+        frame.update,
+        Spent.since(mark),
+        setup,
+        clip,
+        built,
+        frame.plate,
+        frame.strips_rendered,
+        frame.plate_checksum,
+    )
 
 
 def _renderer(clip: int):
@@ -155,8 +178,9 @@ class RenderPool:
     ``with`` block) stops the workers.
     """
 
-    def __init__(self, plan, choice, n_workers: int, want_linear: bool, tasks: list[int],
-                 threads: int | None = None) -> None:
+    def __init__(
+        self, plan, choice, n_workers: int, want_linear: bool, tasks: list[int], threads: int | None = None
+    ) -> None:
         n = max(1, min(n_workers, len(tasks)))
         threads = threads or max(1, (os.cpu_count() or 1) // n)
         self.size, self.threads, self.tasks = n, threads, list(tasks)
@@ -164,8 +188,9 @@ class RenderPool:
         if n == 1:
             init(plan, choice, threads, want_linear)
         else:
-            self.pool = WorkerPool(work, self.tasks, n, init, (plan, choice, threads, want_linear),
-                                   name="render worker")
+            self.pool = WorkerPool(
+                work, self.tasks, n, init, (plan, choice, threads, want_linear), name="render worker"
+            )
 
     @property
     def in_process(self) -> bool:

@@ -24,8 +24,14 @@ class FrameWriter:
     :meth:`save` is for use (the benchmarks time frames with it). ``guard`` is called before each
     write and stops the writer by raising (a Ray task's :meth:`~pipeline.jobs.lock.Fence.check`)."""
 
-    def __init__(self, files: FrameFiles, key: str, sink: FrameSink | None, depth: int = 8,
-                 guard: Callable[[], None] | None = None) -> None:
+    def __init__(
+        self,
+        files: FrameFiles,
+        key: str,
+        sink: FrameSink | None,
+        depth: int = 8,
+        guard: Callable[[], None] | None = None,
+    ) -> None:
         self.files, self.key, self.sink, self.guard = files, key, sink, guard
         self.queue: queue.Queue = queue.Queue(maxsize=depth)
         self.error: BaseException | None = None

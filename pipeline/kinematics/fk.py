@@ -80,12 +80,12 @@ class Poses:
     def __getitem__(self, frames) -> Poses:
         """The poses of some frames (an index array or a slice)."""
         sel = np.atleast_1d(np.arange(self.n_frames)[frames])
-        return Poses(self.skeleton, self.start[sel], self.end[sel], self.orientation[sel], self.fps, self.frame_ids[sel])
+        return Poses(
+            self.skeleton, self.start[sel], self.end[sel], self.orientation[sel], self.fps, self.frame_ids[sel]
+        )
 
 
-def compose_groups(
-    groups, channels_t: NDArray[np.float64], axes: NDArray[np.float64]
-) -> NDArray[np.float64]:
+def compose_groups(groups, channels_t: NDArray[np.float64], axes: NDArray[np.float64]) -> NDArray[np.float64]:
     """``(4, R, F)`` rotation channels composed as turns about ``axes[j]``'s columns.
 
     ``groups`` are ``(seq, bones, chans)`` as in ``Skeleton.rotation_groups``; ``R`` is the sum

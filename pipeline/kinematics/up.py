@@ -22,4 +22,7 @@ def guess_up(poses: Poses, samples: int = 64) -> tuple[str, str]:
     low, high = np.percentile(points, [10, 90], axis=1)  # (S, 3) each
     extent = np.median(high - low, axis=0)  # (3,) metres
     up = "z" if extent[2] > extent[1] else "y"
-    return up, f"up guessed: {up} (the middle 80 % of the joints span {extent[1]:.2f} m along Y, {extent[2]:.2f} m along Z)"
+    return (
+        up,
+        f"up guessed: {up} (the middle 80 % of the joints span {extent[1]:.2f} m along Y, {extent[2]:.2f} m along Z)",
+    )

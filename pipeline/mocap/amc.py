@@ -41,10 +41,10 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from pipeline import limits
 from pipeline.errors import InputError
 from pipeline.mocap.motion import DEFAULT_FPS, Motion
 from pipeline.mocap.skeleton import ROTATION_DOFS, Skeleton
-from pipeline import limits
 from pipeline.mocap.text import decode, parse_float, text_bytes
 
 log = logging.getLogger(__name__)
@@ -184,8 +184,10 @@ def _parse_body(data: bytes, body_start: int, skel: Skeleton, keywords: list[str
             raise _Located(line + exc.body_line, exc.message) from None
         if n and len(ids) and ids[0] <= frame_ids[n - 1]:
             what = "duplicate" if ids[0] == frame_ids[n - 1] else "decreasing"
-            raise _Located(line + int(lines[0]), f"{what} frame number {ids[0]} after {frame_ids[n - 1]}; "
-                                                 "expected frame numbers that increase")
+            raise _Located(
+                line + int(lines[0]),
+                f"{what} frame number {ids[0]} after {frame_ids[n - 1]}; expected frame numbers that increase",
+            )
         if len(pieces) == 1:
             channels, frame_ids, present, frame_lines = ch, ids, pres, lines
             n = len(ids)
@@ -196,10 +198,11 @@ def _parse_body(data: bytes, body_start: int, skel: Skeleton, keywords: list[str
             present, frame_lines = np.empty((room, pres.shape[1]), dtype=bool), np.empty(room, dtype=np.int64)
         if n + len(ids) > len(frame_ids):  # frames shorter than the first piece's: grow
             grow = n + len(ids) + len(frame_ids) // 2
-            channels, frame_ids, present, frame_lines = (np.resize(a, (grow, *a.shape[1:])) for a in
-                                                         (channels, frame_ids, present, frame_lines))
+            channels, frame_ids, present, frame_lines = (
+                np.resize(a, (grow, *a.shape[1:])) for a in (channels, frame_ids, present, frame_lines)
+            )
         for whole, part in ((channels, ch), (frame_ids, ids), (present, pres), (frame_lines, lines + line)):
-            whole[n:n + len(ids)] = part
+            whole[n : n + len(ids)] = part
         n += len(ids)
         line += data.count(b"\n", start, end)
     for a in (channels, frame_ids, present, frame_lines):
@@ -216,17 +219,24 @@ def _hold_missing(channels, present, skel: Skeleton, fully: bool, frame_ids, fra
     movable = np.diff(skel.channel_offsets) > 0
     never = movable & ~present.any(axis=0)
     if n_frames and np.any(never):
-        log.warning("no frame gives bone(s) %s; they keep the rest pose",
-                    ", ".join(skel.bone_names[j] for j in np.flatnonzero(never)))
+        log.warning(
+            "no frame gives bone(s) %s; they keep the rest pose",
+            ", ".join(skel.bone_names[j] for j in np.flatnonzero(never)),
+        )
     partial = movable & present.any(axis=0) & ~present.all(axis=0)
     if not np.any(partial):
         return
     j = int(np.flatnonzero(partial)[0])
     f = int(np.argmin(present[:, j]))
     if fully:
-        raise _Located(int(frame_lines[f]), f"frame {frame_ids[f]} has no line for bone {skel.bone_names[j]!r}; "
-                                            "expected every bone with dofs in every frame (the file says :FULLY-SPECIFIED)")
-    log.info("some frames omit bones (first: %s in frame %d); they hold their last value", skel.bone_names[j], frame_ids[f])
+        raise _Located(
+            int(frame_lines[f]),
+            f"frame {frame_ids[f]} has no line for bone {skel.bone_names[j]!r}; "
+            "expected every bone with dofs in every frame (the file says :FULLY-SPECIFIED)",
+        )
+    log.info(
+        "some frames omit bones (first: %s in frame %d); they hold their last value", skel.bone_names[j], frame_ids[f]
+    )
     for j in np.flatnonzero(partial):
         sl = skel.channel_slice(int(j))
         last = np.maximum.accumulate(np.where(present[:, j], np.arange(n_frames), -1))
@@ -252,8 +262,11 @@ def _three_dof_layouts(skel: Skeleton, path: str) -> tuple[Skeleton, Skeleton, N
             canon_limits.append(skel.limits[j])
             continue
         if rot != sorted(rot):
-            raise InputError(f"bone {skel.bone_names[j]!r} has dof order {' '.join(dofs)}; :FORCE-ALL-JOINTS-BE-3DOF "
-                             "needs rotations listed in x, y, z order to widen them", path)
+            raise InputError(
+                f"bone {skel.bone_names[j]!r} has dof order {' '.join(dofs)}; :FORCE-ALL-JOINTS-BE-3DOF "
+                "needs rotations listed in x, y, z order to widen them",
+                path,
+            )
         missing = [d for d in ROTATION_DOFS if d not in rot]
         fd = tuple(dofs) + tuple(missing)
         it = iter(sorted(d for d in fd if d in ROTATION_DOFS))
@@ -265,10 +278,16 @@ def _three_dof_layouts(skel: Skeleton, path: str) -> tuple[Skeleton, Skeleton, N
         canon_limits.append(lim[[fd.index(d) for d in cd]])
     file_skel = skel.replace(dofs=tuple(file_dofs), limits=tuple(file_limits))
     canon_skel = skel.replace(dofs=tuple(canon_dofs), limits=tuple(canon_limits))
-    columns = np.concatenate([
-        canon_skel.channel_offsets[j] + np.array([cd.index(d) for d in fd], dtype=np.int64)
-        for j, (fd, cd) in enumerate(zip(file_dofs, canon_dofs))
-    ]) if file_dofs else np.zeros(0, dtype=np.int64)
+    columns = (
+        np.concatenate(
+            [
+                canon_skel.channel_offsets[j] + np.array([cd.index(d) for d in fd], dtype=np.int64)
+                for j, (fd, cd) in enumerate(zip(file_dofs, canon_dofs))
+            ]
+        )
+        if file_dofs
+        else np.zeros(0, dtype=np.int64)
+    )
     return file_skel, canon_skel, columns
 
 
@@ -333,14 +352,19 @@ class _Body:
         lead_byte = text[lead_pos]
         is_keyword = lead_byte == ord(":")
         if np.any(is_keyword):
-            raise _Located(int(used[np.argmax(is_keyword)]), "unexpected keyword among the frames; expected it before the first frame")
+            raise _Located(
+                int(used[np.argmax(is_keyword)]),
+                "unexpected keyword among the frames; expected it before the first frame",
+            )
         is_name_line = _NAME_START[lead_byte]
         frame_lines = used[~is_name_line]
         bone_lines = used[is_name_line]
         multi = self.per_line[frame_lines] != 1
         if np.any(multi):
-            raise _Located(int(frame_lines[np.argmax(multi)]),
-                           "expected a frame number alone on its line, or a bone name followed by its values")
+            raise _Located(
+                int(frame_lines[np.argmax(multi)]),
+                "expected a frame number alone on its line, or a bone name followed by its values",
+            )
         if len(bone_lines) and (not len(frame_lines) or bone_lines[0] < frame_lines[0]):
             raise _Located(int(bone_lines[0]), "expected a frame number before the first bone line")
         name_tok = self.line_first[bone_lines]
@@ -349,7 +373,9 @@ class _Body:
             is_name_tok = np.zeros(len(self.tok_s), dtype=bool)
             is_name_tok[name_tok] = True
             k = int(np.argmax(_NAME_START[text[self.tok_s]] & ~is_name_tok))
-            raise _Located(self.line_of(self.tok_s[k]), f"expected a number, got {self.token_text(int(self.tok_s[k]))!r}")
+            raise _Located(
+                self.line_of(self.tok_s[k]), f"expected a number, got {self.token_text(int(self.tok_s[k]))!r}"
+            )
 
         ns = self.tok_s[name_tok]
         w0, w1, lengths = self._name_words(ns, bone_lines)
@@ -368,8 +394,10 @@ class _Body:
         if np.any(step <= 0):
             k = int(np.argmax(step <= 0))
             what = "duplicate" if step[k] == 0 else "decreasing"
-            raise _Located(int(frame_lines[k + 1]),
-                           f"{what} frame number {frame_ids[k + 1]} after {frame_ids[k]}; expected frame numbers that increase")
+            raise _Located(
+                int(frame_lines[k + 1]),
+                f"{what} frame number {frame_ids[k + 1]} after {frame_ids[k]}; expected frame numbers that increase",
+            )
 
         n_vals = self.per_line[bone_lines] - 1
         per_frame = self._uniform_frames(w0, w1, lengths, frame_lines, bone_lines)
@@ -442,7 +470,9 @@ class _Body:
             if value is None or not np.isfinite(value) or not all(c in "0123456789+-.eE" for c in token):
                 raise _Located(self.line_of(int(pos)), f"expected a finite number, got {token!r}")
             if abs(value) > limits.MOTION_VALUE:
-                raise _Located(self.line_of(int(pos)), f"expected a value within ±{limits.MOTION_VALUE:g}, got {token!r}")
+                raise _Located(
+                    self.line_of(int(pos)), f"expected a value within ±{limits.MOTION_VALUE:g}, got {token!r}"
+                )
         raise AssertionError("bulk number parse disagreed with per-token parse")  # a bug, not bad input
 
     def _uniform_frames(self, w0, w1, lengths, frame_lines, bone_lines) -> NDArray[np.int64] | None:
@@ -510,8 +540,11 @@ class _Body:
         if np.any(wrong):
             k = int(np.argmax(wrong))
             j = int(bone_id[k])
-            raise _Located(int(bone_lines[k]), f"expected {want[k]} values for bone {skel.bone_names[j]!r} "
-                                               f"(dof {' '.join(skel.dofs[j]) or 'none'}), got {n_vals[k]}")
+            raise _Located(
+                int(bone_lines[k]),
+                f"expected {want[k]} values for bone {skel.bone_names[j]!r} "
+                f"(dof {' '.join(skel.dofs[j]) or 'none'}), got {n_vals[k]}",
+            )
         extra = n_vals - want
         if np.any(extra > 0):
             self._check_padding(values, bone_lines, bone_id, first_val + want, extra)
@@ -521,7 +554,10 @@ class _Body:
         if np.any(seen > 1):
             twice = np.flatnonzero(seen[key] > 1)
             k = int(twice[1])
-            raise _Located(int(bone_lines[k]), f"bone {skel.bone_names[int(bone_id[k])]!r} appears twice in frame {frame_ids[row[k]]}")
+            raise _Located(
+                int(bone_lines[k]),
+                f"bone {skel.bone_names[int(bone_id[k])]!r} appears twice in frame {frame_ids[row[k]]}",
+            )
 
         channels = np.zeros((n_frames, skel.n_channels))
         src = np.repeat(first_val, want) + _ramp(want)
@@ -539,10 +575,15 @@ class _Body:
             i = int(np.argmax(over))
             k = int(np.repeat(lines_x, extra[lines_x])[i])
             j = int(bone_id[k])
-            raise _Located(int(bone_lines[k]), f"bone {self.skel.bone_names[j]!r} has dof {' '.join(self.skel.dofs[j]) or 'none'} "
-                                               f"but its line moves it by {values[idx][i]:g}; expected zeros for a bone "
-                                               "that cannot move")
-        log.info("%d lines give values for bones without dofs (all zero within %g deg)", len(lines_x), PAD_TOLERANCE_DEG)
+            raise _Located(
+                int(bone_lines[k]),
+                f"bone {self.skel.bone_names[j]!r} has dof {' '.join(self.skel.dofs[j]) or 'none'} "
+                f"but its line moves it by {values[idx][i]:g}; expected zeros for a bone "
+                "that cannot move",
+            )
+        log.info(
+            "%d lines give values for bones without dofs (all zero within %g deg)", len(lines_x), PAD_TOLERANCE_DEG
+        )
 
 
 def read_amc(path: str | Path, skeleton: Skeleton, fps: float = DEFAULT_FPS) -> Motion:

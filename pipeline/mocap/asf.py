@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
+from pipeline import limits
 from pipeline.errors import InputError
 from pipeline.mocap.skeleton import DOF_TOKENS, INCH_M, ROTATION_DOFS, Skeleton
-from pipeline import limits
 from pipeline.mocap.text import decode, parse_float, split_lines, text_bytes
 
 log = logging.getLogger(__name__)
@@ -125,13 +125,17 @@ def _parse_root(reader: _Reader) -> dict:
             toks = [t.upper() for t in rest]
             bad = [t for t in toks if t not in ROOT_ORDER_TOKENS]
             if bad:
-                raise reader.error(line, f"expected root order tokens from {' '.join(ROOT_ORDER_TOKENS)}, got {bad[0]!r}")
+                raise reader.error(
+                    line, f"expected root order tokens from {' '.join(ROOT_ORDER_TOKENS)}, got {bad[0]!r}"
+                )
             if len(set(toks)) != len(toks):
                 raise reader.error(line, f"root order lists a channel twice: {' '.join(rest)!r}")
             root["order"] = tuple(t.lower() for t in toks)
         elif key == "axis":
             if len(rest) != 1:
-                raise reader.error(line, f"expected one axis order token for the root (e.g. XYZ), got {' '.join(rest)!r}")
+                raise reader.error(
+                    line, f"expected one axis order token for the root (e.g. XYZ), got {' '.join(rest)!r}"
+                )
             root["axis"] = _axis_order(reader, line, rest[0])
         elif key == "position":
             root["position"] = reader.floats(line, rest, 3, "root position")
@@ -207,7 +211,8 @@ def _parse_bone(reader: _Reader, begin_line: int) -> _Bone:
         else:
             raise reader.error(
                 line,
-                f"unknown bone field {key!r} (expected id, name, direction, length, axis, dof, limits, bodymass, cofmass)",
+                f"unknown bone field {key!r} (expected id, name, direction, length, axis, dof, limits, bodymass, "
+                "cofmass)",
             )
     if bone.name is None:
         raise reader.error(begin_line, "bone block has no 'name'")
@@ -268,7 +273,7 @@ def _check_reachable(parent: list[int], parent_line: list[int], order: list[str]
         chain, p = [], j
         while p > 0 and not reaches[p]:
             if walk[p] == j:
-                cycle = " -> ".join(order[i] for i in chain[chain.index(p):] + [p])
+                cycle = " -> ".join(order[i] for i in chain[chain.index(p) :] + [p])
                 raise reader.error(parent_line[p], f"cycle in :hierarchy: {cycle}")
             walk[p] = j
             chain.append(p)
@@ -339,8 +344,11 @@ def _units(reader: _Reader, units: dict[str, str]) -> tuple[float, str, float]:
     if "length" in units:
         v = parse_float(units["length"])
         if v is None or not 1 / limits.MOTION_VALUE <= v <= limits.MOTION_VALUE:
-            raise reader.error(line_of("length"), f"expected a positive :units length from {1 / limits.MOTION_VALUE:g} "
-                                                  f"to {limits.MOTION_VALUE:g}, got {units['length']!r}")
+            raise reader.error(
+                line_of("length"),
+                f"expected a positive :units length from {1 / limits.MOTION_VALUE:g} "
+                f"to {limits.MOTION_VALUE:g}, got {units['length']!r}",
+            )
         length_unit = v
     angle = units.get("angle", "deg").lower()
     if angle in ("degree", "degrees"):
@@ -357,8 +365,11 @@ def _build(reader: _Reader, header, units, documentation, root, bones, edges) ->
     path = reader.path
     if not bones:
         empty = not (header or units or root or edges)
-        raise reader.error(1, "expected an ASF skeleton with bones in a :bonedata section; "
-                              + ("the file is empty" if empty else "it has none"))
+        raise reader.error(
+            1,
+            "expected an ASF skeleton with bones in a :bonedata section; "
+            + ("the file is empty" if empty else "it has none"),
+        )
     length_unit, angle_unit, _ = _units(reader, units)
     unit_m = INCH_M / length_unit
     to_rad = np.pi / 180.0 if angle_unit == "deg" else 1.0
@@ -375,7 +386,8 @@ def _build(reader: _Reader, header, units, documentation, root, bones, edges) ->
             if b.id in ids:
                 raise reader.error(
                     b.id_line or b.line,
-                    f"duplicate bone id {b.id} for {b.name!r} (bone {ids[b.id].name!r} at line {ids[b.id].line} has it too)",
+                    f"duplicate bone id {b.id} for {b.name!r} (bone {ids[b.id].name!r} at line {ids[b.id].line} has "
+                    "it too)",
                 )
             ids[b.id] = b
 
@@ -408,7 +420,8 @@ def _build(reader: _Reader, header, units, documentation, root, bones, edges) ->
                 raise reader.error(line, f"bone {k!r} is listed as its own child")
             if parent[index[k]] != -1:
                 raise reader.error(
-                    line, f"bone {k!r} has two parents: {order[parent[index[k]]]!r} (line {parent_line[index[k]]}) and {p!r}"
+                    line,
+                    f"bone {k!r} has two parents: {order[parent[index[k]]]!r} (line {parent_line[index[k]]}) and {p!r}",
                 )
             parent[index[k]] = index[p]
             parent_line[index[k]] = line

@@ -37,8 +37,14 @@ from pipeline.mocap.motion import Motion
 from pipeline.mocap.skeleton import INCH_M, Skeleton
 from pipeline.mocap.text import text_bytes
 
-CHANNEL_DOF = {"Xposition": "tx", "Yposition": "ty", "Zposition": "tz",
-               "Xrotation": "rx", "Yrotation": "ry", "Zrotation": "rz"}
+CHANNEL_DOF = {
+    "Xposition": "tx",
+    "Yposition": "ty",
+    "Zposition": "tz",
+    "Xrotation": "rx",
+    "Yrotation": "ry",
+    "Zrotation": "rz",
+}
 END = "End"  # the child name of an End Site's segment bone
 CMU_UNIT_M = INCH_M / 0.45  # the CMU ASF length unit
 
@@ -132,8 +138,9 @@ class _Tokens:
         except ValueError:
             raise InputError(f"expected {what}, got {word!r}", self.path, line) from None
         if not np.isfinite(value) or abs(value) > limits.MOTION_VALUE:
-            raise InputError(f"expected {what} (a finite number of at most {limits.MOTION_VALUE:g}), got {word!r}",
-                             self.path, line)
+            raise InputError(
+                f"expected {what} (a finite number of at most {limits.MOTION_VALUE:g}), got {word!r}", self.path, line
+            )
         return value
 
     def rest_of_line(self, line: int) -> str:
@@ -172,14 +179,14 @@ def _open_joint(tokens: _Tokens, parent: int, out: list[dict]) -> int:
     if name in tokens.names:
         raise InputError(f"joint name {name!r} is used twice: expected unique names", tokens.path, line)
     if len(out) >= limits.JOINTS:
-        raise InputError(f"more than {limits.JOINTS} joints: expected a skeleton of at most that many", tokens.path,
-                         line)
+        raise InputError(
+            f"more than {limits.JOINTS} joints: expected a skeleton of at most that many", tokens.path, line
+        )
     tokens.names.add(name)
     tokens.expect("{")
     offset = _offset(tokens)
     channels = _channels(tokens) if tokens.peek() == "CHANNELS" else ()
-    out.append({"name": name, "parent": parent, "offset": offset, "channels": channels, "end_site": None,
-                "line": line})
+    out.append({"name": name, "parent": parent, "offset": offset, "channels": channels, "end_site": None, "line": line})
     return len(out) - 1
 
 
@@ -210,8 +217,9 @@ def _hierarchy(lines: list[bytes], path: str) -> list[BvhJoint]:
         elif kw == "}":
             open_.pop()
         else:
-            raise InputError(f"expected JOINT, End Site or '}}' in joint {joints[open_[-1]]['name']!r}, got {kw!r}",
-                             path, at)
+            raise InputError(
+                f"expected JOINT, End Site or '}}' in joint {joints[open_[-1]]['name']!r}, got {kw!r}", path, at
+            )
     if tokens.peek() == "ROOT":
         raise InputError("a second ROOT: only one skeleton per file is supported", path, tokens.line())
     if tokens.peek() is not None:
@@ -277,8 +285,12 @@ def _frame_values(lines: list[bytes], first: int, n_frames: int, n_channels: int
             values = np.fromstring(body, sep=" ") if body.strip() else np.zeros(0)
     except (ValueError, DeprecationWarning):
         values = None
-    if (values is not None and values.size == n_frames * n_channels and np.all(np.abs(values) <= limits.MOTION_VALUE)
-            and _every_line_holds(body, n_channels)):
+    if (
+        values is not None
+        and values.size == n_frames * n_channels
+        and np.all(np.abs(values) <= limits.MOTION_VALUE)
+        and _every_line_holds(body, n_channels)
+    ):
         return values.reshape(n_frames, n_channels)
     raise _locate(lines, first, n_frames, n_channels, path)
 
@@ -310,16 +322,24 @@ def _locate(lines: list[bytes], first: int, n_frames: int, n_channels: int, path
         rows += 1
         if len(words) != n_channels:
             side = "short" if len(words) < n_channels else "long"
-            return InputError(f"frame line {rows} is too {side}: expected {n_channels} numbers (the hierarchy's "
-                              f"channels), got {len(words)}", path, i + 1)
+            return InputError(
+                f"frame line {rows} is too {side}: expected {n_channels} numbers (the hierarchy's "
+                f"channels), got {len(words)}",
+                path,
+                i + 1,
+            )
         for w in words:
             try:
                 v = float(w)
             except ValueError:
                 return InputError(f"expected a number, got {w.decode('utf-8', 'replace')!r}", path, i + 1)
             if not np.isfinite(v) or abs(v) > limits.MOTION_VALUE:
-                return InputError(f"expected a finite channel value of at most {limits.MOTION_VALUE:g}, "
-                                  f"got {w.decode('utf-8', 'replace')!r}", path, i + 1)
+                return InputError(
+                    f"expected a finite channel value of at most {limits.MOTION_VALUE:g}, "
+                    f"got {w.decode('utf-8', 'replace')!r}",
+                    path,
+                    i + 1,
+                )
         if rows > n_frames:
             return InputError(f"more frame lines than 'Frames: {n_frames}' says", path, i + 1)
     return InputError(f"'Frames: {n_frames}' but the file has {rows} frame lines", path, first - 1)
@@ -378,15 +398,34 @@ def _skeleton(bvh: BvhFile, unit_m: float, unit_note: str) -> tuple[Skeleton, ND
             columns[c] = at
             at += 1
     n = len(names)
-    layout = BvhLayout(tuple(j.name for j in bvh.joints), tuple(j.parent for j in bvh.joints), tuple(joint_bones), tuple(j.channels for j in bvh.joints),
-                       np.array([j.offset for j in bvh.joints], dtype=np.float64), tuple(j.end_site for j in bvh.joints),
-                       unit_m, unit_note, columns, shift)
+    layout = BvhLayout(
+        tuple(j.name for j in bvh.joints),
+        tuple(j.parent for j in bvh.joints),
+        tuple(joint_bones),
+        tuple(j.channels for j in bvh.joints),
+        np.array([j.offset for j in bvh.joints], dtype=np.float64),
+        tuple(j.end_site for j in bvh.joints),
+        unit_m,
+        unit_note,
+        columns,
+        shift,
+    )
     skel = Skeleton(
-        bone_names=tuple(names), parents=np.array(parents), directions=directions, lengths_m=lengths,
-        axis_angles=np.zeros((n, 3)), axis_orders=("xyz",) * n, dofs=dofs,
+        bone_names=tuple(names),
+        parents=np.array(parents),
+        directions=directions,
+        lengths_m=lengths,
+        axis_angles=np.zeros((n, 3)),
+        axis_orders=("xyz",) * n,
+        dofs=dofs,
         limits=tuple(np.tile([-np.inf, np.inf], (len(d), 1)) for d in dofs),
-        root_position_m=np.asarray(bvh.joints[0].offset) * unit_m, unit_m=unit_m, angle_unit="deg",
-        name=Path(bvh.source).stem, source=bvh.source, bvh=layout)
+        root_position_m=np.asarray(bvh.joints[0].offset) * unit_m,
+        unit_m=unit_m,
+        angle_unit="deg",
+        name=Path(bvh.source).stem,
+        source=bvh.source,
+        bvh=layout,
+    )
     return skel, columns, shift
 
 

@@ -25,7 +25,7 @@ def text_bytes(data: bytes, path) -> bytes:
         at = odd.start()
         what = "a NUL byte" if data[at] == 0 else f"a control byte 0x{data[at]:02x}"
         raise InputError(f"{what}: expected a text file", path, data.count(b"\n", 0, at) + 1)
-    return data[len(UTF8_BOM):] if data.startswith(UTF8_BOM) else data
+    return data[len(UTF8_BOM) :] if data.startswith(UTF8_BOM) else data
 
 
 def decode(data: bytes) -> tuple[str, str]:

@@ -6,6 +6,7 @@ import numpy as np
 import OpenImageIO as oiio
 from numpy.typing import NDArray
 
+
 def image_buf(img: NDArray) -> oiio.ImageBuf:
     """An OpenImageIO buffer holding a copy of ``(H, W, C)`` pixels (uint8 stays 8-bit, the rest float)."""
     img = np.ascontiguousarray(img)

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import OpenImageIO as oiio
 from numpy.typing import NDArray
+from PIL import Image
 
 from pipeline.raster.buffers import image_buf, pixels
-from PIL import Image
+
 
 def hstack(panels: list[NDArray]) -> NDArray:
     """Panels of equal height side by side."""

@@ -7,6 +7,7 @@ from numpy.typing import NDArray
 
 from pipeline.colors import linear_to_srgb
 
+
 def to_uint8(srgb: NDArray) -> NDArray[np.uint8]:
     """sRGB floats in [0, 1] to 8 bits (round to nearest)."""
     return np.clip(np.rint(np.asarray(srgb) * 255.0), 0, 255).astype(np.uint8)

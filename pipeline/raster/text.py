@@ -11,7 +11,6 @@ import numpy as np
 import OpenImageIO as oiio
 from numpy.typing import NDArray
 
-
 FONT = "DroidSans"
 FONT_BOLD = "DroidSans-Bold"
 
@@ -105,8 +104,9 @@ def text_mask(text: str, size: int, font: str = FONT) -> tuple[NDArray[np.float3
     return mask, dx, dy
 
 
-def draw_text(img: NDArray, text: str, x: int, y: int, size: int, color=(1.0, 1.0, 1.0),
-              font: str = FONT, shadow: bool = True) -> NDArray:
+def draw_text(
+    img: NDArray, text: str, x: int, y: int, size: int, color=(1.0, 1.0, 1.0), font: str = FONT, shadow: bool = True
+) -> NDArray:
     """``img`` (sRGB, H x W x 3, float in [0, 1] or uint8) with ``text`` drawn at baseline
     ``(x, y)`` in ``color`` (in [0, 1]); a dark shadow keeps it legible on any background."""
     mask, dx, dy = text_mask(text, int(size), font)

@@ -20,7 +20,6 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-
 MODES = ("fixed", "track", "orbit")
 PROJECTIONS = ("perspective", "orthographic")
 
@@ -43,8 +42,10 @@ class CameraSpec:
 
     def __post_init__(self) -> None:
         if self.mode not in MODES or self.projection not in PROJECTIONS:
-            raise ValueError(f"expected a mode of {MODES} and a projection of {PROJECTIONS}, "
-                             f"got {self.mode!r} and {self.projection!r}")
+            raise ValueError(
+                f"expected a mode of {MODES} and a projection of {PROJECTIONS}, "
+                f"got {self.mode!r} and {self.projection!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -123,7 +124,7 @@ def camera_paths(
     paths = []
     if spec.mode in ("fixed", "orbit"):
         boxes = [(np.min([b[0] for b in bounds], axis=0), np.max([b[1] for b in bounds], axis=0))] if shared else bounds
-        for lo, hi in (boxes * len(roots) if shared else boxes):
+        for lo, hi in boxes * len(roots) if shared else boxes:
             centre = (lo + hi) / 2
             if spec.target_height is not None:
                 centre = centre.copy()
@@ -133,7 +134,11 @@ def camera_paths(
             turn = spec.orbit if spec.mode == "orbit" else 0.0
             dirs = view_direction(spec.azimuth + turn * np.arange(n) / max(n - 1, 1), spec.elevation)  # (n, 3)
             target = np.tile(centre, (n, 1))
-            paths.append(CameraPath(target + dist * dirs, target, up, spec.fov, spec.margin * radius, spec.projection == "orthographic"))
+            paths.append(
+                CameraPath(
+                    target + dist * dirs, target, up, spec.fov, spec.margin * radius, spec.projection == "orthographic"
+                )
+            )
         return paths
 
     # track: follow each panel's own root
@@ -146,7 +151,9 @@ def camera_paths(
         smooth = gaussian_filter1d(root, sigma, axis=0, mode="nearest") if sigma > 0 and n > 1 else root.copy()
         target = smooth.copy()
         target[:, 1] = spec.target_height if spec.target_height is not None else float(np.mean(root[:, 1]))
-        paths.append(CameraPath(target + dist * d, target, up, spec.fov, spec.margin * reach, spec.projection == "orthographic"))
+        paths.append(
+            CameraPath(target + dist * d, target, up, spec.fov, spec.margin * reach, spec.projection == "orthographic")
+        )
     return paths
 
 

@@ -16,7 +16,6 @@ from numpy.typing import NDArray
 
 from pipeline.errors import InputError
 
-
 NO_DENOISER = "denoising needs the mitsuba-oidn package: pip install 'mocap-pipeline[denoise]'"
 
 
@@ -31,6 +30,10 @@ def denoise(linear: NDArray[np.float32], quality: str = "high") -> NDArray[np.fl
         import mitsuba_oidn  # optional: only a run that denoises needs it
     except ImportError:
         raise InputError(NO_DENOISER) from None
-    q = {"high": mitsuba_oidn.Quality.High, "balanced": mitsuba_oidn.Quality.Balanced, "fast": mitsuba_oidn.Quality.Fast}[quality]
+    q = {
+        "high": mitsuba_oidn.Quality.High,
+        "balanced": mitsuba_oidn.Quality.Balanced,
+        "fast": mitsuba_oidn.Quality.Fast,
+    }[quality]
     out = mitsuba_oidn.denoise(np.ascontiguousarray(linear, dtype=np.float32), hdr=True, quality=q)
     return np.asarray(out, dtype=np.float32)[..., :3]

@@ -15,9 +15,9 @@ from numpy.typing import NDArray
 from pipeline.geometry.capsules import CapsuleRig
 from pipeline.kinematics.fk import Poses
 from pipeline.rendering.camera import CameraPath, project
+from pipeline.rendering.look import Look
 from pipeline.rendering.plate import PlatePlan
 from pipeline.rendering.settings import RenderSettings
-from pipeline.rendering.look import Look
 
 RGB = tuple[float, float, float]
 

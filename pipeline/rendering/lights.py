@@ -45,12 +45,20 @@ def emitters(env: Environment) -> dict[str, dict]:
     # horizontal irradiance, in units where a uniform sky of radiance 1 gives pi
     horizontal = np.pi * float(LUMA @ sky) + np.pi * sun.irradiance * float(LUMA @ np.array(sun.color)) * sin_el
     scale = np.pi * env.exposure / horizontal if horizontal > 0 else 1.0
-    out = {"sky": {"type": "constant", "radiance": {"type": "rgb", "value": [float(c) for c in sky * scale]},
-                   "sampling_weight": 1.0}}
+    out = {
+        "sky": {
+            "type": "constant",
+            "radiance": {"type": "rgb", "value": [float(c) for c in sky * scale]},
+            "sampling_weight": 1.0,
+        }
+    }
     per_light = np.array(sun.color) * sun.irradiance * np.pi * scale / len(dirs)
     if sun.irradiance > 0:
         for i, d in enumerate(dirs):
-            out[f"sun{i}"] = {"type": "directional", "direction": [float(-c) for c in d],
-                              "irradiance": {"type": "rgb", "value": [float(c) for c in per_light]},
-                              "sampling_weight": 1.0 / len(dirs)}
+            out[f"sun{i}"] = {
+                "type": "directional",
+                "direction": [float(-c) for c in d],
+                "irradiance": {"type": "rgb", "value": [float(c) for c in per_light]},
+                "sampling_weight": 1.0 / len(dirs),
+            }
     return out

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from pipeline.clock import Spent, now
 from pipeline.geometry.capsules import mesh_bounds, rig_mesh
+from pipeline.kinematics.fk import Poses
 from pipeline.raster.compose import hstack
 from pipeline.raster.srgb import linear_to_srgb8
 from pipeline.raster.text import label_panel
@@ -23,7 +24,6 @@ from pipeline.rendering.renderer import SceneRenderer
 from pipeline.rendering.scene import MeshSpec
 from pipeline.rendering.settings import RenderSettings
 from pipeline.rendering.views import Frame
-from pipeline.kinematics.fk import Poses
 
 
 def strobe_offsets(job: RenderJob, frames: NDArray[np.int64], camera: CameraSpec) -> NDArray[np.float64]:
@@ -42,9 +42,14 @@ def strobe_offsets(job: RenderJob, frames: NDArray[np.int64], camera: CameraSpec
 
 
 def _shifted(poses, shift):
-
-    return Poses(poses.skeleton, poses.start + shift[:, None], poses.end + shift[:, None], poses.orientation,
-                 poses.fps, poses.frame_ids)
+    return Poses(
+        poses.skeleton,
+        poses.start + shift[:, None],
+        poses.end + shift[:, None],
+        poses.orientation,
+        poses.fps,
+        poses.frame_ids,
+    )
 
 
 def onion_frames(job: RenderJob, n_poses: int) -> NDArray[np.int64]:
@@ -59,8 +64,9 @@ def onion_frames(job: RenderJob, n_poses: int) -> NDArray[np.int64]:
     return np.unique(frames)
 
 
-def onion_skin(job: RenderJob, n_poses: int, resolution: tuple[int, int], spp: int, camera: CameraSpec,
-               fade: str = "tint") -> Frame:
+def onion_skin(
+    job: RenderJob, n_poses: int, resolution: tuple[int, int], spp: int, camera: CameraSpec, fade: str = "tint"
+) -> Frame:
     """The still, one panel per motion the job shows: ``.image`` is ``(H, W, 3)`` uint8;
     ``.update`` counts building the scene and posing it.
 
@@ -88,8 +94,10 @@ def onion_skin(job: RenderJob, n_poses: int, resolution: tuple[int, int], spp: i
         mark = now()
         colors = [tuple(float(1.0 - t * (1.0 - c)) for c in p.color) for t in tint]  # towards white
         if r is None:  # one scene for every panel: the next one only recolours and moves the poses
-            meshes = [MeshSpec(f"pose{k}", rig.faces, rig.n_vertices, colors[k], float(opacity[k]))
-                      for k in range(len(frames))]
+            meshes = [
+                MeshSpec(f"pose{k}", rig.faces, rig.n_vertices, colors[k], float(opacity[k]))
+                for k in range(len(frames))
+            ]
             r = SceneRenderer(job.look, meshes, settings, job.ground, cam.fov, cam.orthographic)
         else:
             r.set_colors(colors)
@@ -101,6 +109,7 @@ def onion_skin(job: RenderJob, n_poses: int, resolution: tuple[int, int], spp: i
         if job.denoise:  # as the frames are (see-through poses need it most)
             lin = denoise(lin)
         linear.append(lin)
-        span = f"frames {frames[0]}-{frames[-1]} ({frames[0] / job.fps:.2f}-{frames[-1] / job.fps:.2f} s), {len(frames)} poses"
+        seconds = f"{frames[0] / job.fps:.2f}-{frames[-1] / job.fps:.2f} s"
+        span = f"frames {frames[0]}-{frames[-1]} ({seconds}), {len(frames)} poses"
         images.append(label_panel(linear_to_srgb8(lin), p.title, span))
     return Frame(linear, hstack(images), rendering, scene)

@@ -91,8 +91,11 @@ class PlatePlan:
     def as_dict(self) -> dict:
         out = {"used": self.used, "reason": self.reason}
         if self.used:
-            out.update(spp=self.spp, darkening_reach_m=round(self.reach_m, 3),
-                       window_sizes=[list(s) for s in largest_first({s for w in self.windows for s in w.distinct})])
+            out.update(
+                spp=self.spp,
+                darkening_reach_m=round(self.reach_m, 3),
+                window_sizes=[list(s) for s in largest_first({s for w in self.windows for s in w.distinct})],
+            )
         return out
 
 
@@ -135,8 +138,9 @@ def _ring(n: int = 8) -> NDArray[np.float64]:
 _BOX = np.array([[0, 0, 0], [1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], np.float64)
 
 
-def changed_points(points: NDArray[np.float64], ground: float, suns: NDArray[np.float64], radius: float,
-                   reach: float) -> NDArray[np.float64]:
+def changed_points(
+    points: NDArray[np.float64], ground: float, suns: NDArray[np.float64], radius: float, reach: float
+) -> NDArray[np.float64]:
     """``(..., M, 3)`` world points whose projection bounds what a figure changes in a frame:
     ``points`` ``(..., N, 3)`` (its joints) grown by ``radius``, and a ring of ``reach`` around
     each joint's footprint on the floor and its shadow along each sun direction ``suns`` ``(L, 3)``."""
@@ -164,8 +168,10 @@ def frame_boxes(cam: CameraPath, points: NDArray[np.float64], width: int, height
         return None
     px = project(cam, 0, points.reshape(-1, 3), width, height).reshape(*points.shape[:-1], 2)
     lo, hi = np.floor(px.min(axis=-2)) - 2, np.ceil(px.max(axis=-2)) + 2
-    return np.stack([np.maximum(lo[:, 0], 0), np.maximum(lo[:, 1], 0), np.minimum(hi[:, 0], width),
-                     np.minimum(hi[:, 1], height)], axis=1).astype(np.int64)
+    return np.stack(
+        [np.maximum(lo[:, 0], 0), np.maximum(lo[:, 1], 0), np.minimum(hi[:, 0], width), np.minimum(hi[:, 1], height)],
+        axis=1,
+    ).astype(np.int64)
 
 
 def window_sizes(need: NDArray[np.int64], k: int = MAX_SIZES) -> NDArray[np.int64]:
@@ -192,8 +198,11 @@ def window_sizes(need: NDArray[np.int64], k: int = MAX_SIZES) -> NDArray[np.int6
             break
         chosen.append(np.array(pick))
     options = np.array(chosen)
-    cost = np.where((rounded[:, None, 0] <= options[None, :, 0]) & (rounded[:, None, 1] <= options[None, :, 1]),
-                    options[None, :, 0] * options[None, :, 1], np.iinfo(np.int64).max)
+    cost = np.where(
+        (rounded[:, None, 0] <= options[None, :, 0]) & (rounded[:, None, 1] <= options[None, :, 1]),
+        options[None, :, 0] * options[None, :, 1],
+        np.iinfo(np.int64).max,
+    )
     return options[np.argmin(cost, axis=1)]
 
 
@@ -207,8 +216,13 @@ def scene_windows(boxes: NDArray[np.int64] | None, width: int, height: int) -> W
     if sizes[:, 0].max() * sizes[:, 1].max() > MOST_OF_PANEL * width * height:
         return None
     cx, cy = (b[:, 0] + b[:, 2]) // 2, (b[:, 1] + b[:, 3]) // 2
-    offsets = np.stack([np.clip(cx - sizes[:, 0] // 2, 0, width - sizes[:, 0]),
-                        np.clip(cy - sizes[:, 1] // 2, 0, height - sizes[:, 1])], axis=1)
+    offsets = np.stack(
+        [
+            np.clip(cx - sizes[:, 0] // 2, 0, width - sizes[:, 0]),
+            np.clip(cy - sizes[:, 1] // 2, 0, height - sizes[:, 1]),
+        ],
+        axis=1,
+    )
     return Windows(sizes.astype(np.int64), offsets.astype(np.int64))
 
 
@@ -245,12 +259,17 @@ def plan_plates(job, mode: str = "auto") -> PlatePlan:
     for scene, cam in zip(job.scenes, job.cameras):
         boxes = np.zeros((job.n_output, 4), np.int64)
         for a in range(0, job.n_output, CHUNK_FRAMES):  # a few MB of points at a time
-            joints = np.concatenate([np.concatenate([p.poses.start[a:a + CHUNK_FRAMES], p.poses.end[a:a + CHUNK_FRAMES]],
-                                                    axis=1) for p in scene], axis=1)
+            joints = np.concatenate(
+                [
+                    np.concatenate([p.poses.start[a : a + CHUNK_FRAMES], p.poses.end[a : a + CHUNK_FRAMES]], axis=1)
+                    for p in scene
+                ],
+                axis=1,
+            )
             got = frame_boxes(cam, changed_points(joints, job.ground, suns, radius, reach), w, h)
             if got is None:
                 return PlatePlan(None, "a figure comes behind the camera", reach_m=reach)
-            boxes[a:a + CHUNK_FRAMES] = got
+            boxes[a : a + CHUNK_FRAMES] = got
         windows = scene_windows(boxes, w, h)
         if windows is None:
             return PlatePlan(None, "the figures' windows would cover most of the panel", reach_m=reach)

@@ -47,8 +47,20 @@ def plate_key(job: RenderJob, k: int) -> tuple:
     not decide it), camera, floor and meshes, and how plates are made."""
     cam = job.cameras[k]
     film = dataclasses.replace(job.settings, spp=job.plate.spp)
-    return (PLATE_VERSION, PLATE_SEED, PLATE_STRIPS, repr(job.look), film, cam.origin[0].tobytes(),
-            cam.target[0].tobytes(), cam.up.tobytes(), cam.fov, job.ground, len(job.scenes[k]), job.rig.n_vertices)
+    return (
+        PLATE_VERSION,
+        PLATE_SEED,
+        PLATE_STRIPS,
+        repr(job.look),
+        film,
+        cam.origin[0].tobytes(),
+        cam.target[0].tobytes(),
+        cam.up.tobytes(),
+        cam.fov,
+        job.ground,
+        len(job.scenes[k]),
+        job.rig.n_vertices,
+    )
 
 
 def plate_checksum(strip_sums: list[str]) -> str:
@@ -102,8 +114,9 @@ class PlateSource:
         self.cache.move_to_end(key)
         return self.cache[key]
 
-    def _fetch(self, name: str | None, height: int, width: int, render_strip: RenderStrip,
-               k: int) -> list[tuple[NDArray[np.float32], str]]:
+    def _fetch(
+        self, name: str | None, height: int, width: int, render_strip: RenderStrip, k: int
+    ) -> list[tuple[NDArray[np.float32], str]]:
         """Every strip (:func:`plate_strips`) with its checksum: from the store where another
         process has rendered it, else rendered here. A first pass takes the strips nobody is
         rendering; a second waits for the others (or renders them, if their process died)."""
@@ -112,12 +125,14 @@ class PlateSource:
         for wait in (False, True):
             for i, strip in enumerate(strips):
                 if parts[i] is None:
-                    parts[i] = self._strip(name and f"{name}-{i}", (strip[1], width), wait,
-                                           lambda s=strip, i=i: render_strip(k, s, i))
+                    parts[i] = self._strip(
+                        name and f"{name}-{i}", (strip[1], width), wait, lambda s=strip, i=i: render_strip(k, s, i)
+                    )
         return parts
 
-    def _strip(self, name: str | None, shape: tuple[int, int], wait: bool,
-               render: Callable[[], NDArray[np.float32]]) -> tuple[NDArray[np.float32], str] | None:
+    def _strip(
+        self, name: str | None, shape: tuple[int, int], wait: bool, render: Callable[[], NDArray[np.float32]]
+    ) -> tuple[NDArray[np.float32], str] | None:
         """A strip of ``shape`` ``(rows, width)`` kept as ``name``; None when another process is
         rendering it and ``wait`` is False."""
         if name is None:

@@ -94,7 +94,7 @@ def decode(data: bytes) -> tuple[NDArray[np.float32], str]:
     head, sep, body = data.partition(b"\n")
     if not sep or not head.startswith(MAGIC) or len(head) != len(MAGIC) + 64:
         raise ValueError("no plate header")
-    stated = head[len(MAGIC):].decode("ascii", errors="replace")
+    stated = head[len(MAGIC) :].decode("ascii", errors="replace")
     try:
         pixels = np.load(io.BytesIO(body), allow_pickle=False)
     except Exception as exc:  # noqa: BLE001 - numpy's header parser raises SyntaxError, TokenError, ...

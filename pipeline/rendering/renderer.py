@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.clock import Spent, timed
+from pipeline.rendering.look import Look
 from pipeline.rendering.scene import (
     PARAM_CROP_OFFSET,
     PARAM_CROP_SIZE,
@@ -28,7 +29,6 @@ from pipeline.rendering.scene import (
     sensor_transform,
 )
 from pipeline.rendering.settings import RenderSettings, effective_spp
-from pipeline.rendering.look import Look
 
 
 class SceneRenderer:
@@ -46,8 +46,15 @@ class SceneRenderer:
     orthographic : bool
     """
 
-    def __init__(self, look: Look, meshes: list[MeshSpec], settings: RenderSettings,
-                 ground_height: float, fov: float = 30.0, orthographic: bool = False) -> None:
+    def __init__(
+        self,
+        look: Look,
+        meshes: list[MeshSpec],
+        settings: RenderSettings,
+        ground_height: float,
+        fov: float = 30.0,
+        orthographic: bool = False,
+    ) -> None:
         self.settings = settings
         self.orthographic = orthographic
         self.aspect = settings.width / settings.height
@@ -59,8 +66,14 @@ class SceneRenderer:
         bg = look.background_color()
         self.background = None if bg is None else np.asarray(bg, dtype=np.float32)
 
-    def update(self, vertices: list[tuple[NDArray[np.float32], NDArray[np.float32]]], origin, target, up,
-               half_height: float = 1.0) -> None:
+    def update(
+        self,
+        vertices: list[tuple[NDArray[np.float32], NDArray[np.float32]]],
+        origin,
+        target,
+        up,
+        half_height: float = 1.0,
+    ) -> None:
         """Set every mesh's ``(positions, normals)`` ``(V, 3)`` and the camera; one ``params.update()``."""
         p = self.params
         for spec, (pos, nrm) in zip(self.specs, vertices, strict=True):

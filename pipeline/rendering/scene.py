@@ -13,8 +13,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.rendering.lights import emitters
-from pipeline.rendering.settings import SAMPLERS, RenderSettings
 from pipeline.rendering.look import Ground, Look, Material
+from pipeline.rendering.settings import SAMPLERS, RenderSettings
 
 RGB = tuple[float, float, float]
 PARAM_POSITIONS = "{mesh}.vertex_positions"
@@ -66,17 +66,29 @@ def _grid_image(ground: Ground, px: int = 256) -> NDArray[np.float32]:
 def ground_shape(ground: Ground, height: float) -> dict:
     """A large square floor at ``y = height`` with the look's pattern."""
     half = ground.size / 2
-    to_world = (mi.ScalarTransform4f().translate([0.0, height, 0.0])
-                @ mi.ScalarTransform4f().rotate([1, 0, 0], -90)
-                @ mi.ScalarTransform4f().scale([half, half, 1.0]))
+    to_world = (
+        mi.ScalarTransform4f().translate([0.0, height, 0.0])
+        @ mi.ScalarTransform4f().rotate([1, 0, 0], -90)
+        @ mi.ScalarTransform4f().scale([half, half, 1.0])
+    )
     if ground.pattern == "checker":
         c0, c1 = ground.colors[0], ground.colors[-1]
         k = ground.size / (2.0 * ground.tile)  # the checkerboard has two tiles per unit of uv
-        refl = {"type": "checkerboard", "color0": _rgb(c0), "color1": _rgb(c1), "to_uv": mi.ScalarTransform3f().scale([k, k])}
+        refl = {
+            "type": "checkerboard",
+            "color0": _rgb(c0),
+            "color1": _rgb(c1),
+            "to_uv": mi.ScalarTransform3f().scale([k, k]),
+        }
     elif ground.pattern == "grid":
         k = ground.size / ground.tile
-        refl = {"type": "bitmap", "bitmap": mi.Bitmap(_grid_image(ground)), "wrap_mode": "repeat",
-                "raw": True, "to_uv": mi.ScalarTransform3f().scale([k, k])}
+        refl = {
+            "type": "bitmap",
+            "bitmap": mi.Bitmap(_grid_image(ground)),
+            "wrap_mode": "repeat",
+            "raw": True,
+            "to_uv": mi.ScalarTransform3f().scale([k, k]),
+        }
     else:
         refl = _rgb(ground.colors[0])
     return {"type": "rectangle", "to_world": to_world, "bsdf": {"type": "diffuse", "reflectance": refl}}
@@ -84,8 +96,9 @@ def ground_shape(ground: Ground, height: float) -> dict:
 
 def sensor_transform(origin, target, up, orthographic: bool, half_height: float, aspect: float):
     """The sensor's ``to_world``; for orthographic views it also scales to the view's size."""
-    t = mi.ScalarTransform4f().look_at(origin=[float(v) for v in origin], target=[float(v) for v in target],
-                                       up=[float(v) for v in up])
+    t = mi.ScalarTransform4f().look_at(
+        origin=[float(v) for v in origin], target=[float(v) for v in target], up=[float(v) for v in up]
+    )
     if orthographic:
         s = half_height * aspect  # x spans +-s, y spans +-s / aspect = +-half_height
         t = t @ mi.ScalarTransform4f().scale([s, s, 1.0])
@@ -124,15 +137,34 @@ def scene_dict(
     integrator = {"type": settings.integrator, "hide_emitters": backdrop}
     if settings.integrator == "path":
         integrator["max_depth"] = int(settings.max_depth)
-    film = {"type": "hdrfilm", "width": int(settings.width), "height": int(settings.height),
-            "rfilter": {"type": "box"}, "pixel_format": "rgba" if backdrop else "rgb"}
+    film = {
+        "type": "hdrfilm",
+        "width": int(settings.width),
+        "height": int(settings.height),
+        "rfilter": {"type": "box"},
+        "pixel_format": "rgba" if backdrop else "rgb",
+    }
     sampler = {"type": settings.sampler, "sample_count": int(settings.spp)}
     if orthographic:
-        sensor = {"type": "orthographic", "to_world": sensor_to_world, "film": film, "sampler": sampler,
-                  "near_clip": 0.01, "far_clip": 10000.0}
+        sensor = {
+            "type": "orthographic",
+            "to_world": sensor_to_world,
+            "film": film,
+            "sampler": sampler,
+            "near_clip": 0.01,
+            "far_clip": 10000.0,
+        }
     else:
-        sensor = {"type": "perspective", "fov": float(fov), "fov_axis": "y", "to_world": sensor_to_world,
-                  "film": film, "sampler": sampler, "near_clip": 0.01, "far_clip": 10000.0}
+        sensor = {
+            "type": "perspective",
+            "fov": float(fov),
+            "fov_axis": "y",
+            "to_world": sensor_to_world,
+            "film": film,
+            "sampler": sampler,
+            "near_clip": 0.01,
+            "far_clip": 10000.0,
+        }
     scene = {
         "type": "scene",
         "integrator": integrator,

@@ -26,9 +26,9 @@ import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from pipeline import atomic
 from pipeline.errors import InputError
 from pipeline.machine import package_versions
-from pipeline import atomic
 
 log = logging.getLogger(__name__)
 
@@ -46,7 +46,8 @@ _SEARCH = (
 _PROBE = """
 import numpy as np, mitsuba as mi
 mi.set_variant("llvm_ad_rgb")
-scene = mi.load_dict({"type": "scene", "integrator": {"type": "direct"}, "e": {"type": "constant"}, "s": {"type": "sphere"},
+scene = mi.load_dict({"type": "scene", "integrator": {"type": "direct"}, "e": {"type": "constant"},
+    "s": {"type": "sphere"},
     "sensor": {"type": "perspective", "to_world": mi.ScalarTransform4f().look_at([0, 0, 4], [0, 0, 0], [0, 1, 0]),
                "film": {"type": "hdrfilm", "width": 8, "height": 8}}})
 img = np.array(mi.render(scene, spp=2))
@@ -156,12 +157,16 @@ def choose_variant(requested: str = "auto") -> VariantChoice:
         ok, why = probe_llvm(path)
         if ok:
             src = "DRJIT_LIBLLVM_PATH" if path == user else "found"
-            return VariantChoice("llvm_ad_rgb", path, _version(path) or _version(os.path.realpath(path)), f"{src} libLLVM works")
+            return VariantChoice(
+                "llvm_ad_rgb", path, _version(path) or _version(os.path.realpath(path)), f"{src} libLLVM works"
+            )
         failures.append(f"{path}: {why}")
-    reason = ("no libLLVM >= 16 found" if not candidates else "no libLLVM worked (" + "; ".join(failures) + ")")
+    reason = "no libLLVM >= 16 found" if not candidates else "no libLLVM worked (" + "; ".join(failures) + ")"
     if requested == "llvm_ad_rgb":
-        raise InputError(f"the variant llvm_ad_rgb needs a working libLLVM >= {MIN_LLVM}: {reason}. "
-                         "On Debian: apt-get install libllvm19 (scripts/setup.sh does this as root)")
+        raise InputError(
+            f"the variant llvm_ad_rgb needs a working libLLVM >= {MIN_LLVM}: {reason}. "
+            "On Debian: apt-get install libllvm19 (scripts/setup.sh does this as root)"
+        )
     return VariantChoice("scalar_rgb", None, None, f"fallback: {reason}")
 
 
@@ -180,5 +185,6 @@ def apply_variant(choice: VariantChoice) -> None:
 
     if mi.variant() != choice.variant:
         mi.set_variant(choice.variant)
-    log.info("Mitsuba variant %s (%s%s)", choice.variant, choice.reason,
-             f", {choice.llvm_path}" if choice.llvm_path else "")
+    log.info(
+        "Mitsuba variant %s (%s%s)", choice.variant, choice.reason, f", {choice.llvm_path}" if choice.llvm_path else ""
+    )

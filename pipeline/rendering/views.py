@@ -26,23 +26,24 @@ from pipeline.raster.srgb import linear_to_srgb8
 from pipeline.raster.text import FONT_BOLD, draw_text, label_metrics, label_panel, text_size
 from pipeline.rendering.denoise import denoise
 from pipeline.rendering.job import Figure, RenderJob
-from pipeline.rendering.renderer import SceneRenderer
 from pipeline.rendering.plate import PLATE_SEED, matte
 from pipeline.rendering.plate_source import Plate, PlateSource, frame_plate_checksum, plate_key
 from pipeline.rendering.plate_store import PlateStore, where_made
+from pipeline.rendering.renderer import SceneRenderer
 from pipeline.rendering.scene import MeshSpec
 
 
-def paste(plate: NDArray[np.float32], slope: NDArray[np.float32], window: NDArray[np.float32],
-          at: tuple[int, int, int, int]) -> NDArray[np.float32]:
+def paste(
+    plate: NDArray[np.float32], slope: NDArray[np.float32], window: NDArray[np.float32], at: tuple[int, int, int, int]
+) -> NDArray[np.float32]:
     """``plate`` ``(H, W, 3)`` with ``window`` ``(h, w, 3)`` blended in at ``(x0, y0, w, h)``
     where it differs from the plate by more than its noise (:func:`~pipeline.rendering.plate.matte`;
     ``slope``: the plate's :func:`~pipeline.rendering.plate.level_slope`)."""
     x0, y0, w, h = at
     out = plate.copy()
-    under = plate[y0:y0 + h, x0:x0 + w]
-    weight = matte(window, under, slope[y0:y0 + h, x0:x0 + w])[..., None]
-    out[y0:y0 + h, x0:x0 + w] = under + weight * (window - under)
+    under = plate[y0 : y0 + h, x0 : x0 + w]
+    weight = matte(window, under, slope[y0 : y0 + h, x0 : x0 + w])[..., None]
+    out[y0 : y0 + h, x0 : x0 + w] = under + weight * (window - under)
     return out
 
 
@@ -73,26 +74,34 @@ class FrameRenderer:
     renderers of a process; a :class:`PlateStore` or None: a source of this renderer's own,
     with that store or none)."""
 
-    def __init__(self, job: RenderJob, denoise: bool | None = None,
-                 plates: PlateSource | PlateStore | None = None) -> None:
+    def __init__(
+        self, job: RenderJob, denoise: bool | None = None, plates: PlateSource | PlateStore | None = None
+    ) -> None:
         mark = now()
         import mitsuba as mi  # set by now: a renderer is made after the variant
 
-        self.plates = plates if isinstance(plates, PlateSource) else PlateSource(plates, where_made(
-            mi.variant(), os.environ.get("DRJIT_LIBLLVM_PATH")))
+        self.plates = (
+            plates
+            if isinstance(plates, PlateSource)
+            else PlateSource(plates, where_made(mi.variant(), os.environ.get("DRJIT_LIBLLVM_PATH")))
+        )
         self.job = job
         self.denoise = job.denoise if denoise is None else denoise
         self.scenes = []
         for scene, cam in zip(job.scenes, job.cameras):
-            meshes = [MeshSpec(f"skeleton{i}", job.rig.faces, job.rig.n_vertices, p.color, p.opacity)
-                      for i, p in enumerate(scene)]
+            meshes = [
+                MeshSpec(f"skeleton{i}", job.rig.faces, job.rig.n_vertices, p.color, p.opacity)
+                for i, p in enumerate(scene)
+            ]
             self.scenes.append(SceneRenderer(job.look, meshes, job.settings, job.ground, cam.fov, cam.orthographic))
         self.build = Spent.since(mark)  # the scenes' mi.load_dict
         self._last_plates: list[Plate] = []  # the plates the last render_panels composited on
         self._plate_keys = [plate_key(job, k) for k in range(len(self.scenes))] if job.plate is not None else []
         # an overlay's titles are drawn in their skeletons' colours, as sRGB in [0, 1]
-        self._title_colors = [[tuple(float(c) for c in linear_to_srgb(np.array(p.color, dtype=np.float32)))
-                               for p in scene] for scene in job.scenes]
+        self._title_colors = [
+            [tuple(float(c) for c in linear_to_srgb(np.array(p.color, dtype=np.float32))) for p in scene]
+            for scene in job.scenes
+        ]
 
     @property
     def plates_made(self) -> dict[str, int]:
@@ -128,8 +137,9 @@ class FrameRenderer:
     def plate(self, k: int) -> Plate:
         """Scene ``k``'s plate: the scene without its figures at the plate's spp, from the
         source (:class:`~pipeline.rendering.plate_source.PlateSource`), rendered on first need."""
-        return self.plates.plate(self._plate_keys[k], self.job.settings.height, self.job.settings.width,
-                                 self._render_strip, k)
+        return self.plates.plate(
+            self._plate_keys[k], self.job.settings.height, self.job.settings.width, self._render_strip, k
+        )
 
     def _render_strip(self, k: int, strip: tuple[int, int], i: int) -> NDArray[np.float32]:
         """Rows ``y0 .. y0 + h`` of scene ``k`` without its figures, from frame 0's camera, at
@@ -139,7 +149,9 @@ class FrameRenderer:
         hidden[:, 1] = self.job.ground - 1.0  # every triangle a point under the floor: nothing to hit
         normals = np.tile(np.float32([0, 1, 0]), (n, 1))
         renderer.set_window((0, strip[0], self.job.settings.width, strip[1]))
-        renderer.update([(hidden, normals)] * len(renderer.specs), cam.origin[0], cam.target[0], cam.up, cam.half_height)
+        renderer.update(
+            [(hidden, normals)] * len(renderer.specs), cam.origin[0], cam.target[0], cam.up, cam.half_height
+        )
         return renderer.render(PLATE_SEED + i, self.job.plate.spp)
 
     def frame(self, j: int, labels: bool = True) -> Frame:
@@ -156,8 +168,15 @@ class FrameRenderer:
             if labels:
                 srgb = self._label(srgb, scene, j, colors)
             images.append(srgb)
-        return Frame(panels, images[0] if len(images) == 1 else hstack(images), rendering, updating, plating, new_strips,
-                     plate_sum)
+        return Frame(
+            panels,
+            images[0] if len(images) == 1 else hstack(images),
+            rendering,
+            updating,
+            plating,
+            new_strips,
+            plate_sum,
+        )
 
     def _label(self, srgb: NDArray[np.uint8], scene: list[Figure], j: int, colors: list) -> NDArray[np.uint8]:
         job = self.job

@@ -7,5 +7,16 @@ from pipeline.timewarp.resample import resample
 from pipeline.timewarp.spec import WarpSpec, build_timemap, retime, warp_motion
 from pipeline.timewarp.timemap import TimeMap, from_keys, identity, parse_key
 
-__all__ = ["Alignment", "TimeMap", "WarpSpec", "align", "build_timemap", "from_keys", "identity", "parse_key",
-           "resample", "retime", "warp_motion"]
+__all__ = [
+    "Alignment",
+    "TimeMap",
+    "WarpSpec",
+    "align",
+    "build_timemap",
+    "from_keys",
+    "identity",
+    "parse_key",
+    "resample",
+    "retime",
+    "warp_motion",
+]

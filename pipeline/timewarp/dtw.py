@@ -136,7 +136,9 @@ def _band_costs(ref: NDArray, mot: NDArray, lo: NDArray[np.int64], width: int, b
     return out
 
 
-def dtw_path(ref: NDArray, mot: NDArray, band: int | None = None, max_slope: int = 2) -> tuple[NDArray[np.int64], float]:
+def dtw_path(
+    ref: NDArray, mot: NDArray, band: int | None = None, max_slope: int = 2
+) -> tuple[NDArray[np.int64], float]:
     """The optimal path between feature sequences ``ref`` (M, D) and ``mot`` (N, D).
 
     Returns ``(path, mean_cost)`` with ``path`` the ``(P, 2)`` step end points. Raises
@@ -149,8 +151,10 @@ def dtw_path(ref: NDArray, mot: NDArray, band: int | None = None, max_slope: int
     if m < 2 or n < 2:
         raise InputError(f"expected motions of at least 2 frames to align, got {m} and {n}")
     if not (n - 1 <= s * (m - 1) and m - 1 <= s * (n - 1)):
-        raise InputError(f"cannot align {n} frames to {m} with a slope limit of {s}: the lengths differ "
-                         f"more than {s} times; raise the slope limit (max_slope)")
+        raise InputError(
+            f"cannot align {n} frames to {m} with a slope limit of {s}: the lengths differ "
+            f"more than {s} times; raise the slope limit (max_slope)"
+        )
     band = default_band(m, n, s) if band is None else int(band)
     if band < 1:
         raise InputError(f"expected a DTW band of at least 1 frame, got {band}")
@@ -261,7 +265,11 @@ def align(
     ref_poses = forward_kinematics(reference)
     forward = heading_axis(reference.skeleton, up_axis)
     f_ref = pose_features(ref_poses, weights, heading_invariant, up_axis, forward)
-    f_mot = pose_features(mot_poses, weights, heading_invariant, up_axis, forward).reshape(motion.n_frames, -1, 3)[:, order].reshape(motion.n_frames, -1)
+    f_mot = (
+        pose_features(mot_poses, weights, heading_invariant, up_axis, forward)
+        .reshape(motion.n_frames, -1, 3)[:, order]
+        .reshape(motion.n_frames, -1)
+    )
     m, n = len(f_ref), len(f_mot)
     if band is not None:
         path, mean_cost = dtw_path(f_ref, f_mot, band, max_slope)

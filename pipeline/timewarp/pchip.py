@@ -58,8 +58,12 @@ def pchip(x: ArrayLike, y: ArrayLike) -> Callable[[ArrayLike], NDArray[np.float6
         h = x[k + 1] - x[k]
         t = (u - x[k]) / h
         t2, t3 = t * t, t * t * t
-        out = ((2 * t3 - 3 * t2 + 1) * y[k] + (t3 - 2 * t2 + t) * h * d[k]
-               + (-2 * t3 + 3 * t2) * y[k + 1] + (t3 - t2) * h * d[k + 1])
+        out = (
+            (2 * t3 - 3 * t2 + 1) * y[k]
+            + (t3 - 2 * t2 + t) * h * d[k]
+            + (-2 * t3 + 3 * t2) * y[k + 1]
+            + (t3 - t2) * h * d[k + 1]
+        )
         return np.where((u >= x[0]) & (u <= x[-1]), out, np.nan)
 
     return fn

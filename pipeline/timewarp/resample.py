@@ -63,7 +63,9 @@ def _one_axis(theta, t0, t1, j0, j1, w, interpolation):
     return out + 2.0 * np.pi * np.round((t0 - u[j0]) / (2.0 * np.pi))
 
 
-def sample_indices(times: NDArray[np.float64], n_input: int) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+def sample_indices(
+    times: NDArray[np.float64], n_input: int
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
     """``i0, i1, a`` for each time: the two input frames around it and the blend weight."""
     i0 = np.clip(np.floor(times).astype(np.int64), 0, n_input - 1)
     i1 = np.minimum(i0 + 1, n_input - 1)
@@ -136,8 +138,9 @@ def _interpolate(skel, ch: NDArray[np.float64], j0, j1, w, interpolation: str, p
     multi = [g for g in skel.rotation_groups if len(g[0]) > 1]
     if multi:
         # (4, N, R) quaternions, frames first so that gathering frames copies contiguous rows
-        q = np.concatenate([euler_to_quat_components(np.moveaxis(ch[:, chans.T], 1, 0), seq)
-                            for seq, _, chans in multi], axis=2)
+        q = np.concatenate(
+            [euler_to_quat_components(np.moveaxis(ch[:, chans.T], 1, 0), seq) for seq, _, chans in multi], axis=2
+        )
         if interpolation == "linear":
             qi = slerp_components(q[:, j0], q[:, j1], wc)  # (4, M', R)
         else:

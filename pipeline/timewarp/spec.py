@@ -70,17 +70,20 @@ class WarpSpec:
 
     @property
     def is_identity(self) -> bool:
-        return (not self.keys and self.frames is None and self.speed == 1.0 and self.fps is None
-                and self.align_to is None)
+        return (
+            not self.keys and self.frames is None and self.speed == 1.0 and self.fps is None and self.align_to is None
+        )
 
 
 def build_timemap(spec: WarpSpec, motion: Motion) -> TimeMap:
     """The time map ``spec`` describes for ``motion``."""
     if spec.align_to is None:
-        return from_keys(spec.keys, motion.n_frames, spec.frames, spec.curve, spec.pin_ends, spec.speed,
-                         motion.fps, spec.fps)
-    tm = align(motion, spec.align_to, spec.band, spec.max_slope, spec.weights, spec.heading_invariant,
-               spec.up_axis).timemap
+        return from_keys(
+            spec.keys, motion.n_frames, spec.frames, spec.curve, spec.pin_ends, spec.speed, motion.fps, spec.fps
+        )
+    tm = align(
+        motion, spec.align_to, spec.band, spec.max_slope, spec.weights, spec.heading_invariant, spec.up_axis
+    ).timemap
     return retime(tm, spec.speed, spec.fps)
 
 

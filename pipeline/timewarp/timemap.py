@@ -98,8 +98,11 @@ class TimeMap:
         frame ``old``, after any speed and frame-rate change. Keys the map never reaches are left out."""
         inner = self.keys[1:-1] if len(self.keys) > 2 else self.keys[:0]
         j = np.arange(self.n_output, dtype=np.float64)
-        return [(int(old), float(np.interp(old, self.times, j))) for old, _ in inner
-                if self.times[0] <= old <= self.times[-1]]
+        return [
+            (int(old), float(np.interp(old, self.times, j)))
+            for old, _ in inner
+            if self.times[0] <= old <= self.times[-1]
+        ]
 
     def to_table(self) -> NDArray[np.float64]:
         """``(M, 5)`` columns: output_frame, input_frame, output_time_s, input_time_s, speed."""
@@ -114,19 +117,22 @@ class TimeMap:
         return "\n".join(rows) + "\n"
 
     def to_json(self) -> str:
-        return json.dumps(
-            {
-                "n_input": self.n_input,
-                "n_output": self.n_output,
-                "fps_in": self.fps_in,
-                "fps_out": self.fps_out,
-                "curve": self.curve,
-                "keys": [[int(a), int(b)] for a, b in self.keys],
-                "input_frame": [round(float(v), 9) for v in self.times],
-                "speed": [round(float(v), 9) for v in self.speed()],
-            },
-            indent=1,
-        ) + "\n"
+        return (
+            json.dumps(
+                {
+                    "n_input": self.n_input,
+                    "n_output": self.n_output,
+                    "fps_in": self.fps_in,
+                    "fps_out": self.fps_out,
+                    "curve": self.curve,
+                    "keys": [[int(a), int(b)] for a, b in self.keys],
+                    "input_frame": [round(float(v), 9) for v in self.times],
+                    "speed": [round(float(v), 9) for v in self.speed()],
+                },
+                indent=1,
+            )
+            + "\n"
+        )
 
 
 def _check_keys(keys: NDArray[np.int64], n_input: int, n_keyed: int) -> None:
@@ -134,7 +140,9 @@ def _check_keys(keys: NDArray[np.int64], n_input: int, n_keyed: int) -> None:
         if not 0 <= old <= n_input - 1:
             raise InputError(f"warp key {old}:{new}: input frame {old} is outside the motion (frames 0..{n_input - 1})")
         if not 0 <= new <= n_keyed - 1:
-            raise InputError(f"warp key {old}:{new}: output frame {new} is outside the output (frames 0..{n_keyed - 1})")
+            raise InputError(
+                f"warp key {old}:{new}: output frame {new} is outside the output (frames 0..{n_keyed - 1})"
+            )
     for a, b in zip(keys[:-1], keys[1:]):
         if not (b[0] > a[0] and b[1] > a[1]):
             raise InputError(
@@ -170,8 +178,10 @@ def key_curve(
         for end in ends:
             clash = k[(k[:, 0] == end[0]) ^ (k[:, 1] == end[1])]
             if len(clash):
-                raise InputError(f"warp key {_fmt_key(clash[0])} moves a pinned end ({_fmt_key(end)}); "
-                                 "drop the key or set pin_ends: false")
+                raise InputError(
+                    f"warp key {_fmt_key(clash[0])} moves a pinned end ({_fmt_key(end)}); "
+                    "drop the key or set pin_ends: false"
+                )
         k = np.unique(np.vstack([ends[:1], k, ends[1:]]), axis=0)
         _check_keys(k, n_input, n_keyed)
     if len(k) == 0:
@@ -242,8 +252,10 @@ def from_keys(
     if np.any(bad):
         j = int(np.argmax(bad))
         culprit = knots[0] if u[j] < knots[0, 1] else knots[-1]
-        raise InputError(f"warp key {_fmt_key(culprit)}: the map reaches input frame {t[j]:.3g} at output frame {j}, "
-                         f"outside the motion (0..{n_input - 1}); add a key or pin the ends")
+        raise InputError(
+            f"warp key {_fmt_key(culprit)}: the map reaches input frame {t[j]:.3g} at output frame {j}, "
+            f"outside the motion (0..{n_input - 1}); add a key or pin the ends"
+        )
     t = np.clip(t, 0.0, n_input - 1)
     if len(np.array(keys).reshape(-1, 2)):
         label = curve

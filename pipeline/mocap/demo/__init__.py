@@ -8,10 +8,10 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from pipeline.mocap.motion import DEFAULT_FPS, Motion
-from pipeline.mocap.skeleton import Skeleton
 from pipeline.mocap.amc import read_amc
 from pipeline.mocap.asf import read_asf
+from pipeline.mocap.motion import DEFAULT_FPS, Motion
+from pipeline.mocap.skeleton import Skeleton
 
 
 def demo_paths() -> tuple[Path, Path]:
