@@ -12,7 +12,20 @@ from pipeline.bench.timing import CpuLoad, Result
 from pipeline.config.paths import data_root
 from pipeline.mocap.demo import demo_paths
 
-CASES = ("parse", "bvh-parse", "fk", "warp", "export-memory", "render", "memory", "e2e", "workers", "batch", "ray")
+CASES = (
+    "parse",
+    "bvh-parse",
+    "fk",
+    "warp",
+    "export-memory",
+    "startup",
+    "render",
+    "memory",
+    "e2e",
+    "workers",
+    "batch",
+    "ray",
+)
 
 
 def _default_pair() -> tuple[Path, Path]:
@@ -74,7 +87,8 @@ def bench(
 
     Cases: parse, fk, warp (motion stages, on walk_fwd_circle when the data root, $MOCAP_DATA, holds it),
     bvh-parse (the largest BVH file under the data root's bvh/, against a per-line reader and bvhio),
-    export-memory (peak RSS of exporting a 300 MB AMC made of that clip),
+    export-memory (peak RSS of exporting a 300 MB AMC made of that clip), startup (mocap --help,
+    the pytest plugin and mocap export as whole processes, against plain Python processes),
     render (side-by-side frames of the demo, punch_kick and a walk with a fixed and a follow
     camera: plates vs full frames), memory (1000 frames), e2e (the demo config from scratch, as
     `mocap render`; the median of up to 3 runs, --repeat 1 for one),
@@ -108,6 +122,10 @@ def bench(
             results.append(mocap_bench.bench_warp(asf, amc, max(repeat, 9)))
         if "export-memory" in cases:
             results.append(mocap_bench.bench_export_memory(asf, amc))
+        if "startup" in cases:
+            from pipeline.bench.startup_bench import bench_startup
+
+            results.extend(bench_startup(asf, amc, repeat))
         if {"render", "memory", "e2e", "workers", "batch", "ray"} & set(cases):
             from pipeline.bench import render_bench  # a stage's imports wait until its command runs (fast --help)
             from pipeline.rendering.variant import select_variant
