@@ -225,6 +225,15 @@ def test_a_mutated_bvh_is_read_or_refused_with_its_line(data):
     assert np.all(np.isfinite(poses.end)) and np.all(np.isfinite(poses.orientation))
 
 
+FUZZ_FILES = settings(
+    max_examples=600,
+    derandomize=True,
+    database=None,
+    deadline=timedelta(seconds=5),
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)  # files the tool writes itself
+
+
 def _a_strip() -> bytes:
     from pipeline.rendering.plate_store import encode
 
@@ -232,13 +241,7 @@ def _a_strip() -> bytes:
     return encode(rng.random((5, 7, 3)).astype(np.float32))
 
 
-@settings(
-    max_examples=600,
-    derandomize=True,
-    database=None,
-    deadline=timedelta(seconds=5),
-    suppress_health_check=[HealthCheck.function_scoped_fixture],
-)
+@FUZZ_FILES
 @given(data=st.data())
 def test_a_mutated_plate_strip_is_used_only_if_it_is_the_stored_one(tmp_path_factory, data):
     """Whatever a plate file holds, the store gives back either exactly the pixels that were
@@ -263,13 +266,7 @@ _MANIFEST = (
 ).encode()
 
 
-@settings(
-    max_examples=600,
-    derandomize=True,
-    database=None,
-    deadline=timedelta(seconds=5),
-    suppress_health_check=[HealthCheck.function_scoped_fixture],
-)
+@FUZZ_FILES
 @given(data=st.data())
 def test_a_mutated_foreign_manifest_is_listed_or_called_unreadable(tmp_path_factory, data):
     """Whatever another folder's manifest holds, the index lists the run or calls it unreadable

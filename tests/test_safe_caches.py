@@ -15,26 +15,14 @@ from pipeline.cli import main
 from pipeline.rendering import plate as pl
 from pipeline.rendering.plate_store import encode
 
-PLATED = [
-    "render",
-    "--set",
-    "render.resolution=[320,120]",
-    "--set",
-    "render.spp=1",
-    "--set",
-    "frames.stop=3",
-    "--set",
-    "camera.preset=three_quarter",
-    "--set",
-    "outputs.gif=false",
-    "--set",
-    "outputs.onion_skin=false",
-    "--set",
-    "outputs.contact_sheet=false",
-    "--workers",
-    "1",
-    "--no-progress",
-]
+
+def cli_args(*sets: str) -> list[str]:
+    """``mocap render`` with each of ``sets`` as ``--set``, one worker, no progress bar."""
+    return ["render", *(arg for item in sets for arg in ("--set", item)), "--workers", "1", "--no-progress"]
+
+
+QUIET = ("outputs.gif=false", "outputs.onion_skin=false", "outputs.contact_sheet=false")
+PLATED = cli_args("render.resolution=[320,120]", "render.spp=1", "frames.stop=3", "camera.preset=three_quarter", *QUIET)
 
 
 def frames_of(out: Path) -> dict[str, bytes]:
@@ -124,24 +112,7 @@ def test_a_resumed_run_whose_plate_was_pruned_renders_its_frames_again(tmp_path,
     assert manifest["plate"]["strips_rendered"] == pl.PLATE_STRIPS
 
 
-TINY = [
-    "render",
-    "--set",
-    "render.resolution=[32,16]",
-    "--set",
-    "render.spp=1",
-    "--set",
-    "frames.stop=2",
-    "--set",
-    "outputs.gif=false",
-    "--set",
-    "outputs.onion_skin=false",
-    "--set",
-    "outputs.contact_sheet=false",
-    "--workers",
-    "1",
-    "--no-progress",
-]
+TINY = cli_args("render.resolution=[32,16]", "render.spp=1", "frames.stop=2", *QUIET)
 
 
 @pytest.mark.render
