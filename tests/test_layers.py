@@ -20,7 +20,7 @@ def test_every_stage_imports_only_earlier_stages():
 
 
 def test_every_function_of_the_jobs_layer_reads_at_a_glance():
-    """The orchestration stays in small pieces (issue 15): no function of pipeline/jobs over 40 lines."""
+    """The orchestration stays in small pieces: no function of pipeline/jobs over 40 lines."""
     import ast
 
     long = []

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.mocap import bvh
-from pipeline.mocap.amc import KNOWN_KEYWORDS, _three_dof_layouts
+from pipeline.mocap.amc import KNOWN_KEYWORDS, three_dof_layouts
 from pipeline.mocap.motion import Motion
 from pipeline.mocap.skeleton import Skeleton
 from pipeline.mocap.text import decode, split_lines
@@ -30,7 +30,7 @@ def parse_amc_per_line(data: bytes, skeleton: Skeleton, fps: float = 120.0) -> M
     file_skel = skeleton
     columns = None
     if ":FORCE-ALL-JOINTS-BE-3DOF" in keywords:
-        file_skel, skeleton, columns = _three_dof_layouts(skeleton, "")
+        file_skel, skeleton, columns = three_dof_layouts(skeleton, "")
     degrees = ":DEGREES" in keywords or (":RADIANS" not in keywords and skeleton.angle_unit == "deg")
     frames: list[np.ndarray] = []
     ids: list[int] = []
@@ -88,8 +88,8 @@ def parse_bvh_per_line(data: bytes) -> np.ndarray:
     straightforward reader the bulk parser is compared with (the hierarchy is shared)."""
     lines = data.splitlines()
     motion_at = next(i for i, line in enumerate(lines) if line.strip() == b"MOTION")
-    joints = bvh._hierarchy(lines[:motion_at], "<bench>")
-    n_frames, _, first = bvh._motion_header(lines, motion_at + 1, "<bench>")
+    joints = bvh.hierarchy(lines[:motion_at], "<bench>")
+    n_frames, _, first = bvh.motion_header(lines, motion_at + 1, "<bench>")
     rows = [[float(w) for w in line.split()] for line in lines[first:] if line.strip()]
     values = np.array(rows, dtype=np.float64)
     if values.shape != (n_frames, sum(len(j.channels) for j in joints)):

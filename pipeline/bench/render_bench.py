@@ -35,9 +35,10 @@ from pipeline.config.load import load_config
 from pipeline.jobs.plan import make_plan
 from pipeline.jobs.workers import FrameFiles, RenderPool
 from pipeline.jobs.writer import FrameWriter
+from pipeline.outputs.manifest import MANIFEST
 
-CYCLES_PANEL_S = 0.27  # Blender Cycles on the same scene, 2 threads, ~42 dB (docs/rendering-notes)
-TARGET_FPS = 10.0  # issue 18: side-by-side demo frames with plates
+CYCLES_PANEL_S = 0.27  # Blender Cycles, same scene, 2 threads, ~42 dB: timed once on another machine (rendering-notes)
+TARGET_FPS = 10.0  # side-by-side demo frames with plates, at >= 40 dB
 TARGET_PSNR = 40.0
 
 
@@ -113,8 +114,9 @@ def bench_render(
         None,
         f"{fps:.2f} frames/s on both cores ({1000 * per_frame:.0f} ms: {100 * outside:.0f}% outside mi.render); "
         f"full frames with load_dict every frame {1000 * base_per_frame:.0f} ms "
-        f"({base_per_frame / per_frame:.2f}x slower); Cycles needs ~{CYCLES_PANEL_S:.2f} s/panel for 42 dB "
-        f"(notes) vs {panel_s:.3f} s here ({CYCLES_PANEL_S / panel_s:.1f}x)",
+        f"({base_per_frame / per_frame:.2f}x slower); Cycles took ~{CYCLES_PANEL_S:.2f} s/panel for 42 dB "
+        f"on another machine (rendering notes, not measured here) vs {panel_s:.3f} s here "
+        f"({CYCLES_PANEL_S / panel_s:.1f}x)",
         {
             "fps": fps,
             "outside_share": outside,
@@ -353,7 +355,7 @@ def _cli_render(out: Path, variant: str, sets=(), *args: str) -> tuple[float, di
     wall = time.perf_counter() - t0
     if done.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed: {done.stderr.strip()}")
-    return wall, json.loads((out / "demo" / "manifest.json").read_text())
+    return wall, json.loads((out / "demo" / MANIFEST).read_text())
 
 
 def bench_e2e(variant: str, runs: int = 3, sets: tuple[str, ...] = ()) -> Result:

@@ -37,10 +37,11 @@ from pipeline.jobs.sink import FrameSink
 from pipeline.jobs.workers import RenderPool, WorkerDied
 from pipeline.jobs.writer import FrameWriter
 from pipeline.outputs import pages
+from pipeline.outputs.manifest import BATCH_INDEX, MANIFEST
 from pipeline.rendering.variant import VariantChoice
 
 log = logging.getLogger(__name__)
-INDEX = "index.json"
+INDEX = BATCH_INDEX
 
 
 @dataclass
@@ -251,7 +252,7 @@ def _render_on_ray(
             log.error("%s: %s", a.outcome.name, a.outcome.error)
             return
         a.outcome.status = "done" if a.prep.todo else "reused"
-        a.outcome.outputs = [Path(p) for p in done["outputs"]] + [a.prep.out_dir / "manifest.json"]
+        a.outcome.outputs = [Path(p) for p in done["outputs"]] + [a.prep.out_dir / MANIFEST]
         a.outcome.timings, a.outcome.frames["scene_builds"] = done["timings"], a.spent.builds
         progress.note(
             f"{a.outcome.name}: done, {len(a.prep.order)} frames ({len(a.prep.todo)} rendered, "
@@ -310,7 +311,7 @@ def _finish_clip(feed: ClipFeed, a: _Active, workers: int) -> None:
         return
     a.outcome.status = "done" if a.prep.todo else "reused"
     a.outcome.frames["scene_builds"] = a.spent.builds
-    a.outcome.outputs, a.outcome.timings = [*made, out_dir / "manifest.json"], result.timings
+    a.outcome.outputs, a.outcome.timings = [*made, out_dir / MANIFEST], result.timings
     feed.progress.note(
         f"{a.outcome.name}: done, {len(a.prep.order)} frames ({len(a.prep.todo)} rendered, "
         f"{len(a.prep.done)} reused) in {out_dir}"

@@ -20,7 +20,7 @@ from pipeline.machine import package_versions
 from pipeline.mocap.amc_writer import write_amc
 from pipeline.outputs import pages
 from pipeline.outputs.bvh import write_bvh
-from pipeline.outputs.manifest import file_entry, write_manifest
+from pipeline.outputs.manifest import MANIFEST, file_entry, write_manifest
 from pipeline.outputs.tables import csv_text, write_tables
 from pipeline.rendering.plate import PLATE_STRIPS
 from pipeline.rendering.variant import VariantChoice
@@ -177,7 +177,7 @@ def write_run_manifest(plan: Plan, out_dir: Path, choice: VariantChoice, key: st
         "outputs": [file_entry(p, out_dir) for p in result.outputs],
     }
     data["outputs"].append(file_entry(pages.write_report(out_dir, data), out_dir))  # a view of what the run made
-    return write_manifest(out_dir / "manifest.json", data)
+    return write_manifest(out_dir / MANIFEST, data)
 
 
 def _motion_entry(plan: Plan) -> dict:

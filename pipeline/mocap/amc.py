@@ -138,7 +138,7 @@ def parse_amc(
         raise InputError("header says both :DEGREES and :RADIANS; expected one", path)
     file_skel = skeleton
     if ":FORCE-ALL-JOINTS-BE-3DOF" in keywords:
-        file_skel, skeleton, columns = _three_dof_layouts(skeleton, path)
+        file_skel, skeleton, columns = three_dof_layouts(skeleton, path)
     try:
         channels, frame_ids = _parse_body(data, body_start, file_skel, keywords)
     except _Located as exc:
@@ -245,7 +245,7 @@ def _hold_missing(channels, present, skel: Skeleton, fully: bool, frame_ids, fra
         channels[:, sl] = held
 
 
-def _three_dof_layouts(skel: Skeleton, path: str) -> tuple[Skeleton, Skeleton, NDArray[np.int64]]:
+def three_dof_layouts(skel: Skeleton, path: str) -> tuple[Skeleton, Skeleton, NDArray[np.int64]]:
     """Skeletons for :FORCE-ALL-JOINTS-BE-3DOF: as the file lays values out, and as they compose.
 
     Every bone with at least one rotation gets the missing ones appended in x, y, z order (the

@@ -199,7 +199,7 @@ def _end_site(tokens: _Tokens, joint: dict, at: int) -> None:
     tokens.expect("}")
 
 
-def _hierarchy(lines: list[bytes], path: str) -> list[BvhJoint]:
+def hierarchy(lines: list[bytes], path: str) -> list[BvhJoint]:
     """The joints of the HIERARCHY, read with a stack (a chain of any depth is no recursion)."""
     tokens = _Tokens(lines, path)
     if tokens.peek() != "HIERARCHY":
@@ -234,7 +234,7 @@ def _header_value(pattern: re.Pattern, line: bytes, path: str, at: int, what: st
     return m.group(1).decode("ascii", "replace")
 
 
-def _motion_header(lines: list[bytes], start: int, path: str) -> tuple[int, float, int]:
+def motion_header(lines: list[bytes], start: int, path: str) -> tuple[int, float, int]:
     """Frames and Frame Time after ``MOTION`` (blank lines allowed), and the index of the first
     data line."""
     i = start
@@ -269,8 +269,8 @@ def parse_bvh(data: bytes, path: str | Path = "<string>") -> BvhFile:
         motion_at = next(i for i, line in enumerate(lines) if line.strip() == b"MOTION")
     except StopIteration:
         raise InputError("no MOTION line: expected a BVH file (HIERARCHY ... MOTION ...)", path, len(lines)) from None
-    joints = _hierarchy(lines[:motion_at], path)
-    n_frames, frame_time, first = _motion_header(lines, motion_at + 1, path)
+    joints = hierarchy(lines[:motion_at], path)
+    n_frames, frame_time, first = motion_header(lines, motion_at + 1, path)
     n_channels = sum(len(j.channels) for j in joints)
     values = _frame_values(lines, first, n_frames, n_channels, path)
     return BvhFile(tuple(joints), frame_time, values, path)
