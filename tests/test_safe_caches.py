@@ -180,3 +180,19 @@ def test_two_configs_of_one_name_in_a_batch_are_said_to_clash(tmp_path, capsys, 
     )
     err = capsys.readouterr().err
     assert "two.yaml renders into" in err and "one.yaml" in err and "another run (PID" not in err
+
+
+@pytest.mark.render
+def test_a_bad_strip_warns_once_with_two_workers(tmp_path, monkeypatch, clean, capsys):
+    """The run checks the store before its workers start: one warning, not one per worker."""
+    frames, cached = clean
+    plates = tmp_path / "cache" / "plates"
+    plates.mkdir(parents=True)
+    for f in cached.glob("*.plate"):
+        (plates / f.name).write_bytes(f.read_bytes()[: len(f.read_bytes()) // 2])  # every strip cut short
+    monkeypatch.setenv("MOCAP_CACHE_DIR", str(tmp_path / "cache"))
+    args = [a if a != "1" else "2" for a in PLATED]  # --workers 2
+    assert main([*args, "--out-dir", str(tmp_path / "out")]) == 0
+    err = capsys.readouterr().err
+    assert err.count("cannot be used") == len(list(cached.glob("*.plate"))), err  # one line per strip, once each
+    assert frames_of(tmp_path / "out") == frames

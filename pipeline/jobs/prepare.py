@@ -91,14 +91,12 @@ def onion_key(plan: Plan, frame_key_: str) -> str:
     )
 
 
-def done_frames(
-    plan: Plan, files: FrameFiles, key: str, plate: str | None = None, among: set[int] | None = None
-) -> set[int]:
-    """Frames (of ``among``, default all) whose files exist and carry ``key`` (and ``plate``;
-    complete by construction: writes are atomic)."""
+def done_frames(plan: Plan, files: FrameFiles, key: str, plate: str | None = None) -> set[int]:
+    """Frames whose files exist and carry ``key`` (and ``plate``; complete by construction:
+    writes are atomic)."""
     if plate == UNPROVEN:
         return set()
-    return {j for j in (among if among is not None else map(int, plan.frames)) if files.done(j, key, plate)}
+    return {j for j in map(int, plan.frames) if files.done(j, key, plate)}
 
 
 UNPROVEN = "unproven"  # frames on a plate the store cannot show: rendered again, never reused
@@ -124,12 +122,10 @@ def prepare(plan: Plan, choice: VariantChoice, out_dir: Path, force: bool, fence
         log.info("removed unfinished files of an interrupted run")
     key = frame_key(plan, choice.variant)
     forget_other_run(plan, out_dir)
-    done, plate = frozenset(), None
-    if not force and (keyed := done_frames(plan, files, key)):  # the store is read only for frames to reuse
-        plate = plate_to_match(plan, choice)
-        done = frozenset(keyed if plate is None else done_frames(plan, files, key, plate, among=keyed))
-    elif plan.job.plate is not None and plan.job.plate.used:
-        plate = UNPROVEN  # nothing to reuse now; a retried Ray segment reuses nothing either
+    # the store's strips are checked here, once, before any worker reads them (a bad one is
+    # removed with one warning, not one per worker)
+    plate = plate_to_match(plan, choice)
+    done = frozenset() if force else frozenset(done_frames(plan, files, key, plate))
     o_key = onion_key(plan, key)
     onion = plan.config.outputs.onion_skin.enabled
     if onion and not force and carries_key(out_dir / "figures" / "onion_skin.png", o_key):

@@ -77,16 +77,17 @@ def stored_checksum(job: RenderJob, store: PlateStore, variant: str, llvm_path: 
     """The :func:`frame_plate_checksum` of the plates ``job``'s frames would be composited on,
     as far as the store on this machine proves them; None when a strip is not there (pruned, bad,
     or made on another machine): frames made on a plate cannot then be shown to match."""
-    where, plates = where_made(variant, llvm_path), []
+    where, plates, whole = where_made(variant, llvm_path), [], True
     for k in range(len(job.scenes)):
         name, sums = digest(plate_key(job, k), where), []
         for i, (_, rows) in enumerate(plate_strips(job.settings.height)):
-            strip = store.load(f"{name}-{i}")
+            strip = store.load(f"{name}-{i}")  # every strip, so that each bad one is removed (and said) here
             if strip is None or strip[0].shape != (rows, job.settings.width, 3):
-                return None
-            sums.append(strip[1])
+                whole = False
+            else:
+                sums.append(strip[1])
         plates.append(plate_checksum(sums))
-    return frame_plate_checksum(plates)
+    return frame_plate_checksum(plates) if whole else None
 
 
 class PlateSource:
