@@ -162,10 +162,11 @@ def test_a_cycle_in_a_long_chain_is_named():
 
 RAISES = """
 import sys
-from pipeline.cli import app, render_commands
+from pipeline.cli import app
+from pipeline.config import sweep
 def raises(*args, **kwargs):
     raise {exception}
-render_commands.load_from_cli = render_commands.expand = raises
+sweep.expand = raises  # the commands import their stage when they run
 sys.argv = ["mocap", "validate"]
 app.run()
 """

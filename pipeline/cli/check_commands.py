@@ -88,10 +88,8 @@ def diff(reference, candidate, fail, failpercent, psnr, report_dir):
 )
 def check(config, sets, data_root, skeleton_file, motion_file, warp_keys, golden_dir, update, report_dir):
     """Render CONFIG's check frames and compare them with its goldens (exit 1 when they differ)."""
-    from pipeline.checks.golden import (  # a stage's imports wait until its command runs (fast --help)
-        run_check,
-        update_requested,
-    )
+    from pipeline.checks.golden import run_check  # a stage's imports wait until its command runs (fast --help)
+    from pipeline.checks.update import update_requested
 
     loaded = load_from_cli(config, sets, data_root, skeleton_file, motion_file, warp_keys)
     report_dir = report_dir or Path("outputs") / loaded.name / "check-report"

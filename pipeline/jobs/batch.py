@@ -246,18 +246,7 @@ def _render_on_ray(
         active[c].spent.builds += done["built"]
 
     def on_clip(c: int, done) -> None:
-        a = active[c]
-        if isinstance(done, BaseException):
-            a.outcome.status, a.outcome.error = "failed", str(done).strip().splitlines()[-1]
-            log.error("%s: %s", a.outcome.name, a.outcome.error)
-            return
-        a.outcome.status = "done" if a.prep.todo else "reused"
-        a.outcome.outputs = [Path(p) for p in done["outputs"]] + [a.prep.out_dir / MANIFEST]
-        a.outcome.timings, a.outcome.frames["scene_builds"] = done["timings"], a.spent.builds
-        progress.note(
-            f"{a.outcome.name}: done, {len(a.prep.order)} frames ({len(a.prep.todo)} rendered, "
-            f"{len(a.prep.done)} reused) in {a.prep.out_dir}"
-        )
+        _clip_done_on_ray(active[c], done, progress)
 
     if force:
         _remove_frames(active)
@@ -268,6 +257,21 @@ def _render_on_ray(
     except BaseException as exc:
         ray_backend.cancel(plans)
         _stop(None, active, [], exc)
+
+
+def _clip_done_on_ray(a: _Active, done, progress: Progress) -> None:
+    """Record a clip whose encode task ended: its outputs and timings (``done``), or why it failed."""
+    if isinstance(done, BaseException):
+        a.outcome.status, a.outcome.error = "failed", str(done).strip().splitlines()[-1]
+        log.error("%s: %s", a.outcome.name, a.outcome.error)
+        return
+    a.outcome.status = "done" if a.prep.todo else "reused"
+    a.outcome.outputs = [Path(p) for p in done["outputs"]] + [a.prep.out_dir / MANIFEST]
+    a.outcome.timings, a.outcome.frames["scene_builds"] = done["timings"], a.spent.builds
+    progress.note(
+        f"{a.outcome.name}: done, {len(a.prep.order)} frames ({len(a.prep.todo)} rendered, "
+        f"{len(a.prep.done)} reused) in {a.prep.out_dir}"
+    )
 
 
 def _remove_frames(active: list[_Active]) -> None:

@@ -217,54 +217,40 @@ def check_config(loaded: LoadedConfig) -> Checked:
 def make_plan(loaded: LoadedConfig, checked: Checked | None = None) -> Plan:
     """Everything a render of ``loaded`` needs (see the module docstring), from its
     :func:`check_config` (made here unless given)."""
-    cfg = loaded.config
     c = checked or check_config(loaded)
-    skel, up, fps, n_output, played = c.skeleton, c.up, c.fps, c.n_output, c.played
-    shown_original = resample(c.original, played["original"])
-    scale = display_scale(loaded, skel)
-    poses = {
-        "original": _hold(_to_display(forward_kinematics(shown_original), scale, up), n_output),
-        "warped": _hold(_to_display(forward_kinematics(c.warped), scale, up), n_output),
-    }
-    scenes = _scenes(cfg.view, poses, played, n_output)
-    radii = bone_radii(skel, cfg.view.radii, cfg.view.radius_scale, up_axis=UP_AXES[up]) * scale
-    # capsule ends buried in joints are left open unless a figure is drawn see-through
-    rig = build_rig(skel, radii, cfg.view.joint_scale, see_through=any(p.opacity < 1.0 for sc in scenes for p in sc))
-    settings = _settings(loaded, len(scenes))
-    ground, cameras = _cameras(loaded, poses, scenes, rig, fps, settings, take_bounds(c.original, rig, scale, up))
-    job = RenderJob(
-        scenes,
-        rig,
-        ground,
-        cameras,
-        c.look,
-        settings,
-        fps,
-        n_output,
-        c.frames,
-        tuple(float(at) for _, at in c.timemap.key_frames()),
-        cfg.render.seed,
-        cfg.render.denoise,
-        cfg.view.labels.counter,
-    )
-    job = dataclasses.replace(job, plate=plan_plates(job, cfg.render.plate))
+    job = _job(loaded, c, _display_poses(loaded, c))
     return Plan(
-        loaded,
-        skel,
-        c.original,
-        c.warped,
-        c.timemap,
-        c.spec,
-        fps,
-        n_output,
-        c.frames,
-        job,
-        tuple(cfg.render.resolution),
-        c.inputs,
-        _render_key(loaded, c.inputs),
-        up,
-        _notes(skel, c.up_note),
-    )
+        loaded=loaded, skeleton=c.skeleton, original=c.original, warped=c.warped, timemap=c.timemap,
+        warp_spec=c.spec, fps=c.fps, n_output=c.n_output, frames=c.frames, job=job,
+        resolution=tuple(loaded.config.render.resolution), inputs=c.inputs,
+        render_key=_render_key(loaded, c.inputs), up=c.up, motion_notes=_notes(c.skeleton, c.up_note),
+    )  # fmt: skip
+
+
+def _display_poses(loaded: LoadedConfig, c: Checked) -> dict[str, Poses]:
+    """Both motions as played, in display metres, Y up, ``n_output`` frames each."""
+    scale = display_scale(loaded, c.skeleton)
+    shown = {"original": resample(c.original, c.played["original"]), "warped": c.warped}
+    return {k: _hold(_to_display(forward_kinematics(m), scale, c.up), c.n_output) for k, m in shown.items()}
+
+
+def _job(loaded: LoadedConfig, c: Checked, poses: dict[str, Poses]) -> RenderJob:
+    """What the renderer draws: scenes, rig, floor, cameras, look, film, frames and plates."""
+    cfg, scale = loaded.config, display_scale(loaded, c.skeleton)
+    scenes = _scenes(cfg.view, poses, c.played, c.n_output)
+    radii = bone_radii(c.skeleton, cfg.view.radii, cfg.view.radius_scale, up_axis=UP_AXES[c.up]) * scale
+    # capsule ends buried in joints are left open unless a figure is drawn see-through
+    see_through = any(p.opacity < 1.0 for sc in scenes for p in sc)
+    rig = build_rig(c.skeleton, radii, cfg.view.joint_scale, see_through=see_through)
+    settings = _settings(loaded, len(scenes))
+    take = take_bounds(c.original, rig, scale, c.up)
+    ground, cameras = _cameras(loaded, poses, scenes, rig, c.fps, settings, take)
+    job = RenderJob(
+        scenes=scenes, rig=rig, ground=ground, cameras=cameras, look=c.look, settings=settings, fps=c.fps,
+        n_output=c.n_output, frames=c.frames, key_frames=tuple(float(at) for _, at in c.timemap.key_frames()),
+        seed=cfg.render.seed, denoise=cfg.render.denoise, counter=cfg.view.labels.counter,
+    )  # fmt: skip
+    return dataclasses.replace(job, plate=plan_plates(job, cfg.render.plate))
 
 
 def _warp(loaded: LoadedConfig, original: Motion, spec: WarpSpec) -> tuple[Motion, TimeMap]:

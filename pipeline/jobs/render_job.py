@@ -129,21 +129,10 @@ def run(
             (log.warning if " guessed: " in note else log.info)("%s: %s", plan.name, note)
         prep = prepare(plan, choice, out_dir, force, fence)
         n_workers = default_workers() if n_workers is None else n_workers
-        log.info(
-            "%s: %d frames, %d already rendered, %d to render with %d worker(s), %s",
-            plan.name,
-            len(prep.order),
-            len(prep.done),
-            len(prep.todo),
-            n_workers,
-            choice.variant,
-        )
-        state = _Run(
-            prep,
-            t_start,
-            cpu_start,
-            RunResult(out_dir, len(prep.order), len(prep.todo), len(prep.done), workers=0, variant=choice.variant),
-        )
+        log.info("%s: %d frames, %d already rendered, %d to render with %d worker(s), %s", plan.name,
+                 len(prep.order), len(prep.done), len(prep.todo), n_workers, choice.variant)  # fmt: skip
+        result = RunResult(out_dir, len(prep.order), len(prep.todo), len(prep.done), workers=0, variant=choice.variant)
+        state = _Run(prep, t_start, cpu_start, result)
         state.timings["startup_s"] = time.perf_counter() - t_start
         if not prep.render_onion and plan.config.outputs.onion_skin.enabled:
             state.made.append(prep.onion_path)  # the same still as last time
