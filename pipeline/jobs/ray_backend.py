@@ -29,25 +29,25 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections import OrderedDict
 from concurrent.futures import as_completed
 
 import numpy as np
 import ray
 
 from pipeline import atomic
-from pipeline.jobs import finish
+from pipeline.jobs import finish, render_process
 from pipeline.jobs.prepare import Prepared, run_folders
 from pipeline.jobs.render_job import RunResult
+from pipeline.jobs.render_process import RenderProcess
 from pipeline.jobs.sink import FrameSink
-from pipeline.jobs.workers import RENDER_KEY_ATTR, SCENES_PER_WORKER, plate_source
+from pipeline.jobs.workers import RENDER_KEY_ATTR
 from pipeline.jobs.writer import FrameWriter
 from pipeline.outputs.images import read_image, write_png
-from pipeline.rendering.variant import VariantChoice, apply_variant
+from pipeline.rendering.variant import VariantChoice
 
 SEGMENT_MIN = 48  # frames: a segment pays for a task's scheduling and, at worst, a scene build
 SEGMENTS_PER_SLOT = 4  # so that the last segments even out across the task slots
-_process: dict = {}  # this Ray worker process: its variant, thread count and scenes
+_driver: dict = {}  # the driver: its reaper, when it started a cluster of its own
 
 
 def connect(address: str | None) -> None:
@@ -69,7 +69,7 @@ def connect(address: str | None) -> None:
         env={k: v for k, v in os.environ.items() if k != "RAY_TMPDIR"},
         start_new_session=True,
     )
-    _process["reaper"] = reaper  # its pipe stays open as long as this process lives
+    _driver["reaper"] = reaper  # its pipe stays open as long as this process lives
     os.environ["RAY_TMPDIR"] = folder  # Ray's public setting for its temp folder; every cluster process inherits it
     ray.init(num_cpus=os.cpu_count(), include_dashboard=False, log_to_driver=False)
 
@@ -86,37 +86,18 @@ def segments(frames: list[int], slots: int, size: int | None = None) -> list[lis
     return [frames[i : i + size] for i in range(0, len(frames), size)]
 
 
-def _set_up(choice: VariantChoice) -> None:
-    """Once per Ray worker process: the variant, and Dr.Jit's threads on the CPUs Ray gave it."""
-    if _process.get("variant") == choice.variant:
-        return
-    apply_variant(choice)
-    import drjit as dr  # after the variant: Mitsuba's import picks its backend
-
+def _process(choice: VariantChoice) -> RenderProcess:
+    """This Ray worker process's render state (:mod:`pipeline.jobs.render_process`), Dr.Jit's
+    threads on the CPUs Ray gave the task."""
     cpus = ray.get_runtime_context().get_assigned_resources().get("CPU", 1)
-    dr.set_thread_count(max(1, int(cpus)))
-    _process.update(variant=choice.variant, scenes=OrderedDict(), plates=plate_source(choice))
-
-
-def _scene(prep: Prepared):
-    """The clip's frame renderer in this process (built on first use), and whether it was built now."""
-    from pipeline.rendering.views import FrameRenderer  # Mitsuba loads in the task, after the variant
-
-    scenes: OrderedDict = _process["scenes"]
-    if prep.key in scenes:
-        scenes.move_to_end(prep.key)
-        return scenes[prep.key], False
-    while len(scenes) >= SCENES_PER_WORKER:
-        scenes.popitem(last=False)
-    scenes[prep.key] = FrameRenderer(prep.plan.job, plates=_process["plates"])
-    return scenes[prep.key], True
+    return render_process.set_up(choice, max(1, int(cpus)))
 
 
 @ray.remote(max_retries=3)
 def render_segment(prep: Prepared, frames: list[int]) -> dict:
     """Render and write the frames of a segment that are not on disk yet (safe to retry)."""
     t0 = time.perf_counter()
-    _set_up(prep.choice)
+    process = _process(prep.choice)
     rendered, built = [], False
     guard = prep.fence.check if prep.fence is not None else None  # a task of a driver that died writes nothing
     writer = FrameWriter(prep.files, prep.key, sink=None, guard=guard)  # a frame is written while the next renders
@@ -126,7 +107,7 @@ def render_segment(prep: Prepared, frames: list[int]) -> dict:
                 guard()
             if prep.reusable(j):
                 continue
-            renderer, new = _scene(prep)
+            renderer, _, new = process.renderer(prep.key, prep.plan.job)
             built |= new
             frame = renderer.frame(int(j))
             writer.save(j, frame.image, frame.linear if prep.files.exr else None, frame.plate_checksum)
@@ -148,7 +129,7 @@ def render_onion(prep: Prepared) -> dict:
     from pipeline.jobs.plan import camera_spec
     from pipeline.rendering.onion import onion_skin  # Mitsuba loads in the task, after the variant
 
-    _set_up(prep.choice)
+    _process(prep.choice)
     o = prep.plan.config.outputs.onion_skin
     still = onion_skin(prep.plan.job, o.poses, tuple(o.resolution), o.spp, camera_spec(prep.plan.loaded), o.fade)
     if prep.fence is not None:

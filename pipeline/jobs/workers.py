@@ -12,7 +12,6 @@ end with the parent, however it ends.
 from __future__ import annotations
 
 import os
-from collections import OrderedDict
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,11 +22,9 @@ from numpy.typing import NDArray
 from pipeline.clock import Spent, now
 from pipeline.jobs.plan import camera_spec
 from pipeline.jobs.pool import WorkerDied, WorkerPool, start_method
+from pipeline.jobs.render_process import RenderProcess
 from pipeline.outputs.images import read_attributes
 from pipeline.outputs.integrity import is_whole
-from pipeline.rendering.plate_source import PlateSource
-from pipeline.rendering.plate_store import PlateStore, where_made
-from pipeline.rendering.variant import VariantChoice, apply_variant
 
 __all__ = [
     "ONION",
@@ -77,30 +74,16 @@ class FrameFiles:
         return carries_key(self.png(j), key, plate) and (not self.exr or carries_key(self.exr_path(j), key, plate))
 
 
-_worker: dict = {}  # this worker process's plans, scenes and targets (set once by init)
-SCENES_PER_WORKER = 2  # scenes a worker keeps built, for the clips it rendered last (a batch's clips follow each other)
-
-
-def plate_source(choice: VariantChoice) -> PlateSource:
-    """The background plates of a render process with variant ``choice``: its own last few, then
-    the machine's store, shared by every frame renderer the process makes (the clips of a batch)."""
-    return PlateSource(PlateStore.default(), where_made(choice.variant, choice.llvm_path))
+_worker: dict = {}  # this worker process's clips and what it sends back (set once by init)
 
 
 def init(plans, choice, threads: int, want_linear) -> None:
-    """Set up a worker (or the parent, for one worker): variant, threads, the plans of the
-    clips it may render (one plan, or a sequence of them for a batch) and, per clip, whether it
-    sends the linear pixels too."""
-    mark = now()
-    apply_variant(choice)
-    import drjit as dr  # Dr.Jit starts threads: a parent that forks workers must not load it
-
-    if threads:
-        dr.set_thread_count(int(threads))
+    """Set up a worker (or the parent, for one worker): its :class:`RenderProcess` (variant,
+    threads, scenes, plates), the plans of the clips it may render (one plan, or a sequence of
+    them for a batch) and, per clip, whether it sends the linear pixels too."""
     plans = tuple(plans) if isinstance(plans, (list, tuple)) else (plans,)
     linear = tuple(want_linear) if isinstance(want_linear, (list, tuple)) else (want_linear,) * len(plans)
-    _worker.update(plans=plans, renderers=OrderedDict(), want_linear=linear, plates=plate_source(choice))
-    _worker["init"] = Spent.since(mark)
+    _worker.update(plans=plans, want_linear=linear, process=RenderProcess(choice, threads))
 
 
 @dataclass
@@ -135,7 +118,7 @@ def work(task) -> Rendered:
         o = plan.config.outputs.onion_skin
         still = onion_skin(plan.job, o.poses, tuple(o.resolution), o.spp, camera_spec(plan.loaded), o.fade)
         return Rendered(ONION, still.image, None, still.render, still.update, Spent.since(mark), clip=clip)
-    renderer, setup, built = _renderer(clip)
+    renderer, setup, built = _worker["process"].renderer(clip, plan.job)
     frame = renderer.frame(int(j))
     linear = frame.linear if _worker["want_linear"][clip] else None
     return Rendered(
@@ -152,21 +135,6 @@ def work(task) -> Rendered:
         frame.strips_rendered,
         frame.plate_checksum,
     )
-
-
-def _renderer(clip: int):
-    """The clip's frame renderer, built on first use, and what building it took; the scenes of
-    the :data:`SCENES_PER_WORKER` clips used last stay built."""
-    from pipeline.rendering.views import FrameRenderer  # Mitsuba loads in the worker, never in the forking parent
-
-    cache: OrderedDict = _worker["renderers"]
-    if clip in cache:
-        cache.move_to_end(clip)
-        return cache[clip], Spent(), False
-    while len(cache) >= SCENES_PER_WORKER:
-        cache.popitem(last=False)
-    cache[clip] = renderer = FrameRenderer(_worker["plans"][clip].job, plates=_worker["plates"])
-    return renderer, _worker.pop("init", Spent()) + renderer.build, True
 
 
 class RenderPool:
