@@ -87,10 +87,12 @@ def set_value(data: dict, parts: list[str], value, doc: YamlDoc, line: int) -> N
         if not isinstance(node.get(p, {}), dict):
             raise InputError(f"--set {'.'.join(parts)}: {p!r} is not a section")
         node = node.setdefault(p, {})
+    replaced = node.get(parts[-1])
     node[parts[-1]] = value
     key = tuple(parts)
-    for stale in [k for k in doc.lines if len(k) > len(key) and k[: len(key)] == key]:
-        del doc.lines[stale]  # the lines of the value it replaces
+    if isinstance(replaced, (dict, list)):  # the lines of the values inside the one it replaces
+        for stale in [k for k in doc.lines if len(k) > len(key) and k[: len(key)] == key]:
+            del doc.lines[stale]
     for i in range(1, len(parts) + 1):
         doc.lines[tuple(parts[:i])] = line
 

@@ -11,6 +11,7 @@ Colours are three linear RGB numbers in [0, 1], one grey level, or ``'#rrggbb'``
 from __future__ import annotations
 
 import copy
+import json
 from pathlib import Path
 from typing import Literal
 
@@ -139,9 +140,16 @@ _read_template = per_file(read_yaml)  # a batch's clips mostly share a template;
 
 def load_template(name: str = "studio", overrides: dict | None = None, base: Path | None = None) -> SceneTemplate:
     """Read a template and apply ``overrides`` (a nested dict merged into it) before validating."""
-    path = template_path(name, base)
+    return _template(template_path(name, base), json.dumps(overrides or {}, sort_keys=True))
+
+
+@per_file
+def _template(path: Path, overrides_json: str) -> SceneTemplate:
+    """The validated template at ``path`` with its overrides; kept while the file stays the same
+    (a batch's clips mostly share one; the model is frozen)."""
+    overrides = json.loads(overrides_json)
     doc = _read_template(path)
-    data = _merge(doc.data or {}, overrides or {})
+    data = _merge(doc.data or {}, overrides)
     try:
         return SceneTemplate.model_validate(data)
     except ValidationError as exc:
@@ -153,12 +161,17 @@ def load_template(name: str = "studio", overrides: dict | None = None, base: Pat
 
 def camera_presets() -> dict[str, dict]:
     """The named camera presets of ``scenes/cameras.yaml``: each the fields it sets, checked
-    against the :class:`~pipeline.config.models.Camera` model."""
-    doc = _read_template(scenes_dir() / "cameras.yaml")
+    against the :class:`~pipeline.config.models.Camera` model (once per file)."""
+    return copy.deepcopy(_presets(scenes_dir() / "cameras.yaml"))
+
+
+@per_file
+def _presets(path: Path) -> dict[str, dict]:
+    doc = _read_template(path)
     presets = doc.data or {}
     for name, values in presets.items():
         try:
             Camera.model_validate(values)
         except ValidationError as exc:
             raise validation_error(exc, doc, (name,)) from None
-    return {name: copy.deepcopy(dict(values)) for name, values in presets.items()}
+    return {name: dict(values) for name, values in presets.items()}

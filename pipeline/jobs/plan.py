@@ -195,7 +195,8 @@ def check_config(loaded: LoadedConfig) -> Checked:
     _check_references(loaded, skel, n_output)
     if cfg.render.denoise and not denoiser_installed():
         raise InputError(NO_DENOISER, **where(loaded, "render", "denoise"))
-    bone_radii(skel, cfg.view.radii, cfg.view.radius_scale, up_axis=UP_AXES[up])  # names every bone it sets
+    if cfg.view.radii:
+        bone_radii(skel, cfg.view.radii, cfg.view.radius_scale, up_axis=UP_AXES[up])  # names every bone it sets
     _settings(loaded, 1 if cfg.view.layout in ("overlay", "single") else 2)
     return Checked(
         skel,
