@@ -182,3 +182,16 @@ def test_goldens_made_with_one_variant_pass_with_the_other(variant, tmp_path):
     )
     assert r.returncode == 0, r.stdout + r.stderr
     assert "2/2 images match" in r.stdout
+
+
+@pytest.mark.parametrize("text", ["[]", "{", '"made"'])
+def test_a_golden_json_that_is_no_mapping_is_bad_input_naming_it(tmp_path, text):
+    from pipeline.checks.golden import META, golden_meta
+    from pipeline.errors import InputError
+
+    (tmp_path / META).write_text(text)
+    with pytest.raises(InputError, match="golden.json") as err:
+        golden_meta(tmp_path)
+    assert "expected" in str(err.value)
+    (tmp_path / META).write_text('{"pixels": {}}')
+    assert golden_meta(tmp_path) == {"pixels": {}}

@@ -4,6 +4,7 @@ renders the built-in demo from an empty folder; and the command exits as a Pytho
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import tomllib
@@ -60,8 +61,16 @@ def test_coverage_run_of_the_command_records_its_lines(tmp_path):
 def installed(tmp_path_factory) -> Path:
     """A fresh virtual environment with the wheel built from this checkout installed in it."""
     folder = tmp_path_factory.mktemp("wheel")
+    # from a copy of the tracked files: pip builds in the source tree, and a build/ folder left
+    # there by an older tree would put its modules into the wheel
+    source = folder / "source"
+    tracked = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True).stdout
+    for rel in filter(None, tracked.decode().split("\0")):
+        if (ROOT / rel).is_file():
+            (source / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / rel, source / rel)
     build = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(folder / "dist"), str(ROOT)],
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(folder / "dist"), str(source)],
         capture_output=True,
         text=True,
     )

@@ -124,5 +124,15 @@ def run_check(
 
 
 def golden_meta(gdir: Path) -> dict | None:
+    """What ``golden.json`` says of how the goldens were made; None when there is none, an
+    :class:`InputError` naming it when it is not a JSON mapping."""
     p = Path(gdir) / META
-    return json.loads(p.read_text()) if p.is_file() else None
+    if not p.is_file():
+        return None
+    try:
+        data = json.loads(p.read_text())
+    except (OSError, ValueError) as exc:
+        raise InputError(f"cannot read it as JSON ({exc}): expected the file a check writes", p) from None
+    if not isinstance(data, dict):
+        raise InputError(f"holds a JSON {type(data).__name__}: expected a mapping (the file a check writes)", p)
+    return data
