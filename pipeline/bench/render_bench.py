@@ -115,7 +115,7 @@ def bench_render(
         f"{fps:.2f} frames/s on both cores ({1000 * per_frame:.0f} ms: {100 * outside:.0f}% outside mi.render); "
         f"full frames with load_dict every frame {1000 * base_per_frame:.0f} ms "
         f"({base_per_frame / per_frame:.2f}x slower); Cycles took ~{CYCLES_PANEL_S:.2f} s/panel for 42 dB "
-        f"on another machine (rendering notes, not measured here) vs {panel_s:.3f} s here "
+        f"on another machine (the rendering notes; not timed here) vs {panel_s:.3f} s here "
         f"({CYCLES_PANEL_S / panel_s:.1f}x)",
         {
             "fps": fps,

@@ -154,7 +154,11 @@ def difference_image(reference: NDArray, candidate: NDArray, fail: float) -> NDA
 
 def heat_map(reference: NDArray, candidate: NDArray, fail: float) -> NDArray[np.float32]:
     """The largest channel error per pixel through a colour map (black: none; bright: 2 x fail)."""
+    return heat_colors(np.abs(as_float(candidate) - as_float(reference)).max(axis=-1), fail)
+
+
+def heat_colors(error: NDArray, fail: float) -> NDArray[np.float32]:
+    """``(H, W)`` errors as ``(H, W, 3)`` colours of the heat map (black: none; bright: 2 x fail)."""
     from matplotlib import colormaps  # matplotlib takes over a second to import; only heat maps need it
 
-    d = np.abs(as_float(candidate) - as_float(reference)).max(axis=-1)
-    return colormaps["inferno"](np.clip(d / (2.0 * fail), 0.0, 1.0))[..., :3].astype(np.float32)
+    return colormaps["inferno"](np.clip(error / (2.0 * fail), 0.0, 1.0))[..., :3].astype(np.float32)

@@ -18,7 +18,16 @@ import numpy as np
 import OpenImageIO as oiio
 
 from pipeline import atomic, limits
-from pipeline.checks.compare import Metrics, Sums, Thresholds, as_float, compare, difference_image, heat_map
+from pipeline.checks.compare import (
+    Metrics,
+    Sums,
+    Thresholds,
+    as_float,
+    compare,
+    difference_image,
+    heat_colors,
+    heat_map,
+)
 from pipeline.colors import linear_to_srgb
 from pipeline.errors import InputError
 from pipeline.outputs.images import write_png
@@ -257,31 +266,29 @@ def _blocks(img: np.ndarray, f: int) -> np.ndarray:
 
 def _reduced_views(ref: np.ndarray, cand: np.ndarray, fail: float, f: int) -> dict[str, np.ndarray]:
     """:func:`views` of a band, each ``f`` times smaller (see :func:`_views_of_files`)."""
-    ref, cand = as_float(ref), as_float(cand)
-    bad = ~np.isfinite(ref).all(axis=-1) | ~np.isfinite(cand).all(axis=-1)
-    err = np.abs(cand - ref)
-    if bad.any():
-        ref, cand = (np.where(bad[..., None], MAGENTA, a) for a in (ref, cand))
-        err[bad] = 1.0
-    worst = _blocks(err, f).max(axis=2)
-    from matplotlib import colormaps  # as heat_map: only reports with pictures need it
-
-    heat = colormaps["inferno"](np.clip(worst.max(axis=-1) / (2.0 * fail), 0.0, 1.0))[..., :3].astype(np.float32)
+    ref, cand = _shown(ref, cand)
+    worst = _blocks(np.abs(cand - ref), f).max(axis=2)  # as views(): a pixel magenta in both shows in those two
     return {
         "reference": _blocks(ref, f).mean(axis=2),
         "candidate": _blocks(cand, f).mean(axis=2),
         "difference": np.clip(worst * (0.5 / fail), 0.0, 1.0).astype(np.float32),
-        "heat": heat,
+        "heat": heat_colors(worst.max(axis=-1), fail),
     }
+
+
+def _shown(ref: np.ndarray, cand: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Both as float RGB, every pixel that is not a finite number in either made magenta in both."""
+    ref, cand = as_float(ref), as_float(cand)
+    bad = ~np.isfinite(ref).all(axis=-1) | ~np.isfinite(cand).all(axis=-1)
+    if bad.any():
+        ref, cand = (np.where(bad[..., None], MAGENTA, a) for a in (ref, cand))
+    return ref, cand
 
 
 def views(ref: np.ndarray, cand: np.ndarray, fail: float) -> dict[str, np.ndarray]:
     """Reference, candidate, scaled difference and heat map of a pair (or of a band of rows of
     it); pixels that are not finite numbers shown magenta in every view, not cast into noise."""
-    ref, cand = as_float(ref), as_float(cand)
-    bad = ~np.isfinite(ref).all(axis=-1) | ~np.isfinite(cand).all(axis=-1)
-    if bad.any():
-        ref, cand = (np.where(bad[..., None], MAGENTA, a) for a in (ref, cand))
+    ref, cand = _shown(ref, cand)
     return {
         "reference": ref,
         "candidate": cand,

@@ -95,7 +95,6 @@ class FrameRenderer:
             ]
             self.scenes.append(SceneRenderer(job.look, meshes, job.settings, job.ground, cam.fov, cam.orthographic))
         self.build = Spent.since(mark)  # the scenes' mi.load_dict
-        self._last_plates: list[Plate] = []  # the plates the last render_panels composited on
         self._plate_keys = [plate_key(job, k) for k in range(len(self.scenes))] if job.plate is not None else []
         # an overlay's titles are drawn in their skeletons' colours, as sRGB in [0, 1]
         self._title_colors = [
@@ -112,12 +111,10 @@ class FrameRenderer:
         """Linear ``(H, w, 3)`` of each scene at output frame ``j``, what the render calls took
         and what the scene updates took. With plates, only the frame's window is rendered and
         pasted into its scene's plate (:mod:`pipeline.rendering.plate`)."""
-        out, rendering, updating, plates = [], Spent(), Spent(), []
+        out, rendering, updating = [], Spent(), Spent()
         windows = self.job.plate.windows if self.job.plate is not None and self.job.plate.used else None
         for k, (renderer, scene, cam) in enumerate(zip(self.scenes, self.job.scenes, self.job.cameras)):
             plate = self.plate(k) if windows else None
-            if plate is not None:
-                plates.append(plate)
             verts = []
             for p in scene:
                 pos, nrm = rig_mesh(self.job.rig, p.poses[[j]])
@@ -131,8 +128,13 @@ class FrameRenderer:
             if windows:
                 img = paste(plate.image, plate.slope, img, windows[k].at(j))
             out.append(denoise(img) if self.denoise else img)
-        self._last_plates = plates
         return out, rendering, updating
+
+    def plate_checksum(self) -> str | None:
+        """What a frame composited on this job's plates records; None for full frames."""
+        if self.job.plate is None or not self.job.plate.used:
+            return None
+        return frame_plate_checksum([self.plate(k).checksum for k in range(len(self.scenes))])
 
     def plate(self, k: int) -> Plate:
         """Scene ``k``'s plate: the scene without its figures at the plate's spp, from the
@@ -161,7 +163,7 @@ class FrameRenderer:
         panels, rendering, updating = self.render_panels(j, seed)
         plating = self.plates.spent - before
         new_strips = self.plates_made["rendered"] - rendered_before
-        plate_sum = frame_plate_checksum([p.checksum for p in self._last_plates]) if self._last_plates else None
+        plate_sum = self.plate_checksum()
         images = []
         for lin, scene, colors in zip(panels, self.job.scenes, self._title_colors):
             srgb = linear_to_srgb8(lin)
